@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.25)
+project(iss VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Form-finding of interlaced space structures, and a workbench for the solvers behind it")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(ISS_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(ISS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(ISS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(ISS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(IssDependencies)
+
+# All three layers write their executables to the top of the build tree (build/iss).
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+add_subdirectory(core)
+add_subdirectory(solvers)
+add_subdirectory(cli)
+
+if(ISS_BUILD_BENCHMARKS)
+  # add_subdirectory(bench)
+endif()
+
+if(ISS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,11 @@
+# The rod and constraint model, the problem interface, scenes and the stage pipeline.
+# Knows nothing of any solver: back-ends plug in through SolveFunction (problem.hpp).
+add_library(iss_core STATIC
+  section.cpp
+  rod.cpp
+  free_energy.cpp
+  constraints.cpp
+  problem.cpp
+)
+target_include_directories(iss_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl)

@@ -1,0 +1,242 @@
+#include "constraints.hpp"
+
+#include <stdexcept>
+
+namespace iss {
+
+void evaluate_state(const RodSystem& sys, std::span<const double> q, SystemState& s) {
+  s.rods.resize(sys.rods.size());
+  for (size_t r = 0; r < sys.rods.size(); ++r)
+    evaluate_state(sys.rods[r], q.subspan(sys.offset[r], sys.rods[r].num_dofs()), s.rods[r]);
+}
+
+namespace {
+
+int xdof(const RodSystem& sys, int rod, int vertex, int coord) { return sys.offset[rod] + 3 * vertex + coord; }
+
+class EdgeLength final : public ConstraintBlock {
+ public:
+  EdgeLength(int rod, int edge, double len) : rod_(rod), j_(edge), len_(len) {}
+  int rows() const override { return 1; }
+  std::string kind() const override { return "edge_length"; }
+  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
+    std::vector<SparsityEntry> s;
+    for (int v : {j_, j_ + 1})
+      for (int r = 0; r < 3; ++r) s.push_back({0, xdof(sys, rod_, v, r)});
+    return s;
+  }
+  void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
+    c[0] = st.rods[rod_].length[j_] - len_;
+  }
+  void jacobian(const RodSystem&, const SystemState& st, std::span<double> v) const override {
+    const Vec3& t = st.rods[rod_].t[j_];
+    for (int r = 0; r < 3; ++r) v[r] = -t[r], v[3 + r] = t[r];
+  }
+
+ private:
+  int rod_, j_;
+  double len_;
+};
+
+class FixedVertex final : public ConstraintBlock {
+ public:
+  FixedVertex(int rod, int vertex, const Vec3& target) : rod_(rod), i_(vertex), target_(target) {}
+  int rows() const override { return 3; }
+  std::string kind() const override { return "fixed_vertex"; }
+  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
+    return {{0, xdof(sys, rod_, i_, 0)}, {1, xdof(sys, rod_, i_, 1)}, {2, xdof(sys, rod_, i_, 2)}};
+  }
+  void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
+    for (int r = 0; r < 3; ++r) c[r] = st.rods[rod_].x[i_][r] - target_[r];
+  }
+  void jacobian(const RodSystem&, const SystemState&, std::span<double> v) const override {
+    v[0] = v[1] = v[2] = 1.0;
+  }
+
+ private:
+  int rod_, i_;
+  Vec3 target_;
+};
+
+class Plane final : public ConstraintBlock {
+ public:
+  Plane(int rod, int edge, const Vec3& n) : rod_(rod), j_(edge), n_(n) {}
+  int rows() const override { return 1; }
+  std::string kind() const override { return "plane"; }
+  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
+    std::vector<SparsityEntry> s;
+    for (int v : {j_, j_ + 1})
+      for (int r = 0; r < 3; ++r) s.push_back({0, xdof(sys, rod_, v, r)});
+    return s;
+  }
+  void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
+    c[0] = n_.dot(st.rods[rod_].e[j_]);
+  }
+  void jacobian(const RodSystem&, const SystemState&, std::span<double> v) const override {
+    for (int r = 0; r < 3; ++r) v[r] = -n_[r], v[3 + r] = n_[r];
+  }
+
+ private:
+  int rod_, j_;
+  Vec3 n_;
+};
+
+// Helper for constraints that read edge j's frame: structure x_0 .. x_{j+1} and theta^j of a rod.
+std::vector<int> frame_columns(const RodSystem& sys, int rod, int j) {
+  std::vector<int> cols;
+  for (int i = 0; i <= j + 1; ++i)
+    for (int r = 0; r < 3; ++r) cols.push_back(xdof(sys, rod, i, r));
+  cols.push_back(sys.offset[rod] + sys.rods[rod].theta_dof(j));
+  return cols;
+}
+
+class EndFrameAlignment final : public ConstraintBlock {
+ public:
+  EndFrameAlignment(int rod, int edge, const Vec3& d) : rod_(rod), j_(edge), d_(d.normalized()) {}
+  int rows() const override { return 1; }
+  std::string kind() const override { return "end_frame_alignment"; }
+  ConstraintUnit unit() const override { return ConstraintUnit::Radian; }
+  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
+    std::vector<SparsityEntry> s;
+    for (int c : frame_columns(sys, rod_, j_)) s.push_back({0, c});
+    return s;
+  }
+  void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
+    const auto& s = st.rods[rod_];
+    c[0] = s.t[j_].cross(d_).dot(s.m1[j_]);
+  }
+  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> v) const override {
+    const auto& rod = sys.rods[rod_];
+    const auto& s = st.rods[rod_];
+    std::vector<double> g(rod.num_dofs(), 0.0);
+    add_frame_functional_gradient(rod, s, j_, s.t[j_].cross(d_), Vec3::Zero(), d_.cross(s.m1[j_]), 1.0, g);
+    int k = 0;
+    for (int c : frame_columns(sys, rod_, j_)) v[k++] = g[c - sys.offset[rod_]];
+  }
+
+ private:
+  int rod_, j_;
+  Vec3 d_;
+};
+
+class Overlap : public ConstraintBlock {
+ public:
+  explicit Overlap(const OverlapSpec& o) : o_(o) {
+    if (o.top_rod == o.bottom_rod) throw std::invalid_argument("overlap: a strand cannot overlap itself");
+  }
+  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
+    std::vector<SparsityEntry> s;
+    const auto cols = columns(sys);
+    for (int r = 0; r < rows(); ++r)
+      for (int c : cols) s.push_back({r, c});
+    return s;
+  }
+
+ protected:
+  int edge(const RodSystem& sys) const { return std::min(o_.top_vertex, sys.rods[o_.top_rod].edges() - 1); }
+  std::vector<int> columns(const RodSystem& sys) const {
+    auto cols = frame_columns(sys, o_.top_rod, edge(sys));
+    for (int r = 0; r < 3; ++r) cols.push_back(xdof(sys, o_.bottom_rod, o_.bottom_vertex, r));
+    return cols;
+  }
+  Vec3 D(const SystemState& st) const {
+    return st.rods[o_.top_rod].x[o_.top_vertex] - st.rods[o_.bottom_rod].x[o_.bottom_vertex];
+  }
+  // Writes one Jacobian row of f = w_D . D + (frame functional with df/dm2 = b) into v.
+  void row(const RodSystem& sys, const SystemState& st, const Vec3& wD, const Vec3& b, std::span<double> v) const {
+    const auto& rod = sys.rods[o_.top_rod];
+    const auto& s = st.rods[o_.top_rod];
+    const int j = edge(sys);
+    std::vector<double> g(rod.num_dofs(), 0.0);
+    add_frame_functional_gradient(rod, s, j, Vec3::Zero(), b, Vec3::Zero(), 1.0, g);
+    for (int r = 0; r < 3; ++r) g[3 * o_.top_vertex + r] += wD[r];
+    const auto cols = frame_columns(sys, o_.top_rod, j);
+    size_t k = 0;
+    for (int c : cols) v[k++] = g[c - sys.offset[o_.top_rod]];
+    for (int r = 0; r < 3; ++r) v[k++] = -wD[r];
+  }
+  OverlapSpec o_;
+};
+
+class OverlapPaper final : public Overlap {
+ public:
+  using Overlap::Overlap;
+  int rows() const override { return 2; }
+  std::string kind() const override { return "overlap_paper"; }
+  void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
+    const Vec3 d = D(st);
+    c[0] = (d.squaredNorm() - o_.offset * o_.offset) / (2.0 * o_.offset);
+    c[1] = d.dot(st.rods[o_.top_rod].m2[edge(sys)]) - o_.offset;
+  }
+  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> v) const override {
+    const Vec3 d = D(st);
+    const size_t w = columns(sys).size();
+    row(sys, st, d / o_.offset, Vec3::Zero(), v.subspan(0, w));
+    row(sys, st, st.rods[o_.top_rod].m2[edge(sys)], d, v.subspan(w, w));
+  }
+};
+
+class OverlapVector final : public Overlap {
+ public:
+  using Overlap::Overlap;
+  int rows() const override { return 3; }
+  std::string kind() const override { return "overlap_vector"; }
+  void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
+    const Vec3 r = D(st) - o_.offset * st.rods[o_.top_rod].m2[edge(sys)];
+    for (int k = 0; k < 3; ++k) c[k] = r[k];
+  }
+  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> v) const override {
+    const size_t w = columns(sys).size();
+    for (int k = 0; k < 3; ++k)
+      row(sys, st, Vec3::Unit(k), -o_.offset * Vec3::Unit(k), v.subspan(k * w, w));
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<ConstraintBlock> edge_length_constraint(int rod, int edge, double len) {
+  return std::make_unique<EdgeLength>(rod, edge, len);
+}
+std::unique_ptr<ConstraintBlock> fixed_vertex_constraint(int rod, int vertex, const Vec3& target) {
+  return std::make_unique<FixedVertex>(rod, vertex, target);
+}
+std::unique_ptr<ConstraintBlock> plane_constraint(int rod, int edge, const Vec3& normal) {
+  return std::make_unique<Plane>(rod, edge, normal);
+}
+std::unique_ptr<ConstraintBlock> end_frame_alignment_constraint(int rod, int edge, const Vec3& target) {
+  return std::make_unique<EndFrameAlignment>(rod, edge, target);
+}
+std::unique_ptr<ConstraintBlock> overlap_paper_constraint(const OverlapSpec& o) {
+  return std::make_unique<OverlapPaper>(o);
+}
+std::unique_ptr<ConstraintBlock> overlap_vector_constraint(const OverlapSpec& o) {
+  return std::make_unique<OverlapVector>(o);
+}
+
+void ConstraintSet::add(std::unique_ptr<ConstraintBlock> b) { blocks_.push_back(std::move(b)); }
+
+void ConstraintSet::finalize(const RodSystem& sys) {
+  rows_ = 0;
+  structure_.clear();
+  row_offset_.clear(), nnz_offset_.clear(), row_block_.clear();
+  for (size_t b = 0; b < blocks_.size(); ++b) {
+    row_offset_.push_back(rows_);
+    nnz_offset_.push_back(static_cast<int>(structure_.size()));
+    for (const auto& e : blocks_[b]->structure(sys)) structure_.push_back({rows_ + e.row, e.col});
+    for (int r = 0; r < blocks_[b]->rows(); ++r) row_block_.push_back(static_cast<int>(b));
+    rows_ += blocks_[b]->rows();
+  }
+  nnz_offset_.push_back(static_cast<int>(structure_.size()));
+}
+
+void ConstraintSet::evaluate(const RodSystem& sys, const SystemState& s, std::span<double> c) const {
+  for (size_t b = 0; b < blocks_.size(); ++b)
+    blocks_[b]->evaluate(sys, s, c.subspan(row_offset_[b], blocks_[b]->rows()));
+}
+
+void ConstraintSet::jacobian(const RodSystem& sys, const SystemState& s, std::span<double> values) const {
+  for (size_t b = 0; b < blocks_.size(); ++b)
+    blocks_[b]->jacobian(sys, s, values.subspan(nnz_offset_[b], nnz_offset_[b + 1] - nnz_offset_[b]));
+}
+
+}  // namespace iss

@@ -1,0 +1,128 @@
+#pragma once
+// The solver-agnostic nonlinear program every back-end sees:
+//   minimise f(x) subject to  lo <= x <= hi,  cl <= c(x) <= cu,
+// with a sparse constraint Jacobian of fixed structure and, optionally, a sparse Hessian of the
+// Lagrangian  obj_factor * grad^2 f + sum_k lambda_k grad^2 c_k  (lower triangle).
+// A back-end may call the evaluations in any order at any point.
+#include <chrono>
+#include <functional>
+#include <limits>
+#include <map>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace iss {
+
+struct SparsityEntry {
+  int row, col;
+};
+
+class Problem {
+ public:
+  virtual ~Problem() = default;
+  virtual int num_variables() const = 0;
+  virtual int num_constraints() const = 0;
+  virtual void start_point(std::span<double> x) const = 0;
+  // Defaults: no variable bounds, every constraint an equality c(x) = 0.
+  virtual void variable_bounds(std::span<double> lo, std::span<double> hi) const;
+  virtual void constraint_bounds(std::span<double> cl, std::span<double> cu) const;
+
+  virtual double energy(std::span<const double> x) = 0;
+  virtual void gradient(std::span<const double> x, std::span<double> g) = 0;
+  virtual void constraints(std::span<const double> x, std::span<double> c) = 0;
+  virtual const std::vector<SparsityEntry>& jacobian_structure() const = 0;
+  virtual void jacobian_values(std::span<const double> x, std::span<double> values) = 0;
+
+  virtual bool has_hessian() const { return false; }
+  virtual const std::vector<SparsityEntry>& hessian_structure() const;  // lower triangle, row >= col
+  virtual void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
+                              std::span<double> values);
+};
+
+struct EvaluationCounts {
+  long energy = 0, gradient = 0, constraints = 0, jacobian = 0, hessian = 0;
+  long total() const { return energy + gradient + constraints + jacobian + hessian; }
+};
+
+// Wraps a problem and counts every evaluation; back-ends are handed this, so counts are comparable.
+class CountingProblem final : public Problem {
+ public:
+  explicit CountingProblem(Problem& inner) : p_(inner) {}
+  int num_variables() const override { return p_.num_variables(); }
+  int num_constraints() const override { return p_.num_constraints(); }
+  void start_point(std::span<double> x) const override { p_.start_point(x); }
+  void variable_bounds(std::span<double> lo, std::span<double> hi) const override { p_.variable_bounds(lo, hi); }
+  void constraint_bounds(std::span<double> cl, std::span<double> cu) const override { p_.constraint_bounds(cl, cu); }
+  double energy(std::span<const double> x) override { ++n_.energy; return p_.energy(x); }
+  void gradient(std::span<const double> x, std::span<double> g) override { ++n_.gradient; p_.gradient(x, g); }
+  void constraints(std::span<const double> x, std::span<double> c) override { ++n_.constraints; p_.constraints(x, c); }
+  const std::vector<SparsityEntry>& jacobian_structure() const override { return p_.jacobian_structure(); }
+  void jacobian_values(std::span<const double> x, std::span<double> v) override { ++n_.jacobian; p_.jacobian_values(x, v); }
+  bool has_hessian() const override { return p_.has_hessian(); }
+  const std::vector<SparsityEntry>& hessian_structure() const override { return p_.hessian_structure(); }
+  void hessian_values(std::span<const double> x, double of, std::span<const double> l, std::span<double> v) override {
+    ++n_.hessian;
+    p_.hessian_values(x, of, l, v);
+  }
+  const EvaluationCounts& counts() const { return n_; }
+
+ private:
+  Problem& p_;
+  EvaluationCounts n_;
+};
+
+// ---- What every back-end takes and returns ------------------------------------------------------
+
+struct IterationRecord {
+  int iteration = 0;
+  double energy = 0;
+  double max_violation = 0;
+  double time_s = 0;
+  long evaluations = 0;  // cumulative, all kinds
+};
+using IterationObserver = std::function<void(const IterationRecord&)>;
+
+struct SolverOptions {
+  double tolerance = 1e-10;             // the back-end's own optimality tolerance
+  double constraint_tolerance = 1e-10;  // the back-end's own feasibility tolerance
+  int max_iterations = 3000;
+  double time_limit_s = 120.0;
+  int lbfgs_history = 6;
+  bool verbose = false;
+  std::map<std::string, std::string> extra;  // back-end specific, by name
+};
+
+// How a back-end says it stopped. The workbench's status (verdict.hpp) is computed separately.
+enum class SolverExit { Success, IterationLimit, TimeLimit, Infeasible, Diverged, Failure, Refused };
+const char* to_string(SolverExit e);
+
+struct SolverReport {
+  std::vector<double> x;  // the returned point (always the back-end's final iterate)
+  SolverExit exit = SolverExit::Failure;
+  std::string message;    // the solver's own words
+  int iterations = 0;
+  EvaluationCounts evaluations;
+  double wall_time_s = 0;
+  std::vector<IterationRecord> history;
+};
+
+// A back-end: solves `problem` from its start point. Must return a report even when it fails.
+using SolveFunction = std::function<SolverReport(Problem& problem, const SolverOptions& options,
+                                                 const IterationObserver& observer)>;
+
+// Monotonic stopwatch shared by back-ends for histories and time limits.
+class Stopwatch {
+ public:
+  Stopwatch() : t0_(std::chrono::steady_clock::now()) {}
+  double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count(); }
+
+ private:
+  std::chrono::steady_clock::time_point t0_;
+};
+
+// Largest violation of cl <= c <= cu.
+double max_violation(std::span<const double> c, std::span<const double> cl, std::span<const double> cu);
+
+}  // namespace iss
