@@ -6,6 +6,7 @@ add_library(iss_core STATIC
   free_energy.cpp
   constraints.cpp
   problem.cpp
+  scene.cpp
 )
 target_include_directories(iss_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl)

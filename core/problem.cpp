@@ -25,6 +25,19 @@ void Problem::hessian_values(std::span<const double>, double, std::span<const do
   throw std::logic_error("this problem provides no Hessian");
 }
 
+void Problem::energy_residuals(std::span<const double>, std::span<double>) {
+  throw std::logic_error("this problem offers no least-squares form of its energy");
+}
+
+const std::vector<SparsityEntry>& Problem::energy_residual_jacobian_structure() const {
+  static const std::vector<SparsityEntry> none;
+  return none;
+}
+
+void Problem::energy_residual_jacobian_values(std::span<const double>, std::span<double>) {
+  throw std::logic_error("this problem offers no least-squares form of its energy");
+}
+
 const char* to_string(SolverExit e) {
   switch (e) {
     case SolverExit::Success: return "success";

@@ -39,6 +39,13 @@ class Problem {
   virtual const std::vector<SparsityEntry>& hessian_structure() const;  // lower triangle, row >= col
   virtual void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                               std::span<double> values);
+
+  // Optional least-squares form of the energy, f(x) = 1/2 |r(x)|^2, for Gauss-Newton back-ends
+  // (Ceres). num_energy_residuals() == 0 means the problem does not offer it.
+  virtual int num_energy_residuals() const { return 0; }
+  virtual void energy_residuals(std::span<const double> x, std::span<double> r);
+  virtual const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const;
+  virtual void energy_residual_jacobian_values(std::span<const double> x, std::span<double> values);
 };
 
 struct EvaluationCounts {
@@ -65,6 +72,16 @@ class CountingProblem final : public Problem {
   void hessian_values(std::span<const double> x, double of, std::span<const double> l, std::span<double> v) override {
     ++n_.hessian;
     p_.hessian_values(x, of, l, v);
+  }
+  // Residual evaluations count as energy evaluations, their Jacobians as gradients.
+  int num_energy_residuals() const override { return p_.num_energy_residuals(); }
+  void energy_residuals(std::span<const double> x, std::span<double> r) override { ++n_.energy; p_.energy_residuals(x, r); }
+  const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override {
+    return p_.energy_residual_jacobian_structure();
+  }
+  void energy_residual_jacobian_values(std::span<const double> x, std::span<double> v) override {
+    ++n_.gradient;
+    p_.energy_residual_jacobian_values(x, v);
   }
   const EvaluationCounts& counts() const { return n_; }
 

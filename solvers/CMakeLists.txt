@@ -1,4 +1,11 @@
-# Back-ends: one file pair each, all behind iss::Problem and the registry in registry.hpp.
-add_library(iss_solvers STATIC registry.cpp)
+# Back-ends: one file pair each, all behind iss::Problem, picked by name through registry.hpp.
+# Knows nothing of studies or scenes.
+add_library(iss_solvers STATIC
+  registry.cpp
+  ipopt_solver.cpp
+  nlopt_solvers.cpp
+  augmented_lagrangian.cpp
+)
 target_include_directories(iss_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(iss_solvers PUBLIC iss_core)
+target_link_libraries(iss_solvers PUBLIC iss_core
+  PRIVATE PkgConfig::IPOPT ${ISS_NLOPT_TARGET} Ceres::ceres GSL::gsl iss_cholmod)

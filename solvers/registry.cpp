@@ -1,0 +1,39 @@
+#include "registry.hpp"
+
+#include "augmented_lagrangian.hpp"
+#include "ipopt_solver.hpp"
+#include "nlopt_solvers.hpp"
+
+namespace iss {
+
+const std::vector<SolverInfo>& all_solvers() {
+  static const std::vector<SolverInfo> list = {
+      {"ipopt-lbfgs", "Ipopt 3.11 interior point, limited-memory quasi-Newton Hessian (the paper's method), MUMPS",
+       false, false,
+       [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, false); }},
+      {"ipopt-exact", "Ipopt 3.11 interior point with the exact Hessian of the Lagrangian, MUMPS", true, false,
+       [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, true); }},
+      {"nlopt-slsqp", "NLopt 2.7 LD_SLSQP (dense SQP)", false, false, solve_with_nlopt_slsqp},
+      {"nlopt-auglag", "NLopt 2.7 AUGLAG_EQ with LD_LBFGS inside", false, false, solve_with_nlopt_auglag},
+      {"ceres-al", "our augmented Lagrangian, inner Ceres least squares (sparse normal Cholesky)", false, true,
+       solve_with_ceres_al},
+      {"ceres-penalty", "quadratic penalty with continuation, inner Ceres least squares", false, true,
+       solve_with_ceres_penalty},
+      {"gsl-al", "our augmented Lagrangian, inner GSL multimin vector_bfgs2", false, false, solve_with_gsl_al},
+  };
+  return list;
+}
+
+const SolverInfo* find_solver(const std::string& name) {
+  for (const auto& s : all_solvers())
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+std::string solver_names(const std::string& sep) {
+  std::string out;
+  for (const auto& s : all_solvers()) out += (out.empty() ? "" : sep) + s.name;
+  return out;
+}
+
+}  // namespace iss

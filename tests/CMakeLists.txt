@@ -1,11 +1,8 @@
 list(APPEND CMAKE_MODULE_PATH /usr/lib/cmake/Catch2)
 include(Catch)
-add_executable(iss_tests
-  main.cpp
-  test_section.cpp
-  test_rod_derivatives.cpp
-  test_rod_exact_energies.cpp
-)
-target_link_libraries(iss_tests PRIVATE iss_core Catch2::Catch2)
+# Every tests/test_*.cpp is part of the suite.
+file(GLOB ISS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(iss_tests main.cpp ${ISS_TEST_SOURCES})
+target_link_libraries(iss_tests PRIVATE iss_core iss_solvers Catch2::Catch2 GSL::gsl)
 target_compile_definitions(iss_tests PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-catch_discover_tests(iss_tests)
+catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

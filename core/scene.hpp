@@ -1,0 +1,53 @@
+#pragma once
+// Scenes in the iss-scene/1 format (shared spec formats.md; schema in schemas/iss-scene-1.schema.json).
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "geometry.hpp"
+#include "section.hpp"
+
+namespace iss {
+
+struct StrandSpec {
+  std::string id;
+  Vec3 start = Vec3::Zero(), end = Vec3::Zero();  // supports x-bar_0, x-bar_n (m)
+  double length = 0;                              // l_init (m); the span l_tar is |end - start|
+  Material material;
+  int edges = 21;
+  double twist_start_deg = 0, twist_end_deg = 0;
+  double span() const { return (end - start).norm(); }
+};
+
+struct CrossingSpec {
+  Vec3 handle = Vec3::Zero();
+  std::vector<std::string> order;  // strand ids, top to bottom ("a>b>c")
+  double offset = 0.2;             // d (m)
+};
+
+struct Scene {
+  std::string name;
+  std::string source;  // file the scene was read from, for messages
+  std::vector<StrandSpec> strands;
+  std::vector<CrossingSpec> crossings;
+  int strand_index(const std::string& id) const;  // -1 when absent
+};
+
+// Bad input: what() is "FILE: JSON.PATH: reason", e.g.
+// "scenes/x.json: strands[2].length: 3.1 m is shorter than the span 3.9 m between its supports".
+class SceneError : public std::runtime_error {
+ public:
+  SceneError(const std::string& file, const std::string& json_path, const std::string& reason);
+  const std::string& file() const { return file_; }
+  const std::string& json_path() const { return path_; }
+  const std::string& reason() const { return reason_; }
+
+ private:
+  std::string file_, path_, reason_;
+};
+
+// Parses and validates; throws SceneError on the first problem found.
+Scene parse_scene(const std::string& text, const std::string& file_name);
+Scene read_scene_file(const std::string& path);
+
+}  // namespace iss

@@ -1,0 +1,15 @@
+#pragma once
+// NLopt 2.7 back-ends on an iss::Problem.
+//   nlopt-slsqp:  LD_SLSQP, equalities as one vector-valued constraint. Dense: refuses problems with
+//                 more than kSlsqpMaxVariables variables instead of exhausting the machine.
+//   nlopt-auglag: AUGLAG_EQ with LD_LBFGS inside, inner and outer stopping tolerances set explicitly.
+#include "problem.hpp"
+
+namespace iss {
+
+inline constexpr int kSlsqpMaxVariables = 2000;
+
+SolverReport solve_with_nlopt_slsqp(Problem& problem, const SolverOptions& options, const IterationObserver& observer);
+SolverReport solve_with_nlopt_auglag(Problem& problem, const SolverOptions& options, const IterationObserver& observer);
+
+}  // namespace iss
