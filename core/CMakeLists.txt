@@ -7,6 +7,12 @@ add_library(iss_core STATIC
   constraints.cpp
   problem.cpp
   scene.cpp
+  stage_problem.cpp
+  verdict.cpp
+  stages.cpp
+  pipeline.cpp
+  result_io.cpp
+  check.cpp
 )
 target_include_directories(iss_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl)

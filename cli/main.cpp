@@ -1,0 +1,172 @@
+// iss: form-finding of interlaced space structures, and a workbench for the solvers behind it.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "check.hpp"
+#include "registry.hpp"
+#include "result_io.hpp"
+
+#ifndef ISS_VERSION
+#define ISS_VERSION "0.0.0"
+#endif
+
+namespace {
+
+constexpr int kExitConverged = 0, kExitNotConverged = 1, kExitBadInput = 2;
+
+std::string fmt(const char* f, auto... args) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, f, args...);
+  return buf;
+}
+
+void print_stage_line(const iss::StageResult& s) {
+  const auto& e = s.evaluations;
+  std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  kkt %.2e  %.4f s\n",
+                   iss::stage_name(s.kind), s.status.c_str(), s.iterations, e.energy, e.gradient, e.constraints,
+                   e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.kkt_residual, s.wall_time_s);
+}
+
+std::string out_path_for(const std::string& out, const std::string& solver, bool many) {
+  if (!many || out.empty()) return out;
+  std::filesystem::path p(out);
+  return (p.parent_path() / (p.stem().string() + "." + solver + p.extension().string())).string();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"iss: form-finding of interlaced space structures (Nabaei, Baverel & Weinand 2014), "
+               "and a workbench that compares the solvers behind it."};
+  app.set_version_flag("--version", std::string("iss ") + ISS_VERSION);
+  app.require_subcommand(1);
+  app.footer("Exit codes: 0 every stage converged (or the check passed), 1 a stage did not converge (the result "
+             "is still written) or the check found a mismatch, 2 bad input.");
+
+  auto* solvers_cmd = app.add_subcommand("solvers", "List the back-ends.");
+
+  auto* solve = app.add_subcommand("solve", "Find the shape of a scene: elastica, twisted elastica, interlaced.");
+  std::string scene_path, solver = "ipopt-lbfgs", stages = "elastica,twisted,interlaced", overlap = "vector", out;
+  iss::SolverOptions so;
+  iss::VerdictTolerances vt;
+  solve->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
+  solve->add_option("--solver", solver, "back-end name (see `iss solvers`), or `all`")->capture_default_str();
+  solve->add_option("--stages", stages, "stages to run, a prefix of elastica,twisted,interlaced")->capture_default_str();
+  solve->add_option("--overlap", overlap, "overlap equations: vector (regular, 3 rows) or paper (the paper's pair)")
+      ->check(CLI::IsMember({"vector", "paper"}))
+      ->capture_default_str();
+  solve->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
+  solve->add_option("--constraint-tol", so.constraint_tolerance, "the back-end's feasibility tolerance")->capture_default_str();
+  solve->add_option("--max-iter", so.max_iterations, "iteration limit per subproblem")->capture_default_str();
+  solve->add_option("--time-limit", so.time_limit_s, "wall-time limit per stage, s")->capture_default_str();
+  solve->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs)")->capture_default_str();
+  solve->add_option("--feasibility-tol", vt.feasibility, "verdict: largest violation, m or rad")->capture_default_str();
+  solve->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
+  solve->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
+                                  "FILE.<solver>.json)");
+  solve->add_flag("--verbose", so.verbose, "let the back-end print its own log");
+  solve->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
+
+  auto* check = app.add_subcommand("check", "Recompute energies, violations and verdicts of a result from its "
+                                            "vertices and directors alone.");
+  std::string check_scene, check_result;
+  check->add_option("SCENE", check_scene, "the iss-scene/1 file the result was solved from")->required();
+  check->add_option("RESULT", check_result, "iss-result/1 file")->required();
+  check->footer("Example:\n  iss check studies/scenes/case-study-v1.json r.json");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : kExitBadInput;
+  }
+
+  if (solvers_cmd->parsed()) {
+    for (const auto& s : iss::all_solvers()) std::cout << fmt("%-14s %s\n", s.name.c_str(), s.description.c_str());
+    return 0;
+  }
+
+  if (check->parsed()) {
+    try {
+      const auto scene = iss::read_scene_file(check_scene);
+      const auto result = iss::read_result_file(check_result);
+      const auto rep = iss::check_result(scene, result);
+      for (const auto& l : rep.lines) std::cout << "  " << l << "\n";
+      for (const auto& m : rep.mismatches) std::cerr << check_result << ": " << m << "\n";
+      std::cout << (rep.ok() ? "check passed: " : "check FAILED: ") << check_result << "\n";
+      return rep.ok() ? 0 : kExitNotConverged;
+    } catch (const std::exception& e) {
+      std::cerr << "iss check: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+
+  // solve
+  iss::PipelineOptions po;
+  po.solver = so;
+  po.verdict = vt;
+  po.overlap = overlap == "paper" ? iss::OverlapForm::Paper : iss::OverlapForm::Vector;
+  if (stages == "elastica") po.last_stage = iss::StageKind::Elastica;
+  else if (stages == "elastica,twisted") po.last_stage = iss::StageKind::Twisted;
+  else if (stages == "elastica,twisted,interlaced") po.last_stage = iss::StageKind::Interlaced;
+  else {
+    std::cerr << "iss solve: --stages: '" << stages
+              << "' is not a prefix of elastica,twisted,interlaced (each stage starts from the one before)\n";
+    return kExitBadInput;
+  }
+  std::vector<const iss::SolverInfo*> chosen;
+  if (solver == "all") {
+    for (const auto& s : iss::all_solvers()) chosen.push_back(&s);
+  } else if (const auto* s = iss::find_solver(solver)) {
+    chosen.push_back(s);
+  } else {
+    std::cerr << "iss solve: --solver: unknown back-end '" << solver << "'; known: " << iss::solver_names() << ", all\n";
+    return kExitBadInput;
+  }
+  iss::Scene scene;
+  try {
+    scene = iss::read_scene_file(scene_path);
+  } catch (const std::exception& e) {
+    std::cerr << "iss solve: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  bool all_ok = true;
+  std::vector<iss::PipelineResult> results;
+  for (const auto* s : chosen) {
+    std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
+              << ":\n";
+    iss::PipelineResult r;
+    try {
+      r = iss::run_pipeline(scene, s->name, s->solve, po);
+    } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
+      std::cerr << "iss solve: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+    for (const auto& st : r.stages) print_stage_line(st);
+    const std::string path = out_path_for(out, s->name, chosen.size() > 1);
+    if (!path.empty()) {
+      try {
+        iss::write_file_atomically(path, iss::result_to_json(r).dump(1) + "\n");
+        std::cout << "  wrote " << path << "\n";
+      } catch (const std::exception& e) {
+        std::cerr << "iss solve: " << e.what() << "\n";
+        return kExitBadInput;
+      }
+    }
+    all_ok = all_ok && r.all_converged();
+    results.push_back(std::move(r));
+  }
+  if (results.size() > 1) {
+    std::cout << "\n" << fmt("%-14s %-11s %-14s %8s %10s %18s %10s %10s\n", "solver", "stage", "status", "iter",
+                             "evals", "energy (J)", "violation", "time (s)");
+    for (const auto& r : results)
+      for (const auto& st : r.stages)
+        std::cout << fmt("%-14s %-11s %-14s %8d %10ld %18.12g %10.2e %10.4f\n", r.solver.c_str(),
+                         iss::stage_name(st.kind), st.status.c_str(), st.iterations, st.evaluations.total(),
+                         st.energy.total(), st.max_violation, st.wall_time_s);
+  }
+  return all_ok ? kExitConverged : kExitNotConverged;
+}

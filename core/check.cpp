@@ -1,0 +1,87 @@
+#include "check.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace iss {
+
+namespace {
+bool close(double a, double b, double rel, double abs) { return std::abs(a - b) <= abs + rel * std::max(std::abs(a), std::abs(b)); }
+std::string fmt(double v) {
+  std::ostringstream o;
+  o.precision(12);
+  o << v;
+  return o.str();
+}
+}  // namespace
+
+CheckReport check_result(const Scene& scene, const LoadedResult& r, const VerdictTolerances& tol) {
+  CheckReport rep;
+  auto bad = [&](const std::string& m) { rep.mismatches.push_back(m); };
+  if (r.scene != scene.name) bad("result is for scene '" + r.scene + "', not '" + scene.name + "'");
+  const size_t ns = scene.strands.size();
+  std::vector<std::vector<double>> fixed_source(ns);
+  for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
+  for (size_t k = 0; k < r.stages.size(); ++k) {
+    const auto& st = r.stages[k];
+    const std::string where = std::string("stages[") + std::to_string(k) + "] (" + stage_name(st.kind) + ")";
+    if (static_cast<int>(st.kind) != static_cast<int>(k) + 1) {
+      bad(where + ": stages must come in the order elastica, twisted, interlaced");
+      return rep;
+    }
+    bool shape_ok = st.geometry.size() == ns;
+    for (size_t s = 0; shape_ok && s < ns; ++s) {
+      const auto& spec = scene.strands[s];
+      const auto rod = make_rod(spec);
+      const auto& g = st.geometry[s];
+      const auto& kk = rod.parameters().stiffness;
+      shape_ok = st.ids[s] == spec.id && static_cast<int>(g.directors.size()) == spec.edges &&
+                 close(g.rest_edge_length, rod.parameters().rest_edge_length, 1e-12, 0) &&
+                 close(g.stiffness.B1, kk.B1, 1e-12, 0) && close(g.stiffness.B2, kk.B2, 1e-12, 0) &&
+                 close(g.stiffness.beta, kk.beta, 1e-12, 0);
+      if (!shape_ok) bad(where + ": strand " + std::to_string(s) + " does not match the scene's strand '" + spec.id + "'");
+    }
+    if (!shape_ok) return rep;
+    std::vector<SceneOverlap> overlaps;
+    if (st.kind == StageKind::Interlaced) {
+      try {
+        overlaps = select_overlaps(scene, fixed_source);
+      } catch (const SceneError& e) {
+        bad(where + ": " + e.what());
+        return rep;
+      }
+      bool same = overlaps.size() == st.overlaps.size();
+      for (size_t i = 0; same && i < overlaps.size(); ++i) {
+        const auto& a = overlaps[i];
+        const auto& b = st.overlaps[i];
+        same = scene.strands[a.top].id == b.top && scene.strands[a.bottom].id == b.bottom &&
+               a.top_vertex == b.top_vertex && a.bottom_vertex == b.bottom_vertex && a.offset == b.offset;
+      }
+      if (!same) bad(where + ": overlaps differ from the nearest-vertex selection on the stage II shape");
+    }
+    const auto a = assess_stage(st.kind, scene, fixed_source, st.geometry, overlaps, r.overlap, tol);
+    if (!close(a.total.bending, st.energy.bending, 1e-9, 1e-12))
+      bad(where + ": bending energy " + fmt(st.energy.bending) + " J in the file, recomputed " + fmt(a.total.bending));
+    if (!close(a.total.twisting, st.energy.twisting, 1e-9, 1e-12))
+      bad(where + ": twisting energy " + fmt(st.energy.twisting) + " J in the file, recomputed " + fmt(a.total.twisting));
+    for (size_t s = 0; s < st.strand_energy.size() && s < ns; ++s)
+      if (!close(a.energies[s].total(), st.strand_energy[s].total(), 1e-9, 1e-12))
+        bad(where + ": energy of strand " + scene.strands[s].id + " " + fmt(st.strand_energy[s].total()) +
+            " J in the file, recomputed " + fmt(a.energies[s].total()));
+    if (!close(a.max_violation, st.max_violation, 1e-6, 1e-12))
+      bad(where + ": max constraint violation " + fmt(st.max_violation) + " in the file, recomputed " + fmt(a.max_violation));
+    if (!close(a.verdict.kkt_residual, st.kkt_residual, 1e-6, 1e-12))
+      bad(where + ": KKT residual " + fmt(st.kkt_residual) + " in the file, recomputed " + fmt(a.verdict.kkt_residual));
+    if ((st.status == "converged") != a.verdict.converged())
+      bad(where + ": status '" + st.status + "' but the recomputed verdict is " +
+          (a.verdict.converged() ? "converged" : "not converged"));
+    std::ostringstream line;
+    line << stage_name(st.kind) << ": " << st.status << ", E = " << fmt(a.total.total()) << " J, violation "
+         << a.max_violation << ", KKT " << a.verdict.kkt_residual;
+    rep.lines.push_back(line.str());
+    fixed_source = dofs_from_geometry(scene, st.geometry);
+  }
+  return rep;
+}
+
+}  // namespace iss

@@ -1,0 +1,267 @@
+#include "pipeline.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <sstream>
+
+namespace iss {
+
+bool PipelineResult::all_converged() const {
+  return std::all_of(stages.begin(), stages.end(), [](const StageResult& s) { return s.status == "converged"; });
+}
+
+std::vector<std::vector<double>> dofs_from_geometry(const Scene& scene, const std::vector<StrandGeometry>& geometry) {
+  std::vector<std::vector<double>> q;
+  for (size_t s = 0; s < scene.strands.size(); ++s)
+    q.push_back(bishop_dofs_from_geometry(make_rod(scene.strands[s]), geometry[s].vertices, geometry[s].directors));
+  return q;
+}
+
+std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<std::vector<double>>& q) {
+  std::vector<SceneOverlap> out;
+  for (size_t c = 0; c < scene.crossings.size(); ++c) {
+    const auto& cr = scene.crossings[c];
+    std::vector<int> idx, vtx;
+    for (const auto& id : cr.order) {
+      const int s = scene.strand_index(id);
+      const BishopRod rod = make_rod(scene.strands[s]);
+      const int v = nearest_vertex(rod, q[s], cr.handle);
+      const int n = rod.edges();
+      if (v <= 1 || v >= n - 1) {
+        std::ostringstream m;
+        m << "the vertex of strand " << id << " nearest to the handle (after stage II) is vertex " << v
+          << " of 0.." << n << ", which is clamped; move the handle towards the middle of the strand";
+        throw SceneError(scene.source, "crossings[" + std::to_string(c) + "].handle", m.str());
+      }
+      idx.push_back(s);
+      vtx.push_back(v);
+    }
+    for (size_t k = 0; k + 1 < idx.size(); ++k)
+      out.push_back({static_cast<int>(c), idx[k], idx[k + 1], vtx[k], vtx[k + 1], cr.offset});
+  }
+  return out;
+}
+
+StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vector<std::vector<double>>& fixed_source,
+                             const std::vector<StrandGeometry>& geometry, const std::vector<SceneOverlap>& overlaps,
+                             OverlapForm form, const VerdictTolerances& tol) {
+  std::vector<int> all(scene.strands.size());
+  std::iota(all.begin(), all.end(), 0);
+  const auto q = dofs_from_geometry(scene, geometry);
+  StageProblem p = make_stage(kind, scene, all, fixed_source, q, overlaps, form);
+  std::vector<double> qfull;
+  for (const auto& qs : q) qfull.insert(qfull.end(), qs.begin(), qs.end());
+  const auto x = p.reduced_point(qfull);
+  StageAssessment a;
+  a.verdict = assess_point(p, x, tol);
+  // A moved clamp is a violated constraint too (it is eliminated from the variables, not absent).
+  const double dev = p.fixed_dof_deviation(qfull);
+  a.max_violation = std::max(a.verdict.max_violation, dev);
+  a.verdict.max_violation = a.max_violation;
+  a.verdict.feasible = a.verdict.feasible && dev <= tol.feasibility;
+  for (const auto& g : geometry) {
+    a.energies.push_back(geometry_energy(g));
+    a.total.bending += a.energies.back().bending;
+    a.total.twisting += a.energies.back().twisting;
+  }
+  return a;
+}
+
+namespace {
+
+// Solves one subproblem and appends to the stage's bookkeeping. Histories are recorded at stage
+// level: energy and violation of the whole stage, with the other subproblems at their start (not yet
+// solved) or final (solved) values.
+struct SubSolve {
+  std::vector<double> x;
+  SolverReport report;
+};
+
+SubSolve solve_subproblem(StageProblem& p, const SolveFunction& solve, SolverOptions opt, StageResult& stage,
+                          double energy_others, double violation_others, double time_offset, int iteration_offset) {
+  CountingProblem counted(p);
+  const long eval_offset = stage.evaluations.total();
+  IterationObserver obs = [&](const IterationRecord& r) {
+    IterationRecord s = r;
+    s.iteration += iteration_offset;
+    s.energy += energy_others;
+    s.max_violation = std::max(s.max_violation, violation_others);
+    s.time_s += time_offset;
+    s.evaluations = eval_offset + counted.counts().total();
+    stage.history.push_back(s);
+  };
+  SubSolve out;
+  try {
+    out.report = solve(counted, opt, obs);
+  } catch (const std::exception& e) {
+    out.report.exit = SolverExit::Failure;
+    out.report.message = std::string("back-end threw: ") + e.what();
+  }
+  out.x = out.report.x;
+  if (static_cast<int>(out.x.size()) != p.num_variables()) {  // a back-end that returned no point
+    out.x.resize(p.num_variables());
+    p.start_point(out.x);
+    if (out.report.exit == SolverExit::Success) out.report.exit = SolverExit::Failure;
+    out.report.message += " (no point returned; start point kept)";
+  }
+  const auto& c = counted.counts();
+  stage.evaluations.energy += c.energy, stage.evaluations.gradient += c.gradient;
+  stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
+  stage.evaluations.hessian += c.hessian;
+  stage.iterations += out.report.iterations;
+  return out;
+}
+
+double point_violation(StageProblem& p, std::span<const double> x) {
+  std::vector<double> c(p.num_constraints()), cl(p.num_constraints()), cu(p.num_constraints());
+  p.constraints(x, c);
+  p.constraint_bounds(cl, cu);
+  return max_violation(c, cl, cu);
+}
+
+// Connected components of the overlap graph (strands without overlaps are not listed).
+std::vector<std::vector<int>> overlap_components(size_t strands, const std::vector<SceneOverlap>& ov) {
+  std::vector<int> parent(strands);
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> find = [&](int a) { return parent[a] == a ? a : parent[a] = find(parent[a]); };
+  std::vector<bool> used(strands, false);
+  for (const auto& o : ov) {
+    parent[find(o.top)] = find(o.bottom);
+    used[o.top] = used[o.bottom] = true;
+  }
+  std::vector<std::vector<int>> comps;
+  std::vector<int> comp_of(strands, -1);
+  for (size_t s = 0; s < strands; ++s) {
+    if (!used[s]) continue;
+    const int root = find(static_cast<int>(s));
+    if (comp_of[root] < 0) comp_of[root] = static_cast<int>(comps.size()), comps.emplace_back();
+    comps[comp_of[root]].push_back(static_cast<int>(s));
+  }
+  return comps;
+}
+
+}  // namespace
+
+PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
+                            const PipelineOptions& opt) {
+  PipelineResult result;
+  result.scene = scene.name;
+  result.solver = solver_name;
+  result.options = opt.solver;
+  result.overlap = opt.overlap;
+  const size_t ns = scene.strands.size();
+
+  // Stage I's clamps come from the scene; its fixed source is the start itself.
+  std::vector<std::vector<double>> q_prev(ns), q_fixed(ns);
+  for (size_t s = 0; s < ns; ++s) q_prev[s] = q_fixed[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
+
+  for (StageKind kind : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
+    if (static_cast<int>(kind) > static_cast<int>(opt.last_stage)) break;
+    StageResult stage;
+    stage.kind = kind;
+    std::vector<SceneOverlap> overlaps;
+    std::vector<std::vector<int>> groups;
+    if (kind == StageKind::Interlaced) {
+      overlaps = select_overlaps(scene, q_prev);
+      groups = overlap_components(ns, overlaps);
+    } else {
+      for (size_t s = 0; s < ns; ++s) groups.push_back({static_cast<int>(s)});
+    }
+    // The stage's own clamps: stage I from the scene, later stages from stage I's shape (= previous).
+    const auto& fixed_src = kind == StageKind::Elastica ? q_fixed : q_prev;
+    // Start energies and violations of every group, for stage-level histories.
+    std::vector<StageProblem> problems;
+    std::vector<double> e_now, v_now;
+    for (const auto& grp : groups) {
+      std::vector<std::vector<double>> fs, st;
+      for (int s : grp) fs.push_back(fixed_src[s]), st.push_back(q_prev[s]);
+      std::vector<SceneOverlap> gov;
+      for (const auto& o : overlaps)
+        if (std::find(grp.begin(), grp.end(), o.top) != grp.end()) gov.push_back(o);
+      problems.push_back(make_stage(kind, scene, grp, fs, st, gov, opt.overlap));
+      std::vector<double> x0(problems.back().num_variables());
+      problems.back().start_point(x0);
+      e_now.push_back(problems.back().energy(x0));
+      v_now.push_back(point_violation(problems.back(), x0));
+    }
+    double carried_energy = 0.0;  // strands outside every group (stage III only)
+    std::vector<bool> in_group(ns, false);
+    for (const auto& g : groups)
+      for (int s : g) in_group[s] = true;
+    for (size_t s = 0; s < ns; ++s)
+      if (!in_group[s]) {
+        const BishopRod rod = make_rod(scene.strands[s]);
+        RodState st;
+        evaluate_state(rod, q_prev[s], st);
+        carried_energy += energy(rod, st).total();
+      }
+
+    Stopwatch clock;
+    std::vector<std::vector<double>> q_next = q_prev;
+    std::vector<std::string> messages;
+    SolverExit worst = SolverExit::Success;
+    for (size_t g = 0; g < groups.size(); ++g) {
+      SolverOptions so = opt.solver;
+      so.time_limit_s = std::max(0.0, opt.solver.time_limit_s - clock.seconds());
+      double e_others = carried_energy, v_others = 0.0;
+      for (size_t h = 0; h < groups.size(); ++h)
+        if (h != g) e_others += e_now[h], v_others = std::max(v_others, v_now[h]);
+      const int it0 = stage.history.empty() ? 0 : stage.history.back().iteration + 1;
+      SubSolve sub = solve_subproblem(problems[g], solve, so, stage, e_others, v_others, clock.seconds(), it0);
+      e_now[g] = problems[g].energy(sub.x);
+      v_now[g] = point_violation(problems[g], sub.x);
+      const auto q = problems[g].full_point(sub.x);
+      for (size_t r = 0; r < groups[g].size(); ++r) {
+        const int s = groups[g][r];
+        const int off = problems[g].system().offset[r];
+        q_next[s].assign(q.begin() + off, q.begin() + off + problems[g].system().rods[r].num_dofs());
+      }
+      if (sub.report.exit != SolverExit::Success && worst == SolverExit::Success) worst = sub.report.exit;
+      std::string who;
+      for (int s : groups[g]) who += (who.empty() ? "" : "+") + scene.strands[s].id;
+      messages.push_back("strand " + who + ": " + sub.report.message);
+      if (opt.log) opt.log(std::string(stage_name(kind)) + " strand " + who + ": " + to_string(sub.report.exit));
+    }
+    stage.wall_time_s = clock.seconds();
+    stage.subproblems = static_cast<int>(groups.size());
+    stage.solver_exit = to_string(worst);
+    // One message when every subproblem said the same, else each with its strands.
+    std::string first = messages.empty() ? "" : messages[0].substr(messages[0].find(": ") + 2);
+    bool same = std::all_of(messages.begin(), messages.end(),
+                            [&](const std::string& m) { return m.substr(m.find(": ") + 2) == first; });
+    if (same) stage.solver_message = first;
+    else
+      for (const auto& m : messages) stage.solver_message += (stage.solver_message.empty() ? "" : "; ") + m;
+    if (groups.empty()) stage.solver_message = "no overlaps: every strand carried from the previous stage";
+
+    // The verdict, from the geometry alone (exactly what `iss check` recomputes).
+    std::vector<StrandGeometry> geometry;
+    for (size_t s = 0; s < ns; ++s) {
+      const BishopRod rod = make_rod(scene.strands[s]);
+      RodState st;
+      evaluate_state(rod, q_next[s], st);
+      geometry.push_back(strand_geometry(rod, st));
+    }
+    const auto a = assess_stage(kind, scene, fixed_src, geometry, overlaps, opt.overlap, opt.verdict);
+    stage.status = stage_status(worst, a.verdict);
+    if (groups.empty() && a.verdict.converged()) stage.status = "converged";
+    stage.energy = a.total;
+    stage.max_violation = a.max_violation;
+    stage.kkt_residual = a.verdict.kkt_residual;
+    for (size_t s = 0; s < ns; ++s) {
+      const auto& spec = scene.strands[s];
+      stage.strands.push_back({spec.id, geometry[s].rest_edge_length, geometry[s].stiffness, geometry[s].vertices,
+                               geometry[s].directors, a.energies[s]});
+    }
+    for (const auto& o : overlaps)
+      stage.overlaps.push_back({scene.strands[o.top].id, scene.strands[o.bottom].id, o.top_vertex, o.bottom_vertex,
+                                o.offset});
+    result.stages.push_back(std::move(stage));
+    // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
+    q_prev = dofs_from_geometry(scene, geometry);
+    if (kind == StageKind::Elastica) q_fixed = q_prev;
+  }
+  return result;
+}
+
+}  // namespace iss

@@ -1,0 +1,192 @@
+#include "result_io.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <unistd.h>
+
+namespace iss {
+
+using nlohmann::json;
+
+namespace {
+json vec(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+json energy_json(const RodEnergy& e) { return {{"bending", e.bending}, {"twisting", e.twisting}, {"total", e.total()}}; }
+}  // namespace
+
+json result_to_json(const PipelineResult& r) {
+  json opts = {{"tol", r.options.tolerance},
+               {"constraint_tol", r.options.constraint_tolerance},
+               {"max_iter", r.options.max_iterations},
+               {"time_limit_s", r.options.time_limit_s},
+               {"lbfgs_history", r.options.lbfgs_history}};
+  for (const auto& [k, v] : r.options.extra) opts[k] = v;
+  json stages = json::array();
+  for (const auto& s : r.stages) {
+    json strands = json::array();
+    for (const auto& st : s.strands) {
+      json V = json::array(), D = json::array();
+      for (const auto& v : st.vertices) V.push_back(vec(v));
+      for (const auto& d : st.directors) D.push_back(vec(d));
+      strands.push_back({{"id", st.id},
+                         {"rest_edge_length", st.rest_edge_length},
+                         {"bending_stiffness", {st.stiffness.B1, st.stiffness.B2}},
+                         {"twisting_stiffness", st.stiffness.beta},
+                         {"energy", energy_json(st.energy)},
+                         {"vertices", V},
+                         {"directors", D}});
+    }
+    json overlaps = json::array();
+    for (const auto& o : s.overlaps)
+      overlaps.push_back({{"top", o.top}, {"bottom", o.bottom}, {"top_vertex", o.top_vertex},
+                          {"bottom_vertex", o.bottom_vertex}, {"offset", o.offset}});
+    json hist = json::array();
+    for (const auto& h : s.history)
+      hist.push_back({{"iteration", h.iteration}, {"energy", h.energy}, {"max_constraint_violation", h.max_violation},
+                      {"time_s", h.time_s}, {"evaluations", h.evaluations}});
+    const auto& e = s.evaluations;
+    stages.push_back({{"stage", stage_name(s.kind)},
+                      {"status", s.status},
+                      {"iterations", s.iterations},
+                      {"subproblems", s.subproblems},
+                      {"evaluations", {{"energy", e.energy}, {"gradient", e.gradient}, {"constraints", e.constraints},
+                                       {"jacobian", e.jacobian}, {"hessian", e.hessian}}},
+                      {"wall_time_s", s.wall_time_s},
+                      {"energy", energy_json(s.energy)},
+                      {"max_constraint_violation", s.max_violation},
+                      {"kkt_residual", s.kkt_residual},
+                      {"solver_exit", s.solver_exit},
+                      {"solver_message", s.solver_message},
+                      {"strands", strands},
+                      {"overlaps", overlaps},
+                      {"history", hist}});
+  }
+  return {{"format", "iss-result/1"},
+          {"scene", r.scene},
+          {"solver", {{"name", r.solver}, {"options", opts}}},
+          {"formulation", {{"frame", "bishop"}, {"overlap", overlap_form_name(r.overlap)}}},
+          {"stages", stages}};
+}
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot open a temporary file for writing beside it");
+    out << content;
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw std::runtime_error(path + ": write failed");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot rename the temporary file into place");
+  }
+}
+
+namespace {
+
+struct Reader {
+  std::string file;
+  [[noreturn]] void fail(const std::string& path, const std::string& why) const {
+    throw std::runtime_error(file + ": " + path + ": " + why);
+  }
+  const json& at(const json& j, const std::string& key, const std::string& path) const {
+    if (!j.is_object() || !j.contains(key)) fail(path, "missing key '" + key + "'");
+    return j.at(key);
+  }
+  double num(const json& j, const std::string& path) const {
+    if (!j.is_number()) fail(path, "expected a number");
+    return j.get<double>();
+  }
+  std::string str(const json& j, const std::string& path) const {
+    if (!j.is_string()) fail(path, "expected a string");
+    return j.get<std::string>();
+  }
+  Vec3 vec3(const json& j, const std::string& path) const {
+    if (!j.is_array() || j.size() != 3) fail(path, "expected an array of 3 numbers");
+    return Vec3(num(j[0], path + "[0]"), num(j[1], path + "[1]"), num(j[2], path + "[2]"));
+  }
+  RodEnergy energy(const json& j, const std::string& path) const {
+    return {num(at(j, "bending", path), path + ".bending"), num(at(j, "twisting", path), path + ".twisting")};
+  }
+};
+
+}  // namespace
+
+LoadedResult read_result_file(const std::string& path) {
+  Reader rd{path};
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot read the file");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw std::runtime_error(path + ": $: malformed JSON: " + e.what());
+  }
+  if (rd.str(rd.at(j, "format", "$"), "format") != "iss-result/1") rd.fail("format", "expected \"iss-result/1\"");
+  LoadedResult r;
+  r.scene = rd.str(rd.at(j, "scene", "$"), "scene");
+  r.solver = rd.str(rd.at(rd.at(j, "solver", "$"), "name", "solver"), "solver.name");
+  const std::string ov = rd.str(rd.at(rd.at(j, "formulation", "$"), "overlap", "formulation"), "formulation.overlap");
+  if (ov != "vector" && ov != "paper") rd.fail("formulation.overlap", "expected \"vector\" or \"paper\"");
+  r.overlap = ov == "paper" ? OverlapForm::Paper : OverlapForm::Vector;
+  const json& stages = rd.at(j, "stages", "$");
+  if (!stages.is_array()) rd.fail("stages", "expected an array");
+  for (size_t k = 0; k < stages.size(); ++k) {
+    const std::string p = "stages[" + std::to_string(k) + "]";
+    const json& s = stages[k];
+    LoadedStage ls;
+    const std::string name = rd.str(rd.at(s, "stage", p), p + ".stage");
+    if (name == "elastica") ls.kind = StageKind::Elastica;
+    else if (name == "twisted") ls.kind = StageKind::Twisted;
+    else if (name == "interlaced") ls.kind = StageKind::Interlaced;
+    else rd.fail(p + ".stage", "unknown stage '" + name + "'");
+    ls.status = rd.str(rd.at(s, "status", p), p + ".status");
+    ls.energy = rd.energy(rd.at(s, "energy", p), p + ".energy");
+    ls.max_violation = rd.num(rd.at(s, "max_constraint_violation", p), p + ".max_constraint_violation");
+    ls.kkt_residual = rd.num(rd.at(s, "kkt_residual", p), p + ".kkt_residual");
+    const json& strands = rd.at(s, "strands", p);
+    if (!strands.is_array()) rd.fail(p + ".strands", "expected an array");
+    for (size_t i = 0; i < strands.size(); ++i) {
+      const std::string sp = p + ".strands[" + std::to_string(i) + "]";
+      const json& st = strands[i];
+      StrandGeometry g;
+      ls.ids.push_back(rd.str(rd.at(st, "id", sp), sp + ".id"));
+      g.rest_edge_length = rd.num(rd.at(st, "rest_edge_length", sp), sp + ".rest_edge_length");
+      const json& B = rd.at(st, "bending_stiffness", sp);
+      if (!B.is_array() || B.size() != 2) rd.fail(sp + ".bending_stiffness", "expected [B1, B2]");
+      g.stiffness.B1 = rd.num(B[0], sp + ".bending_stiffness[0]");
+      g.stiffness.B2 = rd.num(B[1], sp + ".bending_stiffness[1]");
+      g.stiffness.beta = rd.num(rd.at(st, "twisting_stiffness", sp), sp + ".twisting_stiffness");
+      const json& V = rd.at(st, "vertices", sp);
+      const json& D = rd.at(st, "directors", sp);
+      if (!V.is_array() || !D.is_array()) rd.fail(sp, "vertices and directors must be arrays");
+      for (size_t v = 0; v < V.size(); ++v) g.vertices.push_back(rd.vec3(V[v], sp + ".vertices[" + std::to_string(v) + "]"));
+      for (size_t d = 0; d < D.size(); ++d) g.directors.push_back(rd.vec3(D[d], sp + ".directors[" + std::to_string(d) + "]"));
+      if (g.vertices.size() != g.directors.size() + 1 || g.directors.size() < 2)
+        rd.fail(sp, "needs n >= 2 directors and n + 1 vertices");
+      if (st.contains("energy")) ls.strand_energy.push_back(rd.energy(st["energy"], sp + ".energy"));
+      ls.geometry.push_back(std::move(g));
+    }
+    const json& ovl = rd.at(s, "overlaps", p);
+    if (!ovl.is_array()) rd.fail(p + ".overlaps", "expected an array");
+    for (size_t i = 0; i < ovl.size(); ++i) {
+      const std::string op = p + ".overlaps[" + std::to_string(i) + "]";
+      OverlapResult o;
+      o.top = rd.str(rd.at(ovl[i], "top", op), op + ".top");
+      o.bottom = rd.str(rd.at(ovl[i], "bottom", op), op + ".bottom");
+      o.top_vertex = static_cast<int>(rd.num(rd.at(ovl[i], "top_vertex", op), op + ".top_vertex"));
+      o.bottom_vertex = static_cast<int>(rd.num(rd.at(ovl[i], "bottom_vertex", op), op + ".bottom_vertex"));
+      o.offset = rd.num(rd.at(ovl[i], "offset", op), op + ".offset");
+      ls.overlaps.push_back(o);
+    }
+    r.stages.push_back(std::move(ls));
+  }
+  return r;
+}
+
+}  // namespace iss

@@ -1,0 +1,134 @@
+#include "stages.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace iss {
+
+const char* stage_name(StageKind k) {
+  switch (k) {
+    case StageKind::Elastica: return "elastica";
+    case StageKind::Twisted: return "twisted";
+    case StageKind::Interlaced: return "interlaced";
+  }
+  return "?";
+}
+
+const char* overlap_form_name(OverlapForm f) { return f == OverlapForm::Vector ? "vector" : "paper"; }
+
+Vec3 strand_plane_normal(const StrandSpec& s) { return Vec3::UnitZ().cross(s.end - s.start).normalized(); }
+
+BishopRod make_rod(const StrandSpec& s) {
+  RodParameters p;
+  p.edges = s.edges;
+  p.rest_edge_length = s.length / s.edges;
+  p.stiffness = rectangular_section(s.material);
+  p.reference_tangent = (s.end - s.start).normalized();
+  p.reference_director = strand_plane_normal(s);
+  return BishopRod(p);
+}
+
+std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod) {
+  const int n = s.edges;
+  const double eb = s.length / n, span = s.span();
+  // Regular polygon with turning angle g: span(g) = eb sin(n g / 2) / sin(g / 2), decreasing on [0, 2 pi / n).
+  auto span_of = [&](double g) { return g == 0.0 ? n * eb : eb * std::sin(n * g / 2) / std::sin(g / 2); };
+  double lo = 0.0, hi = 2.0 * std::numbers::pi / n;
+  if (span < n * eb * (1 - 1e-15)) {
+    for (int it = 0; it < 200; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (span_of(mid) > span ? lo : hi) = mid;
+    }
+  }
+  const double g = 0.5 * (lo + hi) * (span < n * eb * (1 - 1e-15) ? 1.0 : 0.0);
+  const Vec3 c = (s.end - s.start).normalized();
+  const Vec3 w = c.cross(strand_plane_normal(s));  // in the vertical plane, upwards
+  std::vector<double> q(rod.num_dofs(), 0.0);
+  Vec3 x = s.start;
+  for (int i = 0; i <= n; ++i) {
+    const Vec3 xi = i == n ? s.end : x;
+    for (int r = 0; r < 3; ++r) q[3 * i + r] = xi[r];
+    if (i == n) break;
+    const double a = 0.5 * (n - 1) * g - i * g;
+    x += eb * (std::cos(a) * c + std::sin(a) * w);
+  }
+  return q;  // theta = 0: the width stays horizontal, m1 = n0
+}
+
+int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& h) {
+  int best = 0;
+  double bd = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < rod.num_vertices(); ++i) {
+    const double d = (Vec3(q[3 * i], q[3 * i + 1], q[3 * i + 2]) - h).squaredNorm();
+    if (d < bd) bd = d, best = i;
+  }
+  return best;
+}
+
+Vec3 target_director(const StrandSpec& s, const Vec3& t, double twist_deg) {
+  Vec3 n0 = strand_plane_normal(s);
+  n0 = (n0 - n0.dot(t) * t).normalized();  // exactly perpendicular to the clamped edge
+  return rotate_about(n0, t, twist_deg * std::numbers::pi / 180.0);
+}
+
+StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<int>& strands,
+                        const std::vector<std::vector<double>>& fixed_source,
+                        const std::vector<std::vector<double>>& start, const std::vector<SceneOverlap>& overlaps,
+                        OverlapForm form) {
+  RodSystem sys;
+  for (int s : strands) sys.add(make_rod(scene.strands[s]));
+  std::vector<double> qf(sys.num_dofs, 0.0), q0(sys.num_dofs, 0.0);
+  std::vector<bool> fixed(sys.num_dofs, false);
+  ConstraintSet cs;
+  for (size_t r = 0; r < strands.size(); ++r) {
+    const StrandSpec& spec = scene.strands[strands[r]];
+    const BishopRod& rod = sys.rods[r];
+    const int off = sys.offset[r], n = rod.edges();
+    const double eb = rod.parameters().rest_edge_length;
+    std::copy(fixed_source[r].begin(), fixed_source[r].end(), qf.begin() + off);
+    std::copy(start[r].begin(), start[r].end(), q0.begin() + off);
+    auto fix_vertex = [&](int i, const Vec3* value) {
+      for (int c = 0; c < 3; ++c) {
+        fixed[off + 3 * i + c] = true;
+        if (value) qf[off + 3 * i + c] = (*value)[c];
+      }
+    };
+    const Vec3 n0 = strand_plane_normal(spec);
+    if (kind == StageKind::Elastica) {
+      fix_vertex(0, &spec.start);
+      fix_vertex(n, &spec.end);
+      fixed[off + rod.theta_dof(0)] = true;  // m1^0 = u^0 = n0 while edge 0 stays in the plane
+      qf[off + rod.theta_dof(0)] = 0.0;
+      for (int j = 0; j < n; ++j) cs.add(edge_length_constraint(static_cast<int>(r), j, eb));
+      cs.add(plane_constraint(static_cast<int>(r), 0, n0));
+      cs.add(plane_constraint(static_cast<int>(r), n - 1, n0));
+      cs.add(end_frame_alignment_constraint(static_cast<int>(r), n - 1, n0));
+    } else {
+      for (int i : {0, 1, n - 1, n}) fix_vertex(i, nullptr);
+      // Edge 0 is clamped, so its Bishop frame is fixed and its end twist is a fixed angle.
+      RodState st;
+      evaluate_state(rod, std::span<const double>(qf.data() + off, rod.num_dofs()), st);
+      const Vec3 d0 = target_director(spec, st.t[0], spec.twist_start_deg);
+      fixed[off + rod.theta_dof(0)] = true;
+      qf[off + rod.theta_dof(0)] = std::atan2(d0.dot(st.v[0]), d0.dot(st.u[0]));
+      for (int j = 1; j <= n - 2; ++j) cs.add(edge_length_constraint(static_cast<int>(r), j, eb));
+      cs.add(end_frame_alignment_constraint(static_cast<int>(r), n - 1,
+                                            target_director(spec, st.t[n - 1], spec.twist_end_deg)));
+    }
+  }
+  if (kind == StageKind::Interlaced) {
+    auto local = [&](int scene_index) {
+      for (size_t r = 0; r < strands.size(); ++r)
+        if (strands[r] == scene_index) return static_cast<int>(r);
+      throw std::invalid_argument("make_stage: overlap on a strand outside the stage");
+    };
+    for (const auto& o : overlaps) {
+      OverlapSpec spec{local(o.top), o.top_vertex, local(o.bottom), o.bottom_vertex, o.offset};
+      cs.add(form == OverlapForm::Paper ? overlap_paper_constraint(spec) : overlap_vector_constraint(spec));
+    }
+  }
+  return StageProblem(std::move(sys), std::move(qf), std::move(q0), std::move(fixed), std::move(cs));
+}
+
+}  // namespace iss

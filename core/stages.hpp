@@ -1,0 +1,52 @@
+#pragma once
+// The paper's three stages (model.md, "The three stages"), each built as a StageProblem over a set
+// of strands of a scene: ElasticaStage (I), TwistedElasticaStage (II), InterlacedStage (III).
+#include <string>
+#include <vector>
+
+#include "scene.hpp"
+#include "stage_problem.hpp"
+
+namespace iss {
+
+enum class StageKind { Elastica = 1, Twisted = 2, Interlaced = 3 };
+const char* stage_name(StageKind k);  // elastica, twisted, interlaced
+enum class OverlapForm { Vector, Paper };
+const char* overlap_form_name(OverlapForm f);  // vector, paper
+
+// n0 = normalize(z x (x-bar_n - x-bar_0)): horizontal, perpendicular to the chord.
+Vec3 strand_plane_normal(const StrandSpec& s);
+// The rod of a strand: its reference frame is (chord direction, n0), so the flat strand has theta = 0.
+BishopRod make_rod(const StrandSpec& s);
+// Deterministic stage I start, the same for every back-end: the flat strand (m1 = n0) bent into a
+// regular polygon arch of n edges of length e-bar over the chord, bulging upwards (+z side of the
+// vertical plane). Feasible for every stage I constraint.
+std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod);
+
+// Vertex of strand q nearest to point h (ties: lower index).
+int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& h);
+
+// Overlap between strands of the scene (strand indices into scene.strands).
+struct SceneOverlap {
+  int crossing;  // index into scene.crossings
+  int top, bottom;
+  int top_vertex, bottom_vertex;
+  double offset;
+};
+
+// Builds a stage over `strands` (indices into scene.strands). For every listed strand:
+//   fixed_source: the vector the clamped values come from (stage I: supports from the scene, theta^0
+//     = 0; stages II and III: vertices 0, 1, n-1, n and the end twist from this vector, i.e. from where
+//     stage I left them);
+//   start: the start point.
+// overlaps (stage III only) must only involve listed strands.
+StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<int>& strands,
+                        const std::vector<std::vector<double>>& fixed_source,
+                        const std::vector<std::vector<double>>& start, const std::vector<SceneOverlap>& overlaps = {},
+                        OverlapForm form = OverlapForm::Vector);
+
+// The physical end directors a stage II/III strand must have: n0 turned by twist_start_deg about t^0
+// and by twist_end_deg about t^{n-1} (right-hand rule), on the clamped edges of q.
+Vec3 target_director(const StrandSpec& s, const Vec3& edge_tangent, double twist_deg);
+
+}  // namespace iss

@@ -1,0 +1,34 @@
+#pragma once
+// The workbench's own verdict on a returned point (model.md, "When a stage counts as solved"):
+// one rule for every back-end, computed from the point alone, never from a solver's word.
+#include <span>
+#include <string>
+
+#include "problem.hpp"
+
+namespace iss {
+
+struct VerdictTolerances {
+  double feasibility = 1e-9;  // largest constraint violation, m or rad
+  double optimality = 1e-8;   // relative KKT residual
+};
+
+struct Verdict {
+  double max_violation = 0;
+  // |g + A^T lambda*|_inf / max(1, |g|_inf), lambda* the least-squares multipliers.
+  double kkt_residual = 0;
+  bool finite = true;
+  bool feasible = false, stationary = false;
+  bool converged() const { return finite && feasible && stationary; }
+};
+
+// Evaluates the problem at x. Equality rows only enter the stationarity test (this project's
+// stages have no inequalities); all rows enter feasibility.
+Verdict assess_point(Problem& problem, std::span<const double> x, const VerdictTolerances& tol = {});
+
+// Status words of the result format: converged, max_iterations, time_limit, infeasible, diverged, failed.
+// converged iff the verdict holds; otherwise the solver's limit or failure, and a solver that claims
+// success without the verdict is `failed`.
+std::string stage_status(SolverExit exit, const Verdict& v);
+
+}  // namespace iss

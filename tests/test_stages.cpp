@@ -1,0 +1,165 @@
+// Stage problems: the deterministic start, reduced Jacobians, least-squares energy, the verdict.
+#include <catch2/catch.hpp>
+
+#include "case_study.hpp"
+#include "fd.hpp"
+#include "pipeline.hpp"
+
+using namespace iss;
+using namespace iss::test;
+
+namespace {
+
+double violation_at(StageProblem& p, std::span<const double> x) {
+  std::vector<double> c(p.num_constraints()), cl(c.size()), cu(c.size());
+  p.constraints(x, c);
+  p.constraint_bounds(cl, cu);
+  return max_violation(c, cl, cu);
+}
+
+std::vector<std::vector<double>> starts(const Scene& sc) {
+  std::vector<std::vector<double>> q;
+  for (const auto& s : sc.strands) q.push_back(elastica_start(s, make_rod(s)));
+  return q;
+}
+
+// A start for stage II/III tests: the stage I start with some bending and twist added.
+std::vector<std::vector<double>> perturbed(const Scene& sc, unsigned seed) {
+  auto q = starts(sc);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(-0.02, 0.02);
+  for (auto& v : q)
+    for (auto& e : v) e += U(rng);
+  return q;
+}
+
+double reduced_jacobian_error(StageProblem& p, std::vector<double> x) {
+  const int n = p.num_variables(), m = p.num_constraints();
+  const auto& S = p.jacobian_structure();
+  std::vector<double> vals(S.size()), J(static_cast<size_t>(m) * n, 0.0);
+  p.jacobian_values(x, vals);
+  for (size_t k = 0; k < S.size(); ++k) J[static_cast<size_t>(S[k].row) * n + S[k].col] += vals[k];
+  auto f = [&](std::span<const double> y, std::span<double> c) { p.constraints(y, c); };
+  return fd_relative_error(f, x, m, J);
+}
+
+}  // namespace
+
+TEST_CASE("stage I start is the flat strand bent into a feasible upward arch", "[stages]") {
+  const Scene sc = case_study_scene();
+  for (int s = 0; s < 3; ++s) {
+    auto p = make_stage(StageKind::Elastica, sc, {s}, starts(sc), {starts(sc)[s]});
+    std::vector<double> x(p.num_variables());
+    p.start_point(x);
+    CHECK(violation_at(p, x) <= 1e-12);
+    const auto q = p.full_point(x);
+    const int mid = 3 * (sc.strands[s].edges / 2);
+    CHECK(q[mid + 2] > 0.5);  // crown above the supports
+  }
+}
+
+TEST_CASE("stage problems' reduced Jacobians match finite differences in every stage", "[stages]") {
+  const Scene sc = case_study_scene();
+  const auto q = perturbed(sc, 3);
+  auto ov = select_overlaps(sc, q);
+  for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
+    for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
+      auto p = make_stage(k, sc, {0, 1, 2}, q, q, k == StageKind::Interlaced ? ov : std::vector<SceneOverlap>{}, f);
+      std::vector<double> x(p.num_variables());
+      p.start_point(x);
+      INFO(stage_name(k) << " " << overlap_form_name(f));
+      CHECK(reduced_jacobian_error(p, x) <= 1e-6);
+      // and the reduced gradient
+      std::vector<double> g(x.size());
+      p.gradient(x, g);
+      auto fe = [&](std::span<const double> y, std::span<double> out) { out[0] = p.energy(y); };
+      CHECK(fd_relative_error(fe, x, 1, g) <= 1e-6);
+    }
+  }
+}
+
+TEST_CASE("fixed degrees of freedom are eliminated from the variables", "[stages]") {
+  const Scene sc = case_study_scene();
+  const auto q = starts(sc);
+  const int n = 21;
+  auto p1 = make_stage(StageKind::Elastica, sc, {0}, q, {q[0]});
+  // 3 (n + 1) + n DOFs less x_0, x_n and theta^0; n lengths, 2 planes, 1 end frame.
+  CHECK(p1.num_variables() == 3 * (n + 1) + n - 7);
+  CHECK(p1.num_constraints() == n + 3);
+  auto p2 = make_stage(StageKind::Twisted, sc, {0}, q, {q[0]});
+  CHECK(p2.num_variables() == 3 * (n + 1) + n - 13);
+  CHECK(p2.num_constraints() == n - 2 + 1);
+}
+
+TEST_CASE("least-squares form of the energy: half the squared residuals is the energy", "[stages]") {
+  const Scene sc = case_study_scene();
+  const auto q = perturbed(sc, 5);
+  auto p = make_stage(StageKind::Twisted, sc, {0, 1}, q, {q[0], q[1]});
+  std::vector<double> x(p.num_variables());
+  p.start_point(x);
+  std::vector<double> r(p.num_energy_residuals());
+  p.energy_residuals(x, r);
+  double half = 0;
+  for (double v : r) half += 0.5 * v * v;
+  CHECK(half == Approx(p.energy(x)).epsilon(1e-12));
+  const auto& S = p.energy_residual_jacobian_structure();
+  std::vector<double> vals(S.size()), J(r.size() * x.size(), 0.0);
+  p.energy_residual_jacobian_values(x, vals);
+  for (size_t k = 0; k < S.size(); ++k) J[S[k].row * x.size() + S[k].col] += vals[k];
+  auto f = [&](std::span<const double> y, std::span<double> out) { p.energy_residuals(y, out); };
+  CHECK(fd_relative_error(f, x, static_cast<int>(r.size()), J) <= 1e-6);
+}
+
+TEST_CASE("verdict: the exact planar elastica passes, a perturbed copy fails", "[stages][verdict]") {
+  const Scene sc = case_study_scene();
+  const auto& s = sc.strands[0];
+  const auto k = rectangular_section(s.material);
+  const auto ref = planar_elastica(s.edges, k.B2, s.length, s.span());
+  REQUIRE(ref.residual < 1e-11);
+  const BishopRod rod = make_rod(s);
+  auto q = planar_elastica_dofs(s, rod.num_dofs(), ref.angles);
+  auto p = make_stage(StageKind::Elastica, sc, {0}, {q}, {q});
+  std::vector<double> x(p.num_variables());
+  p.start_point(x);
+  const auto v = assess_point(p, x);
+  CHECK(v.converged());
+  CHECK(v.max_violation <= 1e-12);
+  CHECK(v.kkt_residual <= 1e-10);
+  CHECK(p.energy(x) == Approx(ref.energy).epsilon(1e-12));
+  // Perturb one interior vertex by 1 micrometre along the chord: infeasible and not stationary.
+  auto xp = x;
+  xp[3 * 5] += 1e-6;
+  const auto vp = assess_point(p, xp);
+  CHECK_FALSE(vp.converged());
+  CHECK_FALSE(vp.feasible);
+  // Rotate the panel about the strand by a small angle: feasible, but no longer an equilibrium.
+  auto xt = x;
+  xt[p.num_variables() - 5] += 1e-3;  // one interior theta
+  const auto vt = assess_point(p, xt);
+  CHECK(vt.feasible);
+  CHECK_FALSE(vt.stationary);
+  CHECK(stage_status(SolverExit::Success, vt) == "failed");
+  CHECK(stage_status(SolverExit::IterationLimit, vt) == "max_iterations");
+}
+
+TEST_CASE("discrete elastica energy converges to the continuum at second order", "[stages][exact]") {
+  // The independent planar reference at 20 ... 160 edges against GSL's elliptic-integral value.
+  const Scene sc = case_study_scene();
+  for (const auto& s : sc.strands) {
+    const double B2 = rectangular_section(s.material).B2;
+    const double Ec = continuum_elastica_energy(B2, s.length, s.span());
+    double prev = 0;
+    for (int n : {20, 40, 80, 160}) {
+      const double err = planar_elastica(n, B2, s.length, s.span()).energy - Ec;
+      CHECK(err > 0);
+      if (prev != 0) CHECK(prev / err == Approx(4.0).margin(0.3));
+      prev = err;
+    }
+  }
+}
+
+TEST_CASE("continuum elastica energies match the case study's known values", "[exact]") {
+  CHECK(continuum_elastica_energy(21.6, 6.0, 3.9) == Approx(13.6928972).epsilon(1e-8));
+  CHECK(continuum_elastica_energy(21.6, 5.5, 4.0) == Approx(11.3756582).epsilon(1e-8));
+  CHECK(continuum_elastica_energy(21.6, 7.5, 5.1) == Approx(9.92524031).epsilon(1e-8));
+}
