@@ -32,7 +32,7 @@ add_subdirectory(solvers)
 add_subdirectory(cli)
 
 if(ISS_BUILD_BENCHMARKS)
-  # add_subdirectory(bench)
+  add_subdirectory(bench)
 endif()
 
 if(ISS_BUILD_TESTS)
