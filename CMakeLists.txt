@@ -29,6 +29,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 add_subdirectory(core)
 add_subdirectory(solvers)
+add_subdirectory(studies)
 add_subdirectory(cli)
 
 if(ISS_BUILD_BENCHMARKS)

@@ -8,6 +8,7 @@
 #include "check.hpp"
 #include "registry.hpp"
 #include "result_io.hpp"
+#include "study.hpp"
 
 #ifndef ISS_VERSION
 #define ISS_VERSION "0.0.0"
@@ -77,6 +78,16 @@ int main(int argc, char** argv) {
   check->add_option("RESULT", check_result, "iss-result/1 file")->required();
   check->footer("Example:\n  iss check studies/scenes/case-study-v1.json r.json");
 
+  auto* study = app.add_subcommand("study", "Run a solver study: every scene x back-end x tolerance x edge count, "
+                                            "timed by the median of its repeats, into results/<study>/.");
+  std::string study_path, out_root = "results";
+  bool no_resume = false;
+  study->add_option("STUDY", study_path, "iss-study/1 file")->required();
+  study->add_option("--out-root", out_root, "folder that receives <study>/")->capture_default_str();
+  study->add_flag("--no-resume", no_resume, "re-run finished runs instead of reusing them");
+  study->footer("Example:\n  iss study studies/case-study.json\nWrites runs.csv, histories.csv, summary.md, results/ "
+                "and runs/; an interrupted study keeps its finished runs and resumes from them.");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -100,6 +111,22 @@ int main(int argc, char** argv) {
       return rep.ok() ? 0 : kExitNotConverged;
     } catch (const std::exception& e) {
       std::cerr << "iss check: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+
+  if (study->parsed()) {
+    try {
+      const auto spec = iss::read_study_file(study_path);
+      const int failed = iss::run_study(spec, {out_root, !no_resume}, std::cerr);
+      std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
+                << out_root << "/" << spec.name << "/summary.md\n";
+      return 0;  // a back-end failing a case is a finding, written in the summary, not an error
+    } catch (const iss::SceneError& e) {
+      std::cerr << "iss study: " << e.what() << "\n";
+      return kExitBadInput;
+    } catch (const std::exception& e) {
+      std::cerr << "iss study: " << e.what() << "\n";
       return kExitBadInput;
     }
   }

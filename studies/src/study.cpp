@@ -1,0 +1,448 @@
+#include "study.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "registry.hpp"
+#include "result_io.hpp"
+
+namespace iss {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+[[noreturn]] void fail(const std::string& file, const std::string& path, const std::string& why) {
+  throw std::runtime_error(file + ": " + path + ": " + why);
+}
+
+void only_keys(const json& j, const std::set<std::string>& keys, const std::string& file, const std::string& path) {
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!keys.count(it.key())) fail(file, path + (path == "$" ? "" : ".") + it.key(), "unknown key");
+}
+
+double positive(const json& j, const std::string& file, const std::string& path) {
+  if (!j.is_number() || !std::isfinite(j.get<double>()) || j.get<double>() <= 0)
+    fail(file, path, "expected a positive finite number");
+  return j.get<double>();
+}
+
+int positive_int(const json& j, const std::string& file, const std::string& path) {
+  if (!j.is_number_integer() || j.get<long long>() < 1 || j.get<long long>() > 100'000'000)
+    fail(file, path, "expected a positive integer");
+  return j.get<int>();
+}
+
+std::string fmt_g(double v, int prec = 6) {
+  std::ostringstream o;
+  o << std::setprecision(prec) << v;
+  return o.str();
+}
+
+std::string csv_escape(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c == '\n' ? ' ' : c);
+  return out + "\"";
+}
+
+std::string duration(double s) {
+  const int t = static_cast<int>(std::lround(s));
+  std::ostringstream o;
+  o << t / 60 << ":" << std::setw(2) << std::setfill('0') << t % 60;
+  return o.str();
+}
+
+struct RunKey {
+  std::string scene_path, scene_name;
+  int edges;
+  OverlapForm overlap;
+  double tolerance;
+  const StudySolver* solver;
+  std::string id() const {
+    std::ostringstream o;
+    o << scene_name << "__" << solver->label << "__tol" << std::setprecision(3) << tolerance << "__n"
+      << (edges == 0 ? std::string("scene") : std::to_string(edges)) << "__" << overlap_form_name(overlap);
+    return o.str();
+  }
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+std::string options_text(const SolverOptions& o) {
+  std::ostringstream s;
+  s << "max_iter=" << o.max_iterations << ";time_limit_s=" << o.time_limit_s << ";lbfgs_history=" << o.lbfgs_history;
+  for (const auto& [k, v] : o.extra) s << ";" << k << "=" << v;
+  return s.str();
+}
+
+}  // namespace
+
+StudySpec read_study_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(path, "$", "cannot read the file");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::parse_error& e) {
+    fail(path, "$", std::string("malformed JSON: ") + e.what());
+  }
+  if (!j.is_object()) fail(path, "$", "expected an object");
+  only_keys(j, {"format", "name", "description", "scenes", "solvers", "tolerances", "edges", "overlaps", "repeats",
+                "stages", "verdict", "reference_solvers"},
+            path, "$");
+  StudySpec s;
+  s.file = path;
+  if (!j.contains("format") || j["format"] != "iss-study/1") fail(path, "format", "expected \"iss-study/1\"");
+  if (!j.contains("name") || !j["name"].is_string() || j["name"].get<std::string>().empty() ||
+      j["name"].get<std::string>().find_first_of("/\\") != std::string::npos)
+    fail(path, "name", "expected a non-empty name without slashes (it names the results folder)");
+  s.name = j["name"];
+  const fs::path base = fs::path(path).parent_path();
+  if (!j.contains("scenes") || !j["scenes"].is_array() || j["scenes"].empty())
+    fail(path, "scenes", "expected a non-empty array of scene files");
+  for (size_t k = 0; k < j["scenes"].size(); ++k) {
+    if (!j["scenes"][k].is_string()) fail(path, "scenes[" + std::to_string(k) + "]", "expected a file name");
+    s.scenes.push_back((base / j["scenes"][k].get<std::string>()).lexically_normal().string());
+  }
+  if (!j.contains("solvers") || !j["solvers"].is_array() || j["solvers"].empty())
+    fail(path, "solvers", "expected a non-empty array of back-ends");
+  std::set<std::string> labels;
+  for (size_t k = 0; k < j["solvers"].size(); ++k) {
+    const std::string p = "solvers[" + std::to_string(k) + "]";
+    const json& e = j["solvers"][k];
+    StudySolver sv;
+    if (e.is_string()) {
+      sv.name = e;
+    } else if (e.is_object()) {
+      only_keys(e, {"name", "label", "options"}, path, p);
+      if (!e.contains("name") || !e["name"].is_string()) fail(path, p + ".name", "expected a back-end name");
+      sv.name = e["name"];
+      if (e.contains("label")) {
+        if (!e["label"].is_string()) fail(path, p + ".label", "expected a string");
+        sv.label = e["label"];
+      }
+      if (e.contains("options")) {
+        const json& o = e["options"];
+        if (!o.is_object()) fail(path, p + ".options", "expected an object");
+        for (auto it = o.begin(); it != o.end(); ++it) {
+          const std::string op = p + ".options." + it.key();
+          if (it.key() == "max_iter") sv.options.max_iterations = positive_int(*it, path, op);
+          else if (it.key() == "time_limit_s") sv.options.time_limit_s = positive(*it, path, op);
+          else if (it.key() == "lbfgs_history") sv.options.lbfgs_history = positive_int(*it, path, op);
+          else if (it->is_string()) sv.options.extra[it.key()] = it->get<std::string>();
+          else if (it->is_number()) sv.options.extra[it.key()] = it->dump();
+          else fail(path, op, "expected a number or a string");
+        }
+      }
+    } else {
+      fail(path, p, "expected a back-end name or {name, label, options}");
+    }
+    if (!find_solver(sv.name)) fail(path, p + ".name", "unknown back-end '" + sv.name + "'; known: " + solver_names());
+    if (sv.label.empty()) sv.label = sv.name;
+    if (!labels.insert(sv.label).second) fail(path, p + ".label", "label '" + sv.label + "' used twice");
+    s.solvers.push_back(sv);
+  }
+  if (j.contains("tolerances")) {
+    if (!j["tolerances"].is_array() || j["tolerances"].empty()) fail(path, "tolerances", "expected a non-empty array");
+    for (size_t k = 0; k < j["tolerances"].size(); ++k)
+      s.tolerances.push_back(positive(j["tolerances"][k], path, "tolerances[" + std::to_string(k) + "]"));
+  } else {
+    s.tolerances = {1e-10};
+  }
+  if (j.contains("edges")) {
+    if (!j["edges"].is_array() || j["edges"].empty()) fail(path, "edges", "expected a non-empty array");
+    for (size_t k = 0; k < j["edges"].size(); ++k) {
+      const auto& e = j["edges"][k];
+      if (e.is_string() && e == "scene") s.edges.push_back(0);
+      else {
+        const int n = positive_int(e, path, "edges[" + std::to_string(k) + "]");
+        if (n < 4) fail(path, "edges[" + std::to_string(k) + "]", "a strand needs at least 4 edges");
+        s.edges.push_back(n);
+      }
+    }
+  } else {
+    s.edges = {0};
+  }
+  if (j.contains("overlaps")) {
+    if (!j["overlaps"].is_array() || j["overlaps"].empty()) fail(path, "overlaps", "expected a non-empty array");
+    for (size_t k = 0; k < j["overlaps"].size(); ++k) {
+      const auto& e = j["overlaps"][k];
+      if (e == "vector") s.overlaps.push_back(OverlapForm::Vector);
+      else if (e == "paper") s.overlaps.push_back(OverlapForm::Paper);
+      else fail(path, "overlaps[" + std::to_string(k) + "]", "expected \"vector\" or \"paper\"");
+    }
+  } else {
+    s.overlaps = {OverlapForm::Vector};
+  }
+  if (j.contains("repeats")) s.repeats = positive_int(j["repeats"], path, "repeats");
+  if (j.contains("stages")) {
+    const auto& e = j["stages"];
+    if (e == "elastica") s.last_stage = StageKind::Elastica;
+    else if (e == "twisted") s.last_stage = StageKind::Twisted;
+    else if (e == "interlaced") s.last_stage = StageKind::Interlaced;
+    else fail(path, "stages", "expected the last stage: \"elastica\", \"twisted\" or \"interlaced\"");
+  }
+  if (j.contains("verdict")) {
+    const auto& v = j["verdict"];
+    if (!v.is_object()) fail(path, "verdict", "expected an object");
+    only_keys(v, {"feasibility", "optimality"}, path, "verdict");
+    if (v.contains("feasibility")) s.verdict.feasibility = positive(v["feasibility"], path, "verdict.feasibility");
+    if (v.contains("optimality")) s.verdict.optimality = positive(v["optimality"], path, "verdict.optimality");
+  }
+  if (j.contains("reference_solvers")) {
+    if (!j["reference_solvers"].is_array()) fail(path, "reference_solvers", "expected an array of labels");
+    for (size_t k = 0; k < j["reference_solvers"].size(); ++k) {
+      const auto& e = j["reference_solvers"][k];
+      if (!e.is_string() || !labels.count(e.get<std::string>()))
+        fail(path, "reference_solvers[" + std::to_string(k) + "]", "expected the label of one of the study's solvers");
+      s.reference_solvers.push_back(e);
+    }
+  }
+  return s;
+}
+
+namespace {
+
+struct Row {
+  std::string run, scene, label, solver, options, overlap, stage, status, solver_exit, message;
+  double tolerance = 0;
+  int edges = 0, iterations = 0, repeats = 0;
+  long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
+  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
+  double energy_error = NAN;
+  std::string reference_run;
+  json history;
+};
+
+}  // namespace
+
+int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& progress) {
+  // Read every scene first: a bad file stops the study before anything runs.
+  std::vector<Scene> scenes;
+  for (const auto& p : spec.scenes) scenes.push_back(read_scene_file(p));
+  const fs::path out = fs::path(opt.output_root) / spec.name;
+  fs::create_directories(out / "results");
+  fs::create_directories(out / "runs");
+
+  std::vector<RunKey> keys;
+  for (size_t s = 0; s < scenes.size(); ++s)
+    for (int n : spec.edges)
+      for (OverlapForm f : spec.overlaps)
+        for (double tol : spec.tolerances)
+          for (const auto& sv : spec.solvers) keys.push_back({spec.scenes[s], scenes[s].name, n, f, tol, &sv});
+
+  Stopwatch clock;
+  int done = 0, fresh = 0;
+  double fresh_time = 0;
+  auto bar = [&](const std::string& what) {
+    const int total = static_cast<int>(keys.size());
+    const double per = fresh > 0 ? fresh_time / fresh : 0.0;
+    const double eta = per * (total - done);
+    progress << "\r[" << std::setw(4) << done << "/" << total << "] " << std::setw(3) << (100 * done / total) << "%  "
+             << "elapsed " << duration(clock.seconds()) << "  ETA " << (fresh > 0 ? duration(eta) : std::string("?:??"))
+             << "  " << std::left << std::setw(60) << what.substr(0, 60) << std::right << std::flush;
+  };
+  int not_converged = 0;
+  for (size_t k = 0; k < keys.size(); ++k) {
+    const auto& key = keys[k];
+    const std::string id = key.id();
+    const fs::path res_file = out / "results" / (id + ".json"), meta_file = out / "runs" / (id + ".json");
+    bar(id);
+    if (opt.resume && fs::exists(res_file) && fs::exists(meta_file)) {
+      ++done;
+      continue;
+    }
+    Scene sc = scenes[std::find(spec.scenes.begin(), spec.scenes.end(), key.scene_path) - spec.scenes.begin()];
+    if (key.edges > 0)
+      for (auto& st : sc.strands) st.edges = key.edges;
+    PipelineOptions po;
+    po.last_stage = spec.last_stage;
+    po.overlap = key.overlap;
+    po.verdict = spec.verdict;
+    po.solver = key.solver->options;
+    po.solver.tolerance = po.solver.constraint_tolerance = key.tolerance;
+    const SolverInfo* info = find_solver(key.solver->name);
+    Stopwatch run_clock;
+    PipelineResult last;
+    std::vector<std::vector<double>> times;  // [stage][repeat]
+    for (int r = 0; r < spec.repeats; ++r) {
+      last = run_pipeline(sc, key.solver->label, info->solve, po);
+      times.resize(last.stages.size());
+      for (size_t s = 0; s < last.stages.size(); ++s) times[s].push_back(last.stages[s].wall_time_s);
+    }
+    json meta = {{"run", id},
+                 {"scene", key.scene_name},
+                 {"scene_file", key.scene_path},
+                 {"solver", key.solver->name},
+                 {"label", key.solver->label},
+                 {"options", options_text(key.solver->options)},
+                 {"tolerance", key.tolerance},
+                 {"edges", key.edges == 0 ? sc.strands.front().edges : key.edges},
+                 {"overlap", overlap_form_name(key.overlap)},
+                 {"repeats", spec.repeats},
+                 {"wall_times_s", times}};
+    // The result first, then the meta file that marks the run as finished (resume looks for both).
+    write_file_atomically(res_file.string(), result_to_json(last).dump(1) + "\n");
+    write_file_atomically(meta_file.string(), meta.dump(1) + "\n");
+    ++done, ++fresh;
+    fresh_time += run_clock.seconds();
+  }
+  bar("done");
+  progress << "\n";
+
+  // Collect every finished run from disk (this run's and resumed ones alike).
+  std::vector<Row> rows;
+  for (const auto& key : keys) {
+    const std::string id = key.id();
+    std::ifstream rf(out / "results" / (id + ".json")), mf(out / "runs" / (id + ".json"));
+    const json res = json::parse(rf), meta = json::parse(mf);
+    bool run_ok = true;
+    for (size_t s = 0; s < res["stages"].size(); ++s) {
+      const json& st = res["stages"][s];
+      Row r;
+      r.run = id;
+      r.scene = meta["scene"];
+      r.label = meta["label"];
+      r.solver = meta["solver"];
+      r.options = meta["options"];
+      r.tolerance = meta["tolerance"];
+      r.edges = meta["edges"];
+      r.overlap = meta["overlap"];
+      r.repeats = meta["repeats"];
+      r.stage = st["stage"];
+      r.status = st["status"];
+      r.solver_exit = st["solver_exit"];
+      r.message = st["solver_message"];
+      r.iterations = st["iterations"];
+      const json& ev = st["evaluations"];
+      r.ev_f = ev["energy"], r.ev_g = ev["gradient"], r.ev_c = ev["constraints"], r.ev_j = ev["jacobian"];
+      r.ev_h = ev["hessian"];
+      std::vector<double> t = meta["wall_times_s"][s].get<std::vector<double>>();
+      r.time_median = median(t);
+      r.time_min = *std::min_element(t.begin(), t.end());
+      r.time_max = *std::max_element(t.begin(), t.end());
+      r.energy = st["energy"]["total"];
+      r.violation = st["max_constraint_violation"];
+      r.kkt = st["kkt_residual"];
+      r.history = st["history"];
+      run_ok = run_ok && r.status == "converged";
+      rows.push_back(std::move(r));
+    }
+    if (!run_ok) ++not_converged;
+  }
+  // Reference energy of each (scene, edges, overlap, stage): the lowest converged energy among the
+  // reference back-ends; without any, the lowest converged energy of any back-end (flagged).
+  std::map<std::string, std::pair<double, std::string>> ref;
+  auto group = [](const Row& r) { return r.scene + "|" + std::to_string(r.edges) + "|" + r.overlap + "|" + r.stage; };
+  for (int pass = 0; pass < 2; ++pass)
+    for (const auto& r : rows) {
+      if (r.status != "converged") continue;
+      const bool is_ref = std::find(spec.reference_solvers.begin(), spec.reference_solvers.end(), r.label) !=
+                          spec.reference_solvers.end();
+      if (pass == 0 && !is_ref) continue;
+      if (pass == 1 && ref.count(group(r)) && ref[group(r)].second.rfind("(any) ", 0) != 0) continue;
+      auto it = ref.find(group(r));
+      const std::string who = (pass == 0 ? "" : "(any) ") + r.run;
+      if (it == ref.end() || r.energy < it->second.first) ref[group(r)] = {r.energy, who};
+    }
+  for (auto& r : rows) {
+    auto it = ref.find(group(r));
+    if (it == ref.end()) continue;
+    r.energy_error = std::abs(r.energy - it->second.first) / std::max(std::abs(it->second.first), 1e-300);
+    r.reference_run = it->second.second;
+  }
+
+  {
+    std::ostringstream c;
+    c << std::setprecision(17);
+    c << "run,scene,solver,label,options,tolerance,edges,overlap,stage,status,solver_exit,iterations,"
+         "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
+         "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message\n";
+    for (const auto& r : rows)
+      c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
+        << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.stage << "," << r.status << ","
+        << r.solver_exit << "," << r.iterations << "," << r.ev_f << "," << r.ev_g << "," << r.ev_c << "," << r.ev_j
+        << "," << r.ev_h << "," << r.repeats << "," << r.time_median << "," << r.time_min << "," << r.time_max << ","
+        << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
+        << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << "\n";
+    write_file_atomically((out / "runs.csv").string(), c.str());
+  }
+  {
+    std::ostringstream c;
+    c << std::setprecision(17);
+    c << "run,scene,label,tolerance,edges,overlap,stage,iteration,energy,energy_error,max_violation,time_s,evaluations\n";
+    for (const auto& r : rows) {
+      auto it = ref.find(group(r));
+      for (const auto& h : r.history) {
+        const double e = h["energy"];
+        c << r.run << "," << r.scene << "," << r.label << "," << r.tolerance << "," << r.edges << "," << r.overlap
+          << "," << r.stage << "," << h["iteration"].get<int>() << "," << e << ","
+          << (it == ref.end() ? std::string("") : fmt_g(std::abs(e - it->second.first) / std::abs(it->second.first), 17))
+          << "," << h["max_constraint_violation"].get<double>() << "," << h["time_s"].get<double>() << ","
+          << h["evaluations"].get<long>() << "\n";
+      }
+    }
+    write_file_atomically((out / "histories.csv").string(), c.str());
+  }
+  {
+    std::ostringstream m;
+    m << "# Study `" << spec.name << "`\n\n"
+      << "From `" << spec.file << "`: " << scenes.size() << " scene(s), " << spec.solvers.size() << " back-end(s), "
+      << spec.tolerances.size() << " tolerance(s), " << spec.edges.size() << " edge count(s), "
+      << spec.overlaps.size() << " overlap form(s); " << keys.size() << " runs, each timed by the median of "
+      << spec.repeats << " repeat(s). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
+      << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
+      << "reference of each scene and stage (table at the end).\n\n";
+    for (const std::string stage : {"elastica", "twisted", "interlaced"}) {
+      bool any = std::any_of(rows.begin(), rows.end(), [&](const Row& r) { return r.stage == stage; });
+      if (!any) continue;
+      m << "## Stage " << stage << "\n\n"
+        << "| scene | back-end | tol | edges | overlap | status | energy (J) | energy error | violation | KKT | "
+           "iterations | evaluations | time (s) |\n"
+        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+      for (const auto& r : rows) {
+        if (r.stage != stage) continue;
+        m << "| " << r.scene << " | " << r.label << " | " << fmt_g(r.tolerance, 2) << " | " << r.edges << " | "
+          << r.overlap << " | " << r.status << " | " << fmt_g(r.energy, 12) << " | "
+          << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
+          << fmt_g(r.violation, 2) << " | " << fmt_g(r.kkt, 2) << " | " << r.iterations << " | "
+          << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";
+      }
+      m << "\n";
+    }
+    m << "## Success rate per back-end\n\n| back-end | stages converged | of |\n|---|---|---|\n";
+    for (const auto& sv : spec.solvers) {
+      int ok = 0, all = 0;
+      for (const auto& r : rows)
+        if (r.label == sv.label) ++all, ok += r.status == "converged";
+      m << "| " << sv.label << " | " << ok << " | " << all << " |\n";
+    }
+    m << "\n## Reference energies\n\n| scene | edges | overlap | stage | energy (J) | from run |\n|---|---|---|---|---|---|\n";
+    for (const auto& [g, v] : ref) {
+      std::vector<std::string> parts;
+      std::stringstream ss(g);
+      for (std::string p; std::getline(ss, p, '|');) parts.push_back(p);
+      m << "| " << parts[0] << " | " << parts[1] << " | " << parts[2] << " | " << parts[3] << " | "
+        << fmt_g(v.first, 15) << " | " << v.second << " |\n";
+    }
+    write_file_atomically((out / "summary.md").string(), m.str());
+  }
+  return not_converged;
+}
+
+}  // namespace iss

@@ -1,0 +1,44 @@
+#pragma once
+// Solver studies: every combination of scenes x back-ends (with options) x tolerances x edge counts
+// x overlap forms, each run repeated and timed by its median, written to results/<study>/.
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "pipeline.hpp"
+
+namespace iss {
+
+struct StudySolver {
+  std::string name;   // registry name
+  std::string label;  // unique label in the study (defaults to name)
+  SolverOptions options;
+};
+
+struct StudySpec {
+  std::string name;
+  std::string file;
+  std::vector<std::string> scenes;  // paths, relative to the study file's folder in the file
+  std::vector<StudySolver> solvers;
+  std::vector<double> tolerances;   // swept solver tolerance (tol = constraint_tol)
+  std::vector<int> edges;           // 0: the scene's own
+  std::vector<OverlapForm> overlaps;
+  int repeats = 1;
+  StageKind last_stage = StageKind::Interlaced;
+  VerdictTolerances verdict;
+  std::vector<std::string> reference_solvers;  // labels whose converged runs define the reference energies
+};
+
+// Throws std::runtime_error "FILE: PATH: reason".
+StudySpec read_study_file(const std::string& path);
+
+struct StudyRunOptions {
+  std::string output_root = "results";
+  bool resume = true;  // reuse finished runs found in results/<study>/runs/
+};
+
+// Runs the study, writes runs.csv, histories.csv, summary.md and every result file. Returns the
+// number of runs with a stage that did not converge. Progress goes to `progress`.
+int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& progress);
+
+}  // namespace iss
