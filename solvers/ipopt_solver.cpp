@@ -320,20 +320,37 @@ SolverReport solve_with_ipopt(Problem& problem, const SolverOptions& options, co
     // options, which we report ourselves) reaches stdout in the quiet mode.
     Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new Ipopt::IpoptApplication(options.verbose);
     auto opts = app->Options();
-    opts->SetNumericValue("tol", options.tolerance);
-    opts->SetNumericValue("constr_viol_tol", options.constraint_tolerance);
-    opts->SetIntegerValue("max_iter", options.max_iterations);
-    opts->SetStringValue("linear_solver", "mumps");
-    opts->SetIntegerValue("print_level", options.verbose ? 5 : 0);
-    opts->SetStringValue("sb", "yes");
+    std::string rejected;  // Ipopt refuses out-of-range values (tol <= 0, max_iter < 0, ...)
+    auto num = [&](const char* name, double v) {
+      if (!opts->SetNumericValue(name, v) && rejected.empty()) rejected = name + (" = " + std::to_string(v));
+    };
+    auto integer = [&](const char* name, int v) {
+      if (!opts->SetIntegerValue(name, v) && rejected.empty()) rejected = name + (" = " + std::to_string(v));
+    };
+    auto str = [&](const char* name, const char* v) {
+      if (!opts->SetStringValue(name, v) && rejected.empty()) rejected = name + (" = " + std::string(v));
+    };
+    num("tol", options.tolerance);
+    num("constr_viol_tol", options.constraint_tolerance);
+    integer("max_iter", options.max_iterations);
+    str("linear_solver", "mumps");
+    integer("print_level", options.verbose ? 5 : 0);
+    str("sb", "yes");
     if (exact_hessian) {
-      opts->SetStringValue("hessian_approximation", "exact");
+      str("hessian_approximation", "exact");
     } else {
-      opts->SetStringValue("hessian_approximation", "limited-memory");
-      opts->SetIntegerValue("limited_memory_max_history", options.lbfgs_history);
+      str("hessian_approximation", "limited-memory");
+      integer("limited_memory_max_history", options.lbfgs_history);
     }
-    for (const auto& [name, value] : options.extra)
+    if (!rejected.empty()) return finish(SolverExit::Failure, "Ipopt rejected the setting " + rejected);
+    for (const auto& [name, value] : options.extra) {
+      // The Hessian mode is the back-end's identity (ipopt-exact / ipopt-lbfgs), and the adapter
+      // only offers Hessian structure in exact mode.
+      if (name == "hessian_approximation")
+        return finish(SolverExit::Failure,
+                      "option 'hessian_approximation' is fixed by the back-end choice (ipopt-exact or ipopt-lbfgs)");
       if (std::string e = set_extra_option(*app, name, value); !e.empty()) return finish(SolverExit::Failure, e);
+    }
 
     // "" skips reading an ipopt.opt from the working directory: only our options count.
     Ipopt::ApplicationReturnStatus status = app->Initialize("");
@@ -352,7 +369,8 @@ SolverReport solve_with_ipopt(Problem& problem, const SolverOptions& options, co
     report.iterations = Ipopt::IsValid(stats) ? stats->IterationCount() : adapter->last_iteration();
 
     if (!adapter->error().empty()) return finish(SolverExit::Failure, adapter->error());
-    if (status == Ipopt::User_Requested_Stop && adapter->time_limit_hit()) {
+    // We stop Ipopt only for the time limit; whatever Ipopt then calls its status, that is why it stopped.
+    if (adapter->time_limit_hit() && map_status(status) != SolverExit::Success) {
       std::ostringstream out;
       out << "Stopped: wall-clock time limit of " << options.time_limit_s << " s reached.";
       return finish(SolverExit::TimeLimit, out.str());
