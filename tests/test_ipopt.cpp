@@ -194,6 +194,19 @@ class HS71 : public Problem {
   std::vector<SparsityEntry> hess_{{0, 0}, {1, 0}, {1, 1}, {2, 0}, {2, 1}, {2, 2}, {3, 0}, {3, 1}, {3, 2}, {3, 3}};
 };
 
+// HS39 with its Hessian of the Lagrangian multiplied by a wrong factor.
+class ScaledHessianHS39 : public HS39 {
+ public:
+  explicit ScaledHessianHS39(double scale) : scale_(scale) {}
+  void hessian_values(span<const double> x, double of, span<const double> l, span<double> v) override {
+    HS39::hessian_values(x, of, l, v);
+    for (double& e : v) e *= scale_;
+  }
+
+ private:
+  double scale_;
+};
+
 // Inconsistent equalities x1 = 1 and x1 = 2, objective |x|^2.
 class Inconsistent : public Problem {
  public:
@@ -216,8 +229,9 @@ class Inconsistent : public Problem {
   std::vector<SparsityEntry> hess_{{0, 0}, {1, 1}};
 };
 
-// Unconstrained extended Rosenbrock in 20 variables from (-1.2, 1, -1.2, 1, ...), far more than ten
-// iterations from its minimum, with every energy evaluation made slow on purpose.
+// Unconstrained extended Rosenbrock in 20 variables from (-1.2, 1, -1.2, 1, ...), with every energy
+// evaluation made slow on purpose (2 ms). Limited-memory Ipopt needs about 200 iterations and 1300
+// energy evaluations for it, several seconds.
 class SlowRosenbrock : public Problem {
  public:
   int num_variables() const override { return 20; }
@@ -226,7 +240,7 @@ class SlowRosenbrock : public Problem {
     for (size_t i = 0; i < x.size(); ++i) x[i] = i % 2 == 0 ? -1.2 : 1.0;
   }
   double energy(span<const double> x) override {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
     double f = 0;
     for (size_t i = 0; i + 1 < x.size(); ++i)
       f += 100 * std::pow(x[i + 1] - x[i] * x[i], 2) + std::pow(1 - x[i], 2);
@@ -371,8 +385,16 @@ TEST_CASE("exact Hessian converges in few iterations; limited-memory history end
   CHECK(lm.history.back().energy == Approx(-1.0).margin(1e-8));
   CHECK(lm.history.back().max_violation <= 1e-8);
   CHECK(lm.history.front().max_violation > 1.0);  // HS39's start point is far from feasible
-  // A wrong Hessian would make the exact mode no better than the quasi-Newton one.
-  CHECK(ex.iterations < lm.iterations);
+
+  // The bound has teeth: the same solve with a Hessian off by a factor does not meet it.
+  for (double scale : {0.5, 2.0}) {
+    CAPTURE(scale);
+    ScaledHessianHS39 wrong(scale);
+    SolverOptions o = tight();
+    o.max_iterations = 60;
+    const SolverReport w = iss::solve_with_ipopt(wrong, o, {}, true);
+    CHECK_FALSE((w.exit == SolverExit::Success && w.iterations <= 30));
+  }
 }
 
 TEST_CASE("max_iterations = 2 gives IterationLimit and a point", "[ipopt]") {
@@ -396,13 +418,13 @@ TEST_CASE("max_iterations = 2 gives IterationLimit and a point", "[ipopt]") {
 TEST_CASE("a wall-clock time limit stops a slow solve with TimeLimit", "[ipopt]") {
   SlowRosenbrock p;
   SolverOptions o = tight();
-  o.time_limit_s = 0.05;  // each energy evaluation sleeps 5 ms: at most ~10 iterations fit
+  o.time_limit_s = 0.1;  // a few iterations fit, not the whole solve
   const SolverReport r = iss::solve_with_ipopt(p, o, {}, false);
   CHECK(r.exit == SolverExit::TimeLimit);
   CHECK(r.message.find("time limit") != std::string::npos);
   REQUIRE(r.x.size() == 20);
   CHECK(all_finite(r.x));
-  REQUIRE(r.history.size() >= 2);
+  REQUIRE(r.history.size() >= 3);
   // Stopped at the first iteration past the limit, not before and not long after.
   CHECK(r.history.back().time_s > o.time_limit_s);
   CHECK(r.history[r.history.size() - 2].time_s <= o.time_limit_s);
@@ -468,13 +490,23 @@ TEST_CASE("extra options are passed through, bad ones fail with a message", "[ip
                                                                         {"max_iter", "2.5"},
                                                                         {"max_iter", "-1"},
                                                                         {"mu_strategy", "sideways"},
-                                                                        {"tol", ""}}));
+                                                                        {"tol", ""},
+                                                                        {"hessian_approximation", "exact"}}));
     CAPTURE(name, value);
     SolverOptions o = tight();
     o.extra[name] = value;
     const SolverReport r = iss::solve_with_ipopt(p, o, {}, true);
     CHECK(r.exit == SolverExit::Failure);
     CHECK(r.message.find(name) != std::string::npos);
+    CHECK(r.x == x0);
+  }
+  SECTION("rejected SolverOptions values") {
+    SolverOptions o = tight();
+    SECTION("tolerance") { o.tolerance = -1; }
+    SECTION("max_iterations") { o.max_iterations = -3; }
+    const SolverReport r = iss::solve_with_ipopt(p, o, {}, true);
+    CHECK(r.exit == SolverExit::Failure);
+    CHECK(r.message.find("rejected") != std::string::npos);
     CHECK(r.x == x0);
   }
   SECTION("valid integer, numeric and string options take effect") {
