@@ -1,0 +1,127 @@
+// The three-stage pipeline end to end: statuses are verdicts, clamps and end directors are physical,
+// results survive a round trip through the file and `iss check`.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numbers>
+
+#include "case_study.hpp"
+#include "check.hpp"
+#include "registry.hpp"
+#include "result_io.hpp"
+
+using namespace iss;
+using namespace iss::test;
+
+namespace {
+
+PipelineResult run(const Scene& sc, const std::string& solver, int max_iter, OverlapForm f = OverlapForm::Vector) {
+  PipelineOptions po;
+  po.solver.max_iterations = max_iter;
+  po.solver.time_limit_s = 60;
+  po.overlap = f;
+  const auto* s = find_solver(solver);
+  REQUIRE(s != nullptr);
+  return run_pipeline(sc, solver, s->solve, po);
+}
+
+LoadedResult round_trip(const PipelineResult& r) {
+  const auto path = (std::filesystem::temp_directory_path() / ("iss-test-" + r.solver + ".json")).string();
+  write_file_atomically(path, result_to_json(r).dump());
+  auto loaded = read_result_file(path);
+  std::remove(path.c_str());
+  return loaded;
+}
+
+std::vector<StrandGeometry> geometry_of(const StageResult& st) {
+  std::vector<StrandGeometry> g;
+  for (const auto& s : st.strands) g.push_back({s.vertices, s.directors, s.rest_edge_length, s.stiffness});
+  return g;
+}
+
+// Stage II/III properties that hold whether or not the stage converged.
+void check_clamps_and_end_directors(const Scene& sc, const StageResult& first, const StageResult& st) {
+  for (size_t s = 0; s < sc.strands.size(); ++s) {
+    const auto& spec = sc.strands[s];
+    const int n = spec.edges;
+    const auto& v = st.strands[s].vertices;
+    for (int i : {0, 1, n - 1, n}) CHECK(v[i] == first.strands[s].vertices[i]);  // eliminated: bit for bit
+    const Vec3 t0 = (v[1] - v[0]).normalized(), tn = (v[n] - v[n - 1]).normalized();
+    const Vec3 d0 = target_director(spec, t0, spec.twist_start_deg), dn = target_director(spec, tn, spec.twist_end_deg);
+    // The physical directors, not angles: m1 of the end edges against n0 turned about the edge.
+    CHECK(std::abs(signed_angle(d0, st.strands[s].directors[0], t0)) <= 1e-12);
+    const double end_error = std::abs(signed_angle(dn, st.strands[s].directors[n - 1], tn));
+    CHECK(end_error <= st.max_violation * 1.000001 + 1e-12);
+    // The 45 degrees are really there: the end director is 45 degrees from the untwisted n0.
+    const double twist = signed_angle(target_director(spec, tn, 0.0), st.strands[s].directors[n - 1], tn);
+    CHECK(std::abs(twist - spec.twist_end_deg * std::numbers::pi / 180) <= st.max_violation * 1.000001 + 1e-12);
+    // Edge lengths within the reported violation, and within the feasibility tolerance when converged.
+    double worst = 0;
+    for (int j = 1; j < n - 1; ++j) worst = std::max(worst, std::abs((v[j + 1] - v[j]).norm() - st.strands[s].rest_edge_length));
+    CHECK(worst <= st.max_violation * 1.000001 + 1e-15);
+    if (st.status == "converged") CHECK(worst <= 1e-9);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("ipopt-lbfgs pipeline on variant 1: every status is the verdict of its own point", "[pipeline]") {
+  const Scene sc = case_study_scene();
+  const auto r = run(sc, "ipopt-lbfgs", 150);
+  REQUIRE(r.stages.size() == 3);
+  const auto loaded = round_trip(r);
+  const auto rep = check_result(sc, loaded);
+  for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);
+  CHECK(rep.ok());
+  for (const auto& st : r.stages) {
+    INFO(stage_name(st.kind) << " " << st.status << " " << st.solver_message);
+    CHECK(std::isfinite(st.energy.total()));
+    CHECK(!st.history.empty());
+    CHECK(st.iterations > 0);
+    CHECK(st.evaluations.gradient > 0);
+  }
+  CHECK(r.stages[2].overlaps.size() == 2);
+  check_clamps_and_end_directors(sc, r.stages[0], r.stages[1]);
+  check_clamps_and_end_directors(sc, r.stages[0], r.stages[2]);
+}
+
+TEST_CASE("a run stopped early is not converged, and says why", "[pipeline][verdict]") {
+  const Scene sc = case_study_scene();
+  const auto r = run(sc, "ipopt-lbfgs", 3);
+  for (const auto& st : r.stages) {
+    INFO(stage_name(st.kind));
+    CHECK(st.status == "max_iterations");
+  }
+}
+
+TEST_CASE("stage III with the paper's overlap pair runs and reports its verdict", "[pipeline]") {
+  const Scene sc = case_study_scene();
+  const auto r = run(sc, "ipopt-lbfgs", 100, OverlapForm::Paper);
+  REQUIRE(r.stages.size() == 3);
+  const auto loaded = round_trip(r);
+  CHECK(loaded.overlap == OverlapForm::Paper);
+  CHECK(check_result(sc, loaded).ok());
+  // Each overlap pair is two rows: 2 crossings' worth of overlaps, 4 rows, all in the verdict.
+  CHECK(r.stages[2].overlaps.size() == 2);
+}
+
+TEST_CASE("iss check catches a tampered energy, a moved vertex and a false status", "[pipeline][check]") {
+  const Scene sc = case_study_scene();
+  const auto r = run(sc, "ipopt-lbfgs", 40);
+  auto good = round_trip(r);
+  REQUIRE(check_result(sc, good).ok());
+  auto e = good;
+  e.stages[1].energy.bending *= 1 + 1e-6;
+  CHECK_FALSE(check_result(sc, e).ok());
+  auto v = good;
+  v.stages[2].geometry[0].vertices[7].z() += 1e-4;
+  CHECK_FALSE(check_result(sc, v).ok());
+  auto s = good;
+  s.stages[0].status = s.stages[0].status == "converged" ? "failed" : "converged";
+  CHECK_FALSE(check_result(sc, s).ok());
+  auto c = good;  // a clamp moved in stage II
+  c.stages[1].geometry[1].vertices[1].x() += 1e-6;
+  CHECK_FALSE(check_result(sc, c).ok());
+}
