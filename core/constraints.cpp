@@ -19,6 +19,7 @@ class EdgeLength final : public ConstraintBlock {
   EdgeLength(int rod, int edge, double len) : rod_(rod), j_(edge), len_(len) {}
   int rows() const override { return 1; }
   std::string kind() const override { return "edge_length"; }
+  ConstraintDescriptor describe() const override { return {ConstraintKind::EdgeLength, rod_, j_, len_}; }
   std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
     std::vector<SparsityEntry> s;
     for (int v : {j_, j_ + 1})
@@ -43,6 +44,7 @@ class FixedVertex final : public ConstraintBlock {
   FixedVertex(int rod, int vertex, const Vec3& target) : rod_(rod), i_(vertex), target_(target) {}
   int rows() const override { return 3; }
   std::string kind() const override { return "fixed_vertex"; }
+  ConstraintDescriptor describe() const override { return {ConstraintKind::FixedVertex, rod_, i_, 0.0, target_}; }
   std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
     return {{0, xdof(sys, rod_, i_, 0)}, {1, xdof(sys, rod_, i_, 1)}, {2, xdof(sys, rod_, i_, 2)}};
   }
@@ -63,6 +65,7 @@ class Plane final : public ConstraintBlock {
   Plane(int rod, int edge, const Vec3& n) : rod_(rod), j_(edge), n_(n) {}
   int rows() const override { return 1; }
   std::string kind() const override { return "plane"; }
+  ConstraintDescriptor describe() const override { return {ConstraintKind::Plane, rod_, j_, 0.0, n_}; }
   std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
     std::vector<SparsityEntry> s;
     for (int v : {j_, j_ + 1})
@@ -95,6 +98,7 @@ class EndFrameAlignment final : public ConstraintBlock {
   EndFrameAlignment(int rod, int edge, const Vec3& d) : rod_(rod), j_(edge), d_(d.normalized()) {}
   int rows() const override { return 1; }
   std::string kind() const override { return "end_frame_alignment"; }
+  ConstraintDescriptor describe() const override { return {ConstraintKind::EndFrameAlignment, rod_, j_, 0.0, d_}; }
   ConstraintUnit unit() const override { return ConstraintUnit::Radian; }
   std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
     std::vector<SparsityEntry> s;
@@ -163,6 +167,9 @@ class OverlapPaper final : public Overlap {
   using Overlap::Overlap;
   int rows() const override { return 2; }
   std::string kind() const override { return "overlap_paper"; }
+  ConstraintDescriptor describe() const override {
+    return {ConstraintKind::OverlapPaper, o_.top_rod, 0, 0.0, Vec3::Zero(), o_.bottom_rod, o_.top_vertex, o_.bottom_vertex, o_.offset};
+  }
   void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
     const Vec3 d = D(st);
     c[0] = (d.squaredNorm() - o_.offset * o_.offset) / (2.0 * o_.offset);
@@ -181,6 +188,9 @@ class OverlapVector final : public Overlap {
   using Overlap::Overlap;
   int rows() const override { return 3; }
   std::string kind() const override { return "overlap_vector"; }
+  ConstraintDescriptor describe() const override {
+    return {ConstraintKind::OverlapVector, o_.top_rod, 0, 0.0, Vec3::Zero(), o_.bottom_rod, o_.top_vertex, o_.bottom_vertex, o_.offset};
+  }
   void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
     const Vec3 r = D(st) - o_.offset * st.rods[o_.top_rod].m2[edge(sys)];
     for (int k = 0; k < 3; ++k) c[k] = r[k];

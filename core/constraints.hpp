@@ -28,12 +28,26 @@ void evaluate_state(const RodSystem& sys, std::span<const double> q, SystemState
 
 enum class ConstraintUnit { Metre, Radian };
 
+// What a constraint block is, independent of the parametrisation, so that another parametrisation
+// (reference_rod.hpp) can build the same constraint from it.
+enum class ConstraintKind { EdgeLength, FixedVertex, Plane, EndFrameAlignment, OverlapPaper, OverlapVector };
+struct ConstraintDescriptor {
+  ConstraintKind kind;
+  int rod = 0;
+  int index = 0;         // edge (length, plane, alignment) or vertex (fixed vertex)
+  double value = 0;      // rest length
+  Vec3 vector = Vec3::Zero();  // plane normal, target director or fixed position
+  int bottom_rod = 0, top_vertex = 0, bottom_vertex = 0;  // overlaps (rod = top rod)
+  double offset = 0;
+};
+
 class ConstraintBlock {
  public:
   virtual ~ConstraintBlock() = default;
   virtual int rows() const = 0;
   virtual std::string kind() const = 0;
   virtual ConstraintUnit unit() const { return ConstraintUnit::Metre; }
+  virtual ConstraintDescriptor describe() const = 0;
   // (row within the block, system DOF): fixed, independent of the point.
   virtual std::vector<SparsityEntry> structure(const RodSystem& sys) const = 0;
   virtual void evaluate(const RodSystem& sys, const SystemState& s, std::span<double> c) const = 0;
