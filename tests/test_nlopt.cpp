@@ -1,0 +1,357 @@
+// NLopt back-ends on small problems with known optima, and on the ways they must fail.
+#include <catch2/catch.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "nlopt_solvers.hpp"
+#include "problem.hpp"
+
+using namespace iss;
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// A small problem with a dense Jacobian; subclasses give f, grad f, c and the dense Jacobian.
+class SmallProblem : public Problem {
+ public:
+  SmallProblem(int n, int m, std::vector<double> x0) : n_(n), m_(m), x0_(std::move(x0)) {
+    for (int r = 0; r < m_; ++r)
+      for (int c = 0; c < n_; ++c) structure_.push_back({r, c});
+  }
+  int num_variables() const override { return n_; }
+  int num_constraints() const override { return m_; }
+  void start_point(std::span<double> x) const override { std::copy(x0_.begin(), x0_.end(), x.begin()); }
+  const std::vector<SparsityEntry>& jacobian_structure() const override { return structure_; }
+  void jacobian_values(std::span<const double> x, std::span<double> v) override {
+    std::vector<double> J(static_cast<size_t>(n_) * m_, 0.0);
+    dense_jacobian(x, J);
+    std::copy(J.begin(), J.end(), v.begin());
+  }
+  virtual void dense_jacobian(std::span<const double> x, std::vector<double>& J) = 0;  // row-major m x n
+
+ private:
+  int n_, m_;
+  std::vector<double> x0_;
+  std::vector<SparsityEntry> structure_;
+};
+
+// min c.x on the unit sphere: x* = -c/|c|, f* = -|c|.  c = (1, -2, 2), |c| = 3.
+class LinearOnSphere : public SmallProblem {
+ public:
+  LinearOnSphere() : SmallProblem(3, 1, {0.5, 0.5, 0.5}) {}
+  double energy(std::span<const double> x) override { return x[0] - 2 * x[1] + 2 * x[2]; }
+  void gradient(std::span<const double>, std::span<double> g) override { g[0] = 1, g[1] = -2, g[2] = 2; }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    c[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] - 1;
+  }
+  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
+    for (int i = 0; i < 3; ++i) J[i] = 2 * x[i];
+  }
+};
+
+// Hock-Schittkowski 6: min (1 - x1)^2 s.t. 10 (x2 - x1^2) = 0, x0 = (-1.2, 1); x* = (1, 1), f* = 0.
+class HS6 : public SmallProblem {
+ public:
+  HS6() : SmallProblem(2, 1, {-1.2, 1.0}) {}
+  double energy(std::span<const double> x) override { return (1 - x[0]) * (1 - x[0]); }
+  void gradient(std::span<const double> x, std::span<double> g) override { g[0] = -2 * (1 - x[0]), g[1] = 0; }
+  void constraints(std::span<const double> x, std::span<double> c) override { c[0] = 10 * (x[1] - x[0] * x[0]); }
+  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override { J[0] = -20 * x[0], J[1] = 10; }
+};
+
+// Hock-Schittkowski 7: min ln(1 + x1^2) - x2 s.t. (1 + x1^2)^2 + x2^2 - 4 = 0, x0 = (2, 2);
+// x* = (0, sqrt 3), f* = -sqrt 3.
+class HS7 : public SmallProblem {
+ public:
+  HS7() : SmallProblem(2, 1, {2.0, 2.0}) {}
+  double energy(std::span<const double> x) override { return std::log(1 + x[0] * x[0]) - x[1]; }
+  void gradient(std::span<const double> x, std::span<double> g) override {
+    g[0] = 2 * x[0] / (1 + x[0] * x[0]), g[1] = -1;
+  }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    const double a = 1 + x[0] * x[0];
+    c[0] = a * a + x[1] * x[1] - 4;
+  }
+  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
+    J[0] = 4 * x[0] * (1 + x[0] * x[0]), J[1] = 2 * x[1];
+  }
+};
+
+// Hock-Schittkowski 39: min -x1 s.t. x2 - x1^3 - x3^2 = 0, x1^2 - x2 - x4^2 = 0, x0 = (2, 2, 2, 2);
+// x* = (1, 1, 0, 0), f* = -1.
+class HS39 : public SmallProblem {
+ public:
+  HS39() : SmallProblem(4, 2, {2.0, 2.0, 2.0, 2.0}) {}
+  double energy(std::span<const double> x) override { return -x[0]; }
+  void gradient(std::span<const double>, std::span<double> g) override { g[0] = -1, g[1] = g[2] = g[3] = 0; }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    c[0] = x[1] - x[0] * x[0] * x[0] - x[2] * x[2];
+    c[1] = x[0] * x[0] - x[1] - x[3] * x[3];
+  }
+  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
+    J[0] = -3 * x[0] * x[0], J[1] = 1, J[2] = -2 * x[2], J[3] = 0;
+    J[4] = 2 * x[0], J[5] = -1, J[6] = 0, J[7] = -2 * x[3];
+  }
+};
+
+// Inequalities and bounds: min (x1 - 2)^2 + (x2 - 1)^2 s.t. -1 <= x1 + x2 <= 2 (upper side active),
+// x1^2 + x2^2 >= 0.5 (inactive), x2 >= 0.7 (bound, active). KKT with multipliers 1.4 (sum) and 0.8
+// (bound): x* = (1.3, 0.7), f* = 0.58.
+class RangeAndBound : public SmallProblem {
+ public:
+  RangeAndBound() : SmallProblem(2, 2, {0.0, 1.0}) {}
+  void variable_bounds(std::span<double> lo, std::span<double> hi) const override {
+    lo[0] = -kInf, lo[1] = 0.7, hi[0] = hi[1] = kInf;
+  }
+  void constraint_bounds(std::span<double> cl, std::span<double> cu) const override {
+    cl[0] = -1, cu[0] = 2, cl[1] = 0.5, cu[1] = kInf;
+  }
+  double energy(std::span<const double> x) override { return (x[0] - 2) * (x[0] - 2) + (x[1] - 1) * (x[1] - 1); }
+  void gradient(std::span<const double> x, std::span<double> g) override { g[0] = 2 * (x[0] - 2), g[1] = 2 * (x[1] - 1); }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    c[0] = x[0] + x[1];
+    c[1] = x[0] * x[0] + x[1] * x[1];
+  }
+  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
+    J[0] = 1, J[1] = 1, J[2] = 2 * x[0], J[3] = 2 * x[1];
+  }
+};
+
+// x1 = 1 and x1 = 2 at once: no feasible point; the least violation is 1/2, at x1 = 1.5.
+class InfeasiblePair : public SmallProblem {
+ public:
+  InfeasiblePair() : SmallProblem(2, 2, {0.0, 0.0}) {}
+  double energy(std::span<const double> x) override { return x[0] * x[0] + x[1] * x[1]; }
+  void gradient(std::span<const double> x, std::span<double> g) override { g[0] = 2 * x[0], g[1] = 2 * x[1]; }
+  void constraints(std::span<const double> x, std::span<double> c) override { c[0] = x[0] - 1, c[1] = x[0] - 2; }
+  void dense_jacobian(std::span<const double>, std::vector<double>& J) override { J = {1, 0, 1, 0}; }
+};
+
+// Too big for SLSQP; any evaluation is a test failure (it must refuse before evaluating).
+class TooBig : public Problem {
+ public:
+  int num_variables() const override { return kSlsqpMaxVariables + 1; }
+  int num_constraints() const override { return 0; }
+  void start_point(std::span<double> x) const override { std::fill(x.begin(), x.end(), 1.0); }
+  double energy(std::span<const double>) override { throw std::logic_error("evaluated"); }
+  void gradient(std::span<const double>, std::span<double>) override { throw std::logic_error("evaluated"); }
+  void constraints(std::span<const double>, std::span<double>) override { throw std::logic_error("evaluated"); }
+  const std::vector<SparsityEntry>& jacobian_structure() const override { return none_; }
+  void jacobian_values(std::span<const double>, std::span<double>) override { throw std::logic_error("evaluated"); }
+
+ private:
+  std::vector<SparsityEntry> none_;
+};
+
+// HS39 with hooks on the energy, to make it NaN, throw or take time.
+class HookedHS39 : public HS39 {
+ public:
+  std::function<void(long)> hook;  // called with the evaluation index before each energy
+  double energy(std::span<const double> x) override {
+    if (hook) hook(calls_);
+    ++calls_;
+    return nan_after_ >= 0 && calls_ > nan_after_ ? std::nan("") : HS39::energy(x);
+  }
+  long nan_after_ = -1;  // energy is NaN from evaluation nan_after_ + 1 on
+
+ private:
+  long calls_ = 0;
+};
+
+double violation_at(Problem& p, const std::vector<double>& x) {
+  const int m = p.num_constraints();
+  std::vector<double> c(m), cl(m), cu(m);
+  p.constraints(x, c);
+  p.constraint_bounds(cl, cu);
+  double v = max_violation(c, cl, cu);
+  std::vector<double> lo(x.size()), hi(x.size());
+  p.variable_bounds(lo, hi);
+  for (size_t i = 0; i < x.size(); ++i) v = std::max({v, lo[i] - x[i], x[i] - hi[i]});
+  return v;
+}
+
+// The project's default options (tolerance and constraint_tolerance 1e-10). Note: with
+// tolerance 1e-12 or tighter, NLopt's L-BFGS ends some AUGLAG subproblems with FAILURE (its line
+// search runs into roundoff) and AUGLAG passes that on, although the point it returns is fine.
+SolverOptions defaults() { return SolverOptions{}; }
+
+struct Backend {
+  const char* name;
+  SolveFunction solve;
+};
+const Backend kBackends[] = {{"nlopt-slsqp", solve_with_nlopt_slsqp}, {"nlopt-auglag", solve_with_nlopt_auglag}};
+
+void check_optimum(Problem& p, const std::vector<double>& xstar, double fstar) {
+  for (const auto& b : kBackends) {
+    INFO(b.name);
+    std::vector<IterationRecord> seen;
+    const SolverReport r = b.solve(p, defaults(), [&](const IterationRecord& rec) { seen.push_back(rec); });
+    INFO(r.message << ", " << r.iterations << " evaluations");
+    CHECK(r.exit == SolverExit::Success);
+    REQUIRE(r.x.size() == xstar.size());
+    for (size_t i = 0; i < xstar.size(); ++i) CHECK(std::abs(r.x[i] - xstar[i]) <= 1e-6);
+    CHECK(std::abs(p.energy(r.x) - fstar) <= 1e-6 * std::max(1.0, std::abs(fstar)));
+    CHECK(violation_at(p, r.x) <= 1e-8);
+
+    // One history record per objective evaluation, handed to the observer as well.
+    REQUIRE(!r.history.empty());
+    CHECK(r.iterations == static_cast<int>(r.history.size()));
+    REQUIRE(seen.size() == r.history.size());
+    for (size_t k = 0; k < r.history.size(); ++k) {
+      CHECK(r.history[k].iteration == static_cast<int>(k));
+      CHECK(seen[k].energy == r.history[k].energy);
+      if (k > 0) CHECK(r.history[k].time_s >= r.history[k - 1].time_s);
+    }
+    CHECK(r.history.back().time_s <= r.wall_time_s);
+    // Both methods evaluate the start point first.
+    std::vector<double> x0(p.num_variables());
+    p.start_point(x0);
+    CHECK(r.history.front().energy == p.energy(x0));
+    CHECK(r.history.front().max_violation == Approx(violation_at(p, x0)).epsilon(1e-14));
+    CHECK(r.evaluations.total() == 0);  // the caller's job
+  }
+}
+
+}  // namespace
+
+TEST_CASE("NLopt back-ends find the minimum of a linear function on the unit sphere", "[nlopt]") {
+  LinearOnSphere p;
+  check_optimum(p, {-1.0 / 3, 2.0 / 3, -2.0 / 3}, -3.0);
+}
+
+TEST_CASE("NLopt back-ends solve Hock-Schittkowski 6", "[nlopt]") {
+  HS6 p;
+  check_optimum(p, {1.0, 1.0}, 0.0);
+}
+
+TEST_CASE("NLopt back-ends solve Hock-Schittkowski 7", "[nlopt]") {
+  HS7 p;
+  check_optimum(p, {0.0, std::sqrt(3.0)}, -std::sqrt(3.0));
+}
+
+TEST_CASE("NLopt back-ends solve Hock-Schittkowski 39", "[nlopt]") {
+  HS39 p;
+  check_optimum(p, {1.0, 1.0, 0.0, 0.0}, -1.0);
+}
+
+TEST_CASE("NLopt back-ends handle two-sided and one-sided inequality rows and variable bounds", "[nlopt]") {
+  RangeAndBound p;
+  check_optimum(p, {1.3, 0.7}, 0.58);
+}
+
+TEST_CASE("NLopt back-ends count evaluations through a CountingProblem", "[nlopt]") {
+  HS39 inner;
+  for (const auto& b : kBackends) {
+    INFO(b.name);
+    CountingProblem p(inner);
+    const SolverReport r = b.solve(p, defaults(), nullptr);
+    CHECK(r.exit == SolverExit::Success);
+    // Every objective evaluation is one energy evaluation, and the constraints are evaluated once
+    // per point, not once per constraint kind or per history record.
+    CHECK(p.counts().energy == r.iterations);
+    CHECK(p.counts().constraints <= p.counts().energy);
+    CHECK(p.counts().constraints >= 1);
+  }
+}
+
+TEST_CASE("NLopt SLSQP refuses more than kSlsqpMaxVariables variables without evaluating", "[nlopt]") {
+  TooBig p;
+  const SolverReport r = solve_with_nlopt_slsqp(p, SolverOptions{}, nullptr);
+  CHECK(r.exit == SolverExit::Refused);
+  CHECK(r.message.find(std::to_string(kSlsqpMaxVariables)) != std::string::npos);
+  CHECK(r.message.find(std::to_string(kSlsqpMaxVariables + 1)) != std::string::npos);
+  REQUIRE(r.x.size() == static_cast<size_t>(kSlsqpMaxVariables + 1));
+  CHECK(r.x.front() == 1.0);
+  CHECK(r.history.empty());
+}
+
+TEST_CASE("NLopt back-ends stop on a tiny evaluation budget with IterationLimit", "[nlopt]") {
+  HS39 p;
+  for (const auto& b : kBackends) {
+    INFO(b.name);
+    SolverOptions o = defaults();
+    o.max_iterations = 2;
+    const SolverReport r = b.solve(p, o, nullptr);
+    INFO(r.message);
+    CHECK(r.exit == SolverExit::IterationLimit);
+    CHECK(r.message.find("MAXEVAL_REACHED") != std::string::npos);
+    CHECK(!r.history.empty());
+    // The budget is two evaluations per requested iteration, 4 here. NLopt may overshoot by a few:
+    // AUGLAG evaluates f once more after each subproblem, outside the subproblem's budget.
+    CHECK(r.iterations <= 4 + 2);
+    CHECK(r.x.size() == 4);
+  }
+}
+
+TEST_CASE("NLopt back-ends stop on the time limit with TimeLimit", "[nlopt]") {
+  for (const auto& b : kBackends) {
+    INFO(b.name);
+    HookedHS39 p;
+    p.hook = [](long) { std::this_thread::sleep_for(std::chrono::milliseconds(20)); };
+    SolverOptions o = defaults();
+    o.time_limit_s = 0.1;
+    const SolverReport r = b.solve(p, o, nullptr);
+    INFO(r.message << ", " << r.iterations << " evaluations");
+    CHECK(r.exit == SolverExit::TimeLimit);
+    CHECK(r.message.find("MAXTIME_REACHED") != std::string::npos);
+    CHECK(r.wall_time_s < 1.0);
+  }
+}
+
+TEST_CASE("NLopt back-ends do not return an infeasible pair of equalities as feasible", "[nlopt]") {
+  InfeasiblePair p;
+  for (const auto& b : kBackends) {
+    INFO(b.name);
+    const SolverReport r = b.solve(p, defaults(), nullptr);
+    INFO(r.message << ", exit " << to_string(r.exit) << ", x0 = " << r.x[0]);
+    REQUIRE(r.x.size() == 2);
+    REQUIRE(std::isfinite(r.x[0]));
+    const double v = violation_at(p, r.x);
+    CHECK(v >= 0.5 - 1e-12);  // no point does better than x1 = 1.5
+    CHECK(r.history.back().max_violation >= 0.5 - 1e-12);
+    if (r.exit == SolverExit::Success) WARN(b.name << " claims success on an infeasible problem: " << r.message);
+  }
+}
+
+TEST_CASE("NLopt back-ends report a NaN energy as Diverged", "[nlopt]") {
+  for (const auto& b : kBackends) {
+    INFO(b.name);
+    HookedHS39 p;
+    p.nan_after_ = 3;
+    const SolverReport r = b.solve(p, defaults(), nullptr);
+    INFO(r.message);
+    CHECK(r.exit == SolverExit::Diverged);
+    // SLSQP says FORCED_STOP; AUGLAG's L-BFGS ignores the stop flag, fails its line search on the
+    // HUGE_VAL it then gets and AUGLAG says FAILURE. Either way the reason is ours, appended.
+    CHECK(r.message.rfind("NLopt ", 0) == 0);
+    CHECK(r.message.find("energy is NaN at evaluation 3") != std::string::npos);
+    CHECK(r.iterations == 4);
+    CHECK(std::isnan(r.history.back().energy));
+    CHECK(r.x.size() == 4);
+  }
+}
+
+TEST_CASE("NLopt back-ends turn an exception from the problem into Failure with its text", "[nlopt]") {
+  for (const auto& b : kBackends) {
+    INFO(b.name);
+    HookedHS39 p;
+    p.hook = [](long k) {
+      if (k == 2) throw std::runtime_error("energy blew up on purpose");
+    };
+    SolverReport r;
+    REQUIRE_NOTHROW(r = b.solve(p, defaults(), nullptr));
+    INFO(r.message);
+    CHECK(r.exit == SolverExit::Failure);
+    CHECK(r.message.find("energy blew up on purpose") != std::string::npos);
+    CHECK(r.iterations == 2);
+    CHECK(r.x.size() == 4);
+  }
+}
