@@ -125,6 +125,31 @@ class RangeAndBound : public SmallProblem {
   }
 };
 
+// An equality together with an active lower side: min (x1 - 2)^2 + (x2 - 1)^2 + x3^2 s.t.
+// x3 - x1 + 2 x2 = 0 and 9 <= x1^2 + x2^2 <= 20. The nearest point to (2, 1) outside the circle of
+// radius 3 is 3 (2, 1)/sqrt 5, where x1 - 2 x2 = 0, so x3 = 0 there and adds nothing:
+// x* = (6/sqrt 5, 3/sqrt 5, 0), f* = (3 - sqrt 5)^2.
+class EqualityAndLowerSide : public SmallProblem {
+ public:
+  EqualityAndLowerSide() : SmallProblem(3, 2, {1.0, 0.5, 1.0}) {}
+  void constraint_bounds(std::span<double> cl, std::span<double> cu) const override {
+    cl[0] = cu[0] = 0, cl[1] = 9, cu[1] = 20;
+  }
+  double energy(std::span<const double> x) override {
+    return (x[0] - 2) * (x[0] - 2) + (x[1] - 1) * (x[1] - 1) + x[2] * x[2];
+  }
+  void gradient(std::span<const double> x, std::span<double> g) override {
+    g[0] = 2 * (x[0] - 2), g[1] = 2 * (x[1] - 1), g[2] = 2 * x[2];
+  }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    c[0] = x[2] - x[0] + 2 * x[1];
+    c[1] = x[0] * x[0] + x[1] * x[1];
+  }
+  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
+    J[0] = -1, J[1] = 2, J[2] = 1, J[3] = 2 * x[0], J[4] = 2 * x[1], J[5] = 0;
+  }
+};
+
 // x1 = 1 and x1 = 2 at once: no feasible point; the least violation is 1/2, at x1 = 1.5.
 class InfeasiblePair : public SmallProblem {
  public:
@@ -245,6 +270,12 @@ TEST_CASE("NLopt back-ends solve Hock-Schittkowski 39", "[nlopt]") {
 TEST_CASE("NLopt back-ends handle two-sided and one-sided inequality rows and variable bounds", "[nlopt]") {
   RangeAndBound p;
   check_optimum(p, {1.3, 0.7}, 0.58);
+}
+
+TEST_CASE("NLopt back-ends handle equalities together with an active lower side", "[nlopt]") {
+  EqualityAndLowerSide p;
+  const double r5 = std::sqrt(5.0);
+  check_optimum(p, {6 / r5, 3 / r5, 0.0}, (3 - r5) * (3 - r5));
 }
 
 TEST_CASE("NLopt back-ends count evaluations through a CountingProblem", "[nlopt]") {
