@@ -34,7 +34,8 @@ constexpr long kEvaluationsPerIteration = 2;
 // Largest dense constraint-gradient block (rows x variables, doubles) handed to AUGLAG at once.
 // NLopt's AUGLAG allocates n x (largest constraint block) doubles for constraint gradients, so
 // one vector-valued constraint with all m rows would cost O(m n) memory; blocks of rows keep it
-// bounded (32 MiB) without changing the method.
+// bounded (32 MiB) without changing the method. (AUGLAG still costs O(m n) time per
+// evaluation: it adds every row of every block to the gradient densely, sparse or not.)
 constexpr long kMaxAuglagBlockDoubles = 1L << 22;
 
 int evaluation_budget(int max_iterations) {

@@ -160,6 +160,45 @@ class InfeasiblePair : public SmallProblem {
   void dense_jacobian(std::span<const double>, std::vector<double>& J) override { J = {1, 0, 1, 0}; }
 };
 
+// k points in space, each on its unit sphere, each minimising c.p with c = (1, -2, 2): every point
+// goes to -c/3, f* = -3 k. Sparse Jacobian (three entries a row). With k = 1200 the dense
+// constraint gradient (1200 x 3600) is larger than the block AUGLAG gets at once, so this
+// exercises the split into several blocks.
+class PointsOnSpheres : public Problem {
+ public:
+  explicit PointsOnSpheres(int k) : k_(k) {
+    for (int i = 0; i < k_; ++i)
+      for (int d = 0; d < 3; ++d) structure_.push_back({i, 3 * i + d});
+  }
+  int num_variables() const override { return 3 * k_; }
+  int num_constraints() const override { return k_; }
+  void start_point(std::span<double> x) const override {
+    for (int i = 0; i < k_; ++i) {  // different start for every point, none at the maximum
+      x[3 * i] = std::cos(0.01 * i), x[3 * i + 1] = std::sin(0.01 * i), x[3 * i + 2] = 0.5;
+    }
+  }
+  double energy(std::span<const double> x) override {
+    double f = 0;
+    for (int i = 0; i < k_; ++i) f += x[3 * i] - 2 * x[3 * i + 1] + 2 * x[3 * i + 2];
+    return f;
+  }
+  void gradient(std::span<const double>, std::span<double> g) override {
+    for (int i = 0; i < k_; ++i) g[3 * i] = 1, g[3 * i + 1] = -2, g[3 * i + 2] = 2;
+  }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    for (int i = 0; i < k_; ++i)
+      c[i] = x[3 * i] * x[3 * i] + x[3 * i + 1] * x[3 * i + 1] + x[3 * i + 2] * x[3 * i + 2] - 1;
+  }
+  const std::vector<SparsityEntry>& jacobian_structure() const override { return structure_; }
+  void jacobian_values(std::span<const double> x, std::span<double> v) override {
+    for (size_t t = 0; t < structure_.size(); ++t) v[t] = 2 * x[structure_[t].col];
+  }
+
+ private:
+  int k_;
+  std::vector<SparsityEntry> structure_;
+};
+
 // Too big for SLSQP; any evaluation is a test failure (it must refuse before evaluating).
 class TooBig : public Problem {
  public:
@@ -276,6 +315,21 @@ TEST_CASE("NLopt back-ends handle equalities together with an active lower side"
   EqualityAndLowerSide p;
   const double r5 = std::sqrt(5.0);
   check_optimum(p, {6 / r5, 3 / r5, 0.0}, (3 - r5) * (3 - r5));
+}
+
+TEST_CASE("NLopt AUGLAG solves a sparse problem whose constraint gradient it takes in blocks", "[nlopt]") {
+  const int k = 1200;
+  PointsOnSpheres p(k);
+  const SolverReport r = solve_with_nlopt_auglag(p, defaults(), nullptr);
+  INFO(r.message << ", " << r.iterations << " evaluations, " << r.wall_time_s << " s");
+  CHECK(r.exit == SolverExit::Success);
+  REQUIRE(r.x.size() == 3 * k);
+  double worst = 0;
+  const double xs[3] = {-1.0 / 3, 2.0 / 3, -2.0 / 3};
+  for (int i = 0; i < 3 * k; ++i) worst = std::max(worst, std::abs(r.x[i] - xs[i % 3]));
+  CHECK(worst <= 1e-6);
+  CHECK(violation_at(p, r.x) <= 1e-8);
+  CHECK(std::abs(p.energy(r.x) + 3.0 * k) <= 1e-6 * 3.0 * k);
 }
 
 TEST_CASE("NLopt back-ends count evaluations through a CountingProblem", "[nlopt]") {
