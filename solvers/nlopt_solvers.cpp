@@ -314,6 +314,9 @@ SolverReport solve_with_nlopt_slsqp(Problem& problem, const SolverOptions& optio
   if (n > kSlsqpMaxVariables) {
     // SLSQP keeps a dense n x n quasi-Newton matrix and solves dense least-squares subproblems:
     // O(n^2) memory, O(n^3) time per iteration. Refuse before anything of that size exists.
+    // (Even below the limit an iteration is slow: measured here, one SLSQP iteration took about
+    // 10 CPU-seconds at 1200 variables and 2 CPU-minutes at 1998. NLopt checks maxtime only
+    // between evaluations, so a single iteration can overrun time_limit_s.)
     SolverReport report;
     report.x.resize(n);
     problem.start_point(report.x);
