@@ -75,8 +75,6 @@ class Evaluator {
 
   int n() const { return n_; }
   int m() const { return m_; }
-  const std::vector<double>& cl() const { return cl_; }
-  const std::vector<double>& cu() const { return cu_; }
   long evaluations() const { return evaluations_; }
   bool diverged() const { return diverged_; }
   const std::string& failure() const { return failure_; }
