@@ -14,7 +14,7 @@ const std::vector<SolverInfo>& all_solvers() {
       {"ipopt-exact", "Ipopt 3.11 interior point with the exact Hessian of the Lagrangian, MUMPS", true, false,
        [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, true); }},
       {"nlopt-slsqp", "NLopt 2.7 LD_SLSQP (dense SQP)", false, false, solve_with_nlopt_slsqp},
-      {"nlopt-auglag", "NLopt 2.7 AUGLAG_EQ with LD_LBFGS inside", false, false, solve_with_nlopt_auglag},
+      {"nlopt-auglag", "NLopt 2.7 AUGLAG_EQ (AUGLAG with inequalities) with LD_LBFGS inside", false, false, solve_with_nlopt_auglag},
       {"ceres-al", "our augmented Lagrangian, inner Ceres least squares (sparse normal Cholesky)", false, true,
        solve_with_ceres_al},
       {"ceres-penalty", "quadratic penalty with continuation, inner Ceres least squares", false, true,
