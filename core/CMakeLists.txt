@@ -4,6 +4,7 @@ add_library(iss_core STATIC
   section.cpp
   rod.cpp
   free_energy.cpp
+  reference_rod.cpp
   constraints.cpp
   problem.cpp
   scene.cpp

@@ -1,0 +1,574 @@
+#include "reference_rod.hpp"
+
+#include <algorithm>
+#include <string>
+#include <stdexcept>
+
+namespace iss {
+
+// ---------------------------------------------------------------------------------------------
+// Forward-mode automatic differentiation with fixed-size derivatives: Jet1 carries the gradient,
+// Jet2 the gradient and the (symmetric) Hessian, each with respect to N seeded variables. Each
+// operation applies the chain rule once; nothing is stored on a tape.
+namespace refrod::ad {
+
+template <int N>
+struct Jet1 {
+  using Vec = Eigen::Matrix<double, N, 1>;
+  double v = 0;
+  Vec g = Vec::Zero();
+  Jet1() = default;
+  Jet1(double c) : v(c) {}  // NOLINT: constants convert implicitly
+};
+
+template <int N>
+struct Jet2 {
+  using Vec = Eigen::Matrix<double, N, 1>;
+  using Mat = Eigen::Matrix<double, N, N>;
+  double v = 0;
+  Vec g = Vec::Zero();
+  Mat H = Mat::Zero();
+  Jet2() = default;
+  Jet2(double c) : v(c) {}  // NOLINT
+};
+
+template <int N>
+double value(const Jet1<N>& a) {
+  return a.v;
+}
+template <int N>
+double value(const Jet2<N>& a) {
+  return a.v;
+}
+
+// f(a) with f' = d1, f'' = d2 at a.v.
+template <int N>
+Jet1<N> chain(const Jet1<N>& a, double f, double d1, double) {
+  Jet1<N> r;
+  r.v = f;
+  r.g = d1 * a.g;
+  return r;
+}
+template <int N>
+Jet2<N> chain(const Jet2<N>& a, double f, double d1, double d2) {
+  Jet2<N> r;
+  r.v = f;
+  r.g = d1 * a.g;
+  r.H = d1 * a.H;
+  r.H.noalias() += d2 * a.g * a.g.transpose();
+  return r;
+}
+
+// Sums, differences and products with constants (first and second order alike).
+template <template <int> class J, int N>
+J<N> operator+(const J<N>& a, const J<N>& b) {
+  J<N> r = a;
+  r.v += b.v;
+  r.g += b.g;
+  if constexpr (requires { r.H; }) r.H += b.H;
+  return r;
+}
+template <template <int> class J, int N>
+J<N> operator-(const J<N>& a, const J<N>& b) {
+  J<N> r = a;
+  r.v -= b.v;
+  r.g -= b.g;
+  if constexpr (requires { r.H; }) r.H -= b.H;
+  return r;
+}
+template <template <int> class J, int N>
+J<N> operator-(const J<N>& a) {
+  J<N> r = a;
+  r.v = -r.v;
+  r.g = -r.g;
+  if constexpr (requires { r.H; }) r.H = -r.H;
+  return r;
+}
+template <template <int> class J, int N>
+J<N> operator+(const J<N>& a, double c) {
+  J<N> r = a;
+  r.v += c;
+  return r;
+}
+template <template <int> class J, int N>
+J<N> operator+(double c, const J<N>& a) {
+  return a + c;
+}
+template <template <int> class J, int N>
+J<N> operator-(const J<N>& a, double c) {
+  return a + (-c);
+}
+template <template <int> class J, int N>
+J<N> operator-(double c, const J<N>& a) {
+  return (-a) + c;
+}
+template <template <int> class J, int N>
+J<N> operator*(const J<N>& a, double c) {
+  J<N> r = a;
+  r.v *= c;
+  r.g *= c;
+  if constexpr (requires { r.H; }) r.H *= c;
+  return r;
+}
+template <template <int> class J, int N>
+J<N> operator*(double c, const J<N>& a) {
+  return a * c;
+}
+template <template <int> class J, int N>
+J<N> operator/(const J<N>& a, double c) {
+  return a * (1.0 / c);
+}
+
+template <int N>
+Jet1<N> operator*(const Jet1<N>& a, const Jet1<N>& b) {
+  Jet1<N> r;
+  r.v = a.v * b.v;
+  r.g = b.v * a.g + a.v * b.g;
+  return r;
+}
+template <int N>
+Jet2<N> operator*(const Jet2<N>& a, const Jet2<N>& b) {
+  Jet2<N> r;
+  r.v = a.v * b.v;
+  r.g = b.v * a.g + a.v * b.g;
+  r.H = b.v * a.H + a.v * b.H;
+  r.H.noalias() += a.g * b.g.transpose();
+  r.H.noalias() += b.g * a.g.transpose();
+  return r;
+}
+
+template <template <int> class J, int N>
+J<N> inverse(const J<N>& a) {
+  const double i = 1.0 / a.v;
+  return chain(a, i, -i * i, 2.0 * i * i * i);
+}
+template <template <int> class J, int N>
+J<N> operator/(const J<N>& a, const J<N>& b) {
+  return a * inverse(b);
+}
+template <template <int> class J, int N>
+J<N> operator/(double c, const J<N>& b) {
+  return inverse(b) * c;
+}
+
+template <template <int> class J, int N>
+J<N> sqrt(const J<N>& a) {
+  const double s = std::sqrt(a.v);
+  return chain(a, s, 0.5 / s, -0.25 / (s * a.v));
+}
+template <template <int> class J, int N>
+J<N> sin(const J<N>& a) {
+  const double s = std::sin(a.v);
+  return chain(a, s, std::cos(a.v), -s);
+}
+template <template <int> class J, int N>
+J<N> cos(const J<N>& a) {
+  const double c = std::cos(a.v);
+  return chain(a, c, -std::sin(a.v), -c);
+}
+
+// atan2(y, x): dy = x / r2, dx = -y / r2; second derivatives yy = -2xy / r2^2, xx = 2xy / r2^2,
+// xy = (y^2 - x^2) / r2^2.
+template <int N>
+Jet1<N> atan2(const Jet1<N>& y, const Jet1<N>& x) {
+  const double r2 = x.v * x.v + y.v * y.v;
+  Jet1<N> r;
+  r.v = std::atan2(y.v, x.v);
+  r.g = (x.v / r2) * y.g - (y.v / r2) * x.g;
+  return r;
+}
+template <int N>
+Jet2<N> atan2(const Jet2<N>& y, const Jet2<N>& x) {
+  const double r2 = x.v * x.v + y.v * y.v, r4 = r2 * r2;
+  const double fy = x.v / r2, fx = -y.v / r2;
+  const double fyy = -2.0 * x.v * y.v / r4, fxy = (y.v * y.v - x.v * x.v) / r4;
+  Jet2<N> r;
+  r.v = std::atan2(y.v, x.v);
+  r.g = fy * y.g + fx * x.g;
+  r.H = fy * y.H + fx * x.H;
+  r.H.noalias() += fyy * y.g * y.g.transpose();
+  r.H.noalias() -= fyy * x.g * x.g.transpose();
+  r.H.noalias() += fxy * y.g * x.g.transpose();
+  r.H.noalias() += fxy * x.g * y.g.transpose();
+  return r;
+}
+
+// Variable k of N, value v.
+template <template <int> class J, int N>
+J<N> seed(double v, int k) {
+  J<N> r(v);
+  r.g[k] = 1.0;
+  return r;
+}
+
+}  // namespace refrod::ad
+
+using refrod::V3;
+using refrod::ad::Jet1;
+using refrod::ad::Jet2;
+
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+Vec3 vertex(std::span<const double> q, int i) { return Vec3(q[3 * i], q[3 * i + 1], q[3 * i + 2]); }
+
+void check_frames(const RodParameters& p, const ReferenceFrames& f) {
+  const size_t n = static_cast<size_t>(p.edges);
+  if (f.tangent.size() != n || f.director.size() != n || f.twist.size() != n + 1)
+    throw std::invalid_argument("ReferenceRod: frames need one tangent and director per edge, n + 1 twists");
+}
+
+// Vertex i's energy with AD over (e^{i-1}, e^i, theta^{i-1}, theta^i): 8 variables.
+template <class J>
+void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J& bend, J& tw) {
+  constexpr int N = 8;
+  const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
+  V3<J> je0, je1;
+  for (int r = 0; r < 3; ++r) {
+    je0[r] = J(e0[r]);
+    je0[r].g[r] = 1.0;
+    je1[r] = J(e1[r]);
+    je1[r].g[3 + r] = 1.0;
+  }
+  J th0(q[rod.theta_dof(i - 1)]), th1(q[rod.theta_dof(i)]);
+  th0.g[6] = 1.0;
+  th1.g[7] = 1.0;
+  static_assert(decltype(th0.g)::RowsAtCompileTime == N);
+  const auto& p = rod.parameters();
+  refrod::vertex_energy(je0, je1, th0, th1, rod.vertex_reference(i), p.rest_edge_length, p.stiffness, bend, tw);
+}
+
+// d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs): the constant 8 x 11 map.
+const Eigen::Matrix<double, 8, 11>& edge_map() {
+  static const Eigen::Matrix<double, 8, 11> A = [] {
+    Eigen::Matrix<double, 8, 11> m = Eigen::Matrix<double, 8, 11>::Zero();
+    for (int r = 0; r < 3; ++r) {
+      m(r, r) = -1.0, m(r, 3 + r) = 1.0;          // e^{i-1} = x_i - x_{i-1}
+      m(3 + r, 3 + r) = -1.0, m(3 + r, 6 + r) = 1.0;  // e^i = x_{i+1} - x_i
+    }
+    m(6, 9) = 1.0, m(7, 10) = 1.0;
+    return m;
+  }();
+  return A;
+}
+
+// Wraps v onto the branch within pi of `near`.
+double unwrap(double v, double near) { return near + std::remainder(v - near, kTwoPi); }
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+ReferenceFrames make_reference_frames(const std::vector<Vec3>& tangents, const std::vector<Vec3>& directors) {
+  if (tangents.size() != directors.size() || tangents.size() < 2)
+    throw std::invalid_argument("make_reference_frames: need as many directors as tangents, at least 2");
+  const int n = static_cast<int>(tangents.size());
+  ReferenceFrames f;
+  f.tangent.resize(n), f.director.resize(n);
+  f.twist.assign(n + 1, 0.0);
+  for (int j = 0; j < n; ++j) {
+    f.tangent[j] = tangents[j].normalized();
+    f.director[j] = (directors[j] - directors[j].dot(f.tangent[j]) * f.tangent[j]).normalized();
+  }
+  for (int i = 1; i < n; ++i) {
+    const Vec3 p = parallel_transport(f.director[i - 1], f.tangent[i - 1], f.tangent[i]);
+    f.twist[i] = signed_angle(p, f.director[i], f.tangent[i]);
+  }
+  return f;
+}
+
+ReferenceFrames reference_frames_from_bishop(const RodState& s) { return make_reference_frames(s.t, s.u); }
+
+ReferenceRod::ReferenceRod(const RodParameters& p, ReferenceFrames frames) : p_(p), f_(std::move(frames)) {
+  if (p.edges < 2) throw std::invalid_argument("ReferenceRod: a strand needs at least 2 edges");
+  if (!(p.rest_edge_length > 0)) throw std::invalid_argument("ReferenceRod: rest edge length must be positive");
+  check_frames(p_, f_);
+  const int n = p.edges;
+  // Union of the stencils' lower triangles, sorted by (row, col), then each stencil's entry indices.
+  std::vector<std::pair<int, int>> all;
+  all.reserve(static_cast<size_t>(66) * (n - 1));
+  for (int i = 1; i < n; ++i) {
+    const auto d = stencil_dofs(i);
+    for (int a = 0; a < 11; ++a)
+      for (int b = 0; b <= a; ++b) all.emplace_back(d[a], d[b]);
+  }
+  std::sort(all.begin(), all.end());
+  all.erase(std::unique(all.begin(), all.end()), all.end());
+  structure_.reserve(all.size());
+  for (const auto& [r, c] : all) structure_.push_back({r, c});
+  stencil_index_.assign(n, {});
+  for (int i = 1; i < n; ++i) {
+    const auto d = stencil_dofs(i);
+    for (int a = 0; a < 11; ++a)
+      for (int b = 0; b <= a; ++b) {
+        const auto it = std::lower_bound(all.begin(), all.end(), std::make_pair(d[a], d[b]));
+        stencil_index_[i][a * (a + 1) / 2 + b] = static_cast<int>(it - all.begin());
+      }
+  }
+}
+
+void ReferenceRod::set_frames(ReferenceFrames f) {
+  check_frames(p_, f);
+  f_ = std::move(f);
+}
+
+std::array<int, 11> ReferenceRod::stencil_dofs(int i) const {
+  std::array<int, 11> d{};
+  for (int r = 0; r < 9; ++r) d[r] = 3 * (i - 1) + r;
+  d[9] = theta_dof(i - 1);
+  d[10] = theta_dof(i);
+  return d;
+}
+
+// ---------------------------------------------------------------------------------------------
+RodEnergy energy(const ReferenceRod& rod, std::span<const double> q) {
+  const auto& p = rod.parameters();
+  RodEnergy E;
+  for (int i = 1; i < rod.edges(); ++i) {
+    const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
+    double b = 0, t = 0;
+    refrod::vertex_energy(refrod::v3(e0), refrod::v3(e1), q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)],
+                          rod.vertex_reference(i), p.rest_edge_length, p.stiffness, b, t);
+    E.bending += b;
+    E.twisting += t;
+  }
+  return E;
+}
+
+RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad) {
+  std::fill(grad.begin(), grad.end(), 0.0);
+  const auto& A = edge_map();
+  RodEnergy E;
+  for (int i = 1; i < rod.edges(); ++i) {
+    Jet1<8> b, t;
+    vertex_energy_jet(rod, q, i, b, t);
+    E.bending += b.v;
+    E.twisting += t.v;
+    const Eigen::Matrix<double, 11, 1> g = A.transpose() * (b.g + t.g);
+    const auto d = rod.stencil_dofs(i);
+    for (int a = 0; a < 11; ++a) grad[d[a]] += g[a];
+  }
+  return E;
+}
+
+StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const double> q, int i) {
+  if (i < 1 || i >= rod.edges()) throw std::out_of_range("vertex_stencil: interior vertices only");
+  Jet2<8> b, t;
+  vertex_energy_jet(rod, q, i, b, t);
+  const auto& A = edge_map();
+  StencilDerivatives s;
+  s.energy.bending = b.v;
+  s.energy.twisting = t.v;
+  const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
+  const Eigen::Matrix<double, 8, 8> H8 = b.H + t.H;
+  s.gradient.noalias() = A.transpose() * g8;
+  s.hessian.noalias() = A.transpose() * H8 * A;
+  return s;
+}
+
+RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
+                                  std::span<double> hess) {
+  if (hess.size() != rod.hessian_structure().size())
+    throw std::invalid_argument("energy_gradient_hessian: hess must match hessian_structure()");
+  std::fill(grad.begin(), grad.end(), 0.0);
+  std::fill(hess.begin(), hess.end(), 0.0);
+  RodEnergy E;
+  for (int i = 1; i < rod.edges(); ++i) {
+    const StencilDerivatives s = vertex_stencil(rod, q, i);
+    E.bending += s.energy.bending;
+    E.twisting += s.energy.twisting;
+    const auto d = rod.stencil_dofs(i);
+    const auto& idx = rod.stencil_structure_index(i);
+    for (int a = 0; a < 11; ++a) {
+      grad[d[a]] += s.gradient[a];
+      for (int c = 0; c <= a; ++c) hess[idx[a * (a + 1) / 2 + c]] += s.hessian(a, c);
+    }
+  }
+  return E;
+}
+
+double reference_twist(const ReferenceRod& rod, std::span<const double> q, int i) {
+  if (i < 1 || i >= rod.edges()) throw std::out_of_range("reference_twist: interior vertices only");
+  const auto r = rod.vertex_reference(i);
+  const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
+  const auto f0 = refrod::edge_frame(refrod::v3(e0), q[rod.theta_dof(i - 1)], r.t0, r.a0);
+  const auto f1 = refrod::edge_frame(refrod::v3(e1), q[rod.theta_dof(i)], r.t1, r.a1);
+  return refrod::reference_twist(f0, f1, r.twist);
+}
+
+double twist(const ReferenceRod& rod, std::span<const double> q, int i) {
+  return q[rod.theta_dof(i)] - q[rod.theta_dof(i - 1)] + reference_twist(rod, q, i);
+}
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+Vec3 to_vec(const V3<double>& v) { return Vec3(v[0], v[1], v[2]); }
+
+refrod::EdgeFrame<double> frame_at(const ReferenceRod& rod, std::span<const double> q, int j) {
+  const Vec3 e = vertex(q, j + 1) - vertex(q, j);
+  return refrod::edge_frame(refrod::v3(e), q[rod.theta_dof(j)], rod.frames().tangent[j], rod.frames().director[j]);
+}
+}  // namespace
+
+StrandGeometry strand_geometry(const ReferenceRod& rod, std::span<const double> q) {
+  const int n = rod.edges();
+  StrandGeometry g;
+  g.vertices.resize(n + 1);
+  g.directors.resize(n);
+  for (int i = 0; i <= n; ++i) g.vertices[i] = vertex(q, i);
+  for (int j = 0; j < n; ++j) g.directors[j] = to_vec(frame_at(rod, q, j).m1);
+  g.rest_edge_length = rod.parameters().rest_edge_length;
+  g.stiffness = rod.parameters().stiffness;
+  return g;
+}
+
+std::vector<double> dofs_from_geometry(const ReferenceRod& rod, const std::vector<Vec3>& vertices,
+                                       const std::vector<Vec3>& directors, double theta0_hint) {
+  const int n = rod.edges();
+  if (static_cast<int>(vertices.size()) != n + 1 || static_cast<int>(directors.size()) != n)
+    throw std::invalid_argument("dofs_from_geometry: vertex or director count does not match the rod");
+  std::vector<double> q(rod.num_dofs(), 0.0);
+  for (int i = 0; i <= n; ++i)
+    for (int r = 0; r < 3; ++r) q[3 * i + r] = vertices[i][r];
+  // With theta = 0 the frame's m1 is a^j and m2 is b^j = t^j x a^j.
+  for (int j = 0; j < n; ++j) {
+    const auto f = frame_at(rod, q, j);
+    const double raw = std::atan2(directors[j].dot(to_vec(f.m2)), directors[j].dot(to_vec(f.m1)));
+    // tau_j = theta^j - theta^{j-1} + m_j lands in [-pi, pi]; m_j does not depend on theta.
+    q[rod.theta_dof(j)] = j == 0 ? unwrap(raw, theta0_hint)
+                                 : unwrap(raw, q[rod.theta_dof(j - 1)] - reference_twist(rod, q, j));
+  }
+  return q;
+}
+
+ReferenceFrames reference_frames_at(const ReferenceRod& rod, std::span<const double> q) {
+  const int n = rod.edges();
+  ReferenceFrames f;
+  f.tangent.resize(n), f.director.resize(n);
+  f.twist.assign(n + 1, 0.0);
+  for (int j = 0; j < n; ++j) {
+    const auto fr = frame_at(rod, q, j);
+    const Vec3 t = to_vec(fr.t);
+    f.tangent[j] = t;
+    f.director[j] = (to_vec(fr.a) - to_vec(fr.a).dot(t) * t).normalized();
+  }
+  for (int i = 1; i < n; ++i) f.twist[i] = reference_twist(rod, q, i);
+  return f;
+}
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+// Evaluates f on N seeded second-order jets and packs the result. f returns std::array<Jet2<N>, R>.
+template <int R, int N, class F>
+LocalConstraint<R, N> local_constraint(const std::array<LocalDof, N>& dofs, const std::array<double, N>& values,
+                                       F&& f) {
+  std::array<Jet2<N>, N> v;
+  for (int k = 0; k < N; ++k) v[k] = refrod::ad::seed<Jet2, N>(values[k], k);
+  const std::array<Jet2<N>, R> c = f(v);
+  LocalConstraint<R, N> out;
+  out.dofs = dofs;
+  for (int r = 0; r < R; ++r) {
+    out.value[r] = c[r].v;
+    out.gradient.row(r) = c[r].g.transpose();
+    out.hessian[r] = c[r].H;
+  }
+  return out;
+}
+
+template <class T>
+V3<T> vec_of(const std::array<T, 10>& v, int first) {
+  return {{v[first], v[first + 1], v[first + 2]}};
+}
+
+void check_edge(const ReferenceRod& rod, int j, const char* who) {
+  if (j < 0 || j >= rod.edges()) throw std::out_of_range(std::string(who) + ": edge out of range");
+}
+
+// Top x_e, x_{e+1}, theta^e, bottom x_l.
+std::array<LocalDof, 10> overlap_dofs(const ReferenceRod& top, int e, int l, std::array<double, 10>& values,
+                                      std::span<const double> q_top, std::span<const double> q_bottom) {
+  std::array<LocalDof, 10> d{};
+  for (int r = 0; r < 6; ++r) d[r] = {0, 3 * e + r}, values[r] = q_top[3 * e + r];
+  d[6] = {0, top.theta_dof(e)};
+  values[6] = q_top[top.theta_dof(e)];
+  for (int r = 0; r < 3; ++r) d[7 + r] = {1, 3 * l + r}, values[7 + r] = q_bottom[3 * l + r];
+  return d;
+}
+
+// m2^e and D = x_p - x_l on the overlap's 10 variables.
+template <class T>
+void overlap_geometry(const ReferenceRod& top, int p, int e, const std::array<T, 10>& v, V3<T>& D, V3<T>& m2) {
+  const V3<T> x0 = vec_of(v, 0), x1 = vec_of(v, 3), xl = vec_of(v, 7);
+  const auto f = refrod::edge_frame(x1 - x0, v[6], top.frames().tangent[e], top.frames().director[e]);
+  m2 = f.m2;
+  D = (p == e ? x0 : x1) - xl;
+}
+
+}  // namespace
+
+LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int j, double rest_length) {
+  check_edge(rod, j, "edge_length");
+  std::array<LocalDof, 6> d{};
+  std::array<double, 6> x{};
+  for (int r = 0; r < 6; ++r) d[r] = {0, 3 * j + r}, x[r] = q[3 * j + r];
+  return local_constraint<1, 6>(d, x, [&](const std::array<Jet2<6>, 6>& v) {
+    const V3<Jet2<6>> e{{v[3] - v[0], v[4] - v[1], v[5] - v[2]}};
+    return std::array<Jet2<6>, 1>{sqrt(dot(e, e)) - rest_length};
+  });
+}
+
+LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int j, const Vec3& normal) {
+  check_edge(rod, j, "plane");
+  std::array<LocalDof, 6> d{};
+  std::array<double, 6> x{};
+  for (int r = 0; r < 6; ++r) d[r] = {0, 3 * j + r}, x[r] = q[3 * j + r];
+  return local_constraint<1, 6>(d, x, [&](const std::array<Jet2<6>, 6>& v) {
+    const V3<Jet2<6>> e{{v[3] - v[0], v[4] - v[1], v[5] - v[2]}};
+    return std::array<Jet2<6>, 1>{dot(e, refrod::v3(normal))};
+  });
+}
+
+LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<const double> q, int j,
+                                          const Vec3& target) {
+  check_edge(rod, j, "end_frame_alignment");
+  std::array<LocalDof, 7> d{};
+  std::array<double, 7> x{};
+  for (int r = 0; r < 6; ++r) d[r] = {0, 3 * j + r}, x[r] = q[3 * j + r];
+  d[6] = {0, rod.theta_dof(j)};
+  x[6] = q[rod.theta_dof(j)];
+  const Vec3 tr = rod.frames().tangent[j], ar = rod.frames().director[j];
+  return local_constraint<1, 7>(d, x, [&](const std::array<Jet2<7>, 7>& v) {
+    const V3<Jet2<7>> x0{{v[0], v[1], v[2]}}, x1{{v[3], v[4], v[5]}};
+    return std::array<Jet2<7>, 1>{refrod::alignment_value(x0, x1, v[6], tr, ar, target)};
+  });
+}
+
+LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const double> q_top, int p,
+                                     std::span<const double> q_bottom, int l, double d) {
+  if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_paper: top vertex out of range");
+  const int e = std::min(p, top.edges() - 1);
+  std::array<double, 10> x{};
+  const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
+  return local_constraint<2, 10>(dofs, x, [&](const std::array<Jet2<10>, 10>& v) {
+    V3<Jet2<10>> D, m2;
+    overlap_geometry(top, p, e, v, D, m2);
+    return std::array<Jet2<10>, 2>{(dot(D, D) - d * d) * (1.0 / (2.0 * d)), dot(D, m2) - d};
+  });
+}
+
+LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const double> q_top, int p,
+                                      std::span<const double> q_bottom, int l, double d) {
+  if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_vector: top vertex out of range");
+  const int e = std::min(p, top.edges() - 1);
+  std::array<double, 10> x{};
+  const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
+  return local_constraint<3, 10>(dofs, x, [&](const std::array<Jet2<10>, 10>& v) {
+    V3<Jet2<10>> D, m2;
+    overlap_geometry(top, p, e, v, D, m2);
+    const V3<Jet2<10>> c = D - m2 * d;
+    return std::array<Jet2<10>, 3>{c[0], c[1], c[2]};
+  });
+}
+
+}  // namespace iss

@@ -1,0 +1,251 @@
+#pragma once
+// One strand in the second parametrisation: reference frames transported in time (Bergou et al.
+// 2010, Discrete Viscous Threads), with exact, banded Hessians.
+//
+// Same DOF layout and RodParameters as BishopRod (q = [x_0 .. x_n (3 each), theta^0 .. theta^{n-1}];
+// reference_tangent / reference_director are not used). Each edge j carries a reference frame
+// (t-hat^j, a-hat^j), fixed for a whole solve. At the current vertices
+//   a^j  = P(t-hat^j -> t^j) a-hat^j       (time-parallel transport, geometry.hpp's formula)
+//   b^j  = t^j x a^j,  m1^j = cos(theta^j) a^j + sin(theta^j) b^j,  m2^j = t^j x m1^j.
+// Reference twist at vertex i: m_i = signed angle about t^i from P_i(a^{i-1}) to a^i, P_i the space
+// transport t^{i-1} -> t^i. atan2 alone would jump by 2 pi; m_i is taken as the branch nearest the
+// value stored with the frames (ReferenceFrames::twist), so it is smooth as long as it stays within
+// pi of it. Twist tau_i = theta^i - theta^{i-1} + m_i, the same discrete twist as free_energy.hpp's.
+// Every energy term at vertex i then depends on (x_{i-1}, x_i, x_{i+1}, theta^{i-1}, theta^i) only:
+// the Hessian is banded, and both gradient and Hessian are obtained by forward-mode automatic
+// differentiation of the templated kernels below (reference_rod.cpp).
+//
+// The time-parallel transport is undefined for t^j = -t-hat^j; for large motions re-base the frames
+// (reference_frames_at) between solves, which changes neither theta nor the energy.
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <span>
+#include <vector>
+
+#include "free_energy.hpp"
+#include "geometry.hpp"
+#include "problem.hpp"
+#include "rod.hpp"
+
+namespace iss {
+
+struct ReferenceFrames {
+  std::vector<Vec3> tangent;   // t-hat^j, unit, one per edge
+  std::vector<Vec3> director;  // a-hat^j, unit, perpendicular to t-hat^j
+  // Reference twist of the frames themselves at vertex i (the branch m_i is unwrapped against);
+  // size n + 1, [0] and [n] unused.
+  std::vector<double> twist;
+};
+
+// Frames from tangents and directors (normalised, director projected perpendicular to its tangent);
+// the stored twist is the reference twist of these frames, in (-pi, pi].
+ReferenceFrames make_reference_frames(const std::vector<Vec3>& tangents, const std::vector<Vec3>& directors);
+// t-hat^j = t^j, a-hat^j = u^j of a Bishop state: at that point the angles equal the Bishop theta and
+// the reference twist vanishes.
+ReferenceFrames reference_frames_from_bishop(const RodState& s);
+
+// Energy data of one interior vertex: the reference frames of its two edges and its stored twist.
+struct VertexReference {
+  Vec3 t0, a0, t1, a1;  // edges i-1 and i
+  double twist = 0;
+};
+
+class ReferenceRod {
+ public:
+  ReferenceRod(const RodParameters& p, ReferenceFrames frames);
+  int edges() const { return p_.edges; }
+  int num_vertices() const { return p_.edges + 1; }
+  int num_dofs() const { return 3 * (p_.edges + 1) + p_.edges; }
+  static int vertex_dof(int i) { return 3 * i; }
+  int theta_dof(int j) const { return 3 * (p_.edges + 1) + j; }
+  const RodParameters& parameters() const { return p_; }
+  double voronoi_length() const { return 2.0 * p_.rest_edge_length; }
+
+  const ReferenceFrames& frames() const { return f_; }
+  void set_frames(ReferenceFrames f);  // same checks as the constructor; the structure is kept
+  VertexReference vertex_reference(int i) const {
+    return {f_.tangent[i - 1], f_.director[i - 1], f_.tangent[i], f_.director[i], f_.twist[i]};
+  }
+
+  // The 11 strand-local DOFs of vertex i's stencil, in increasing order:
+  // x_{i-1} (3), x_i (3), x_{i+1} (3), theta^{i-1}, theta^i.
+  std::array<int, 11> stencil_dofs(int i) const;
+  // Lower triangle (row >= col) of the energy Hessian in strand-local DOF indices, fixed, banded:
+  // the union of the interior vertices' stencils. Listed once at construction.
+  const std::vector<SparsityEntry>& hessian_structure() const { return structure_; }
+  // For stencil i (1 .. n-1): index into hessian_structure() of its local entry (a, b), a >= b,
+  // packed row by row: k = a (a + 1) / 2 + b.
+  const std::array<int, 66>& stencil_structure_index(int i) const { return stencil_index_[i]; }
+
+ private:
+  RodParameters p_;
+  ReferenceFrames f_;
+  std::vector<SparsityEntry> structure_;
+  std::vector<std::array<int, 66>> stencil_index_;  // [0] unused
+};
+
+// ---------------------------------------------------------------------------------------------
+// Energy, gradient, Hessian of a strand. q has num_dofs entries.
+RodEnergy energy(const ReferenceRod& rod, std::span<const double> q);
+// grad (num_dofs) is overwritten.
+RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad);
+// grad (num_dofs) and hess (hessian_structure().size(), in its order) are overwritten.
+RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
+                                  std::span<double> hess);
+
+// The energy terms of one interior vertex i and their exact derivatives in the order of
+// stencil_dofs(i); the Hessian is the full symmetric 11 x 11 matrix.
+struct StencilDerivatives {
+  RodEnergy energy;
+  Eigen::Matrix<double, 11, 1> gradient;
+  Eigen::Matrix<double, 11, 11> hessian;
+};
+StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const double> q, int i);
+
+// Reference twist m_i and twist tau_i at interior vertex i.
+double reference_twist(const ReferenceRod& rod, std::span<const double> q, int i);
+double twist(const ReferenceRod& rod, std::span<const double> q, int i);
+
+// ---------------------------------------------------------------------------------------------
+// Conversions.
+// Vertices and m1 directors at q, for geometry_energy or bishop_dofs_from_geometry.
+StrandGeometry strand_geometry(const ReferenceRod& rod, std::span<const double> q);
+// Angles reproducing the given directors on the given vertices with the rod's frames. theta^0 is the
+// branch nearest theta0_hint; later angles are unwrapped so that every twist is in [-pi, pi], as
+// discrete_twist has it. Returns the full q.
+std::vector<double> dofs_from_geometry(const ReferenceRod& rod, const std::vector<Vec3>& vertices,
+                                       const std::vector<Vec3>& directors, double theta0_hint = 0.0);
+// New frames at the point q: t-hat^j = t^j, a-hat^j = a^j, stored twist = the current (unwrapped)
+// reference twist. With them the same q describes the same geometry and energy.
+ReferenceFrames reference_frames_at(const ReferenceRod& rod, std::span<const double> q);
+
+// ---------------------------------------------------------------------------------------------
+// Constraints, each on its own small stencil. dofs name strand-local DOF indices; `strand` is 0 for
+// the constrained strand (the top strand of an overlap) and 1 for an overlap's bottom strand.
+// gradient row r is dc_r/d(dofs); hessian[r] the full symmetric matrix of c_r.
+struct LocalDof {
+  int strand, index;
+};
+template <int Rows, int N>
+struct LocalConstraint {
+  static constexpr int rows = Rows, size = N;
+  std::array<LocalDof, N> dofs;
+  Eigen::Matrix<double, Rows, 1> value;
+  Eigen::Matrix<double, Rows, N> gradient;
+  std::array<Eigen::Matrix<double, N, N>, Rows> hessian;
+};
+
+// |e^j| - rest_length; dofs x_j, x_{j+1}.
+LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int edge, double rest_length);
+// n . (x_{j+1} - x_j); dofs x_j, x_{j+1}. Linear.
+LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int edge, const Vec3& normal);
+// (t^j x d) . m1^j for a unit target d: zero when m1^j = d (radians to first order); dofs x_j,
+// x_{j+1}, theta^j. Local in this parametrisation.
+LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<const double> q, int edge,
+                                          const Vec3& target);
+// Overlap of the top strand's vertex p over the bottom strand's vertex l at offset d, D = x_p - x_l,
+// m2 of the top strand's edge e = min(p, n-1) (x_p is x_e or x_{e+1}). dofs: top x_e, x_{e+1},
+// theta^e, bottom x_l. Paper form: rows (|D|^2 - d^2) / (2d) and D . m2^e - d.
+LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const double> q_top, int p,
+                                     std::span<const double> q_bottom, int l, double d);
+// Regular form: D - d m2^e (3 rows).
+LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const double> q_top, int p,
+                                      std::span<const double> q_bottom, int l, double d);
+
+// ---------------------------------------------------------------------------------------------
+// The templated kernels (any scalar with +, -, *, / against double and itself, and sqrt, sin, cos,
+// atan2 found by argument-dependent lookup; double instantiates them for plain evaluation).
+namespace refrod {
+
+inline double value(double x) { return x; }
+
+template <class T>
+struct V3 {
+  T c[3];
+  const T& operator[](int i) const { return c[i]; }
+  T& operator[](int i) { return c[i]; }
+};
+inline V3<double> v3(const Vec3& v) { return {{v[0], v[1], v[2]}}; }
+
+template <class A, class B>
+auto operator+(const V3<A>& p, const V3<B>& q) {
+  return V3<decltype(p[0] + q[0])>{{p[0] + q[0], p[1] + q[1], p[2] + q[2]}};
+}
+template <class A, class B>
+auto operator-(const V3<A>& p, const V3<B>& q) {
+  return V3<decltype(p[0] - q[0])>{{p[0] - q[0], p[1] - q[1], p[2] - q[2]}};
+}
+template <class A, class S>
+auto operator*(const V3<A>& p, const S& s) {
+  return V3<decltype(p[0] * s)>{{p[0] * s, p[1] * s, p[2] * s}};
+}
+template <class A, class B>
+auto dot(const V3<A>& p, const V3<B>& q) {
+  return p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
+}
+template <class A, class B>
+auto cross(const V3<A>& p, const V3<B>& q) {
+  return V3<decltype(p[1] * q[2] - p[2] * q[1])>{
+      {p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]}};
+}
+// P(t0 -> t1) u, the same formula as geometry.hpp's parallel_transport.
+template <class U, class A, class B>
+auto transport(const V3<U>& u, const V3<A>& t0, const V3<B>& t1) {
+  const auto b = cross(t0, t1);
+  const auto c = dot(t0, t1);
+  return u * c + cross(b, u) + b * (dot(b, u) / (1.0 + c));
+}
+
+template <class T>
+struct EdgeFrame {
+  V3<T> t, a, m1, m2;
+};
+// Frame of an edge with vector e and angle theta against its fixed reference (t_ref, a_ref).
+template <class T>
+EdgeFrame<T> edge_frame(const V3<T>& e, const T& theta, const Vec3& t_ref, const Vec3& a_ref) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const T len = sqrt(dot(e, e));
+  const V3<T> t = e * (1.0 / len);
+  const V3<T> a = transport(v3(a_ref), v3(t_ref), t);
+  const T c = cos(theta), s = sin(theta);
+  const V3<T> m1 = a * c + cross(t, a) * s;
+  return {t, a, m1, cross(t, m1)};
+}
+// Reference twist between consecutive frames, on the branch nearest `branch`.
+template <class T>
+T reference_twist(const EdgeFrame<T>& f0, const EdgeFrame<T>& f1, double branch) {
+  using std::atan2;
+  const V3<T> p = transport(f0.a, f0.t, f1.t);
+  const T raw = atan2(dot(cross(p, f1.a), f1.t), dot(p, f1.a));
+  const double two_pi = 2.0 * std::numbers::pi;
+  return raw + two_pi * std::round((branch - value(raw)) / two_pi);
+}
+
+// Bending and twisting energy of interior vertex i from its edges e^{i-1}, e^i and angles.
+template <class T>
+void vertex_energy(const V3<T>& e0, const V3<T>& e1, const T& th0, const T& th1, const VertexReference& r,
+                   double rest_length, const SectionStiffness& k, T& bending, T& twisting) {
+  const EdgeFrame<T> f0 = edge_frame(e0, th0, r.t0, r.a0);
+  const EdgeFrame<T> f1 = edge_frame(e1, th1, r.t1, r.a1);
+  const T tau = th1 - th0 + reference_twist(f0, f1, r.twist);
+  const double lbar = 2.0 * rest_length;
+  const V3<T> kb = cross(e0, e1) * (2.0 / (rest_length * rest_length + dot(e0, e1)));
+  const T w01 = dot(kb, f0.m2), w02 = dot(kb, f0.m1);  // omega^{i-1} = (w01, -w02)
+  const T w11 = dot(kb, f1.m2), w12 = dot(kb, f1.m1);
+  bending = (w01 * w01 * k.B1 + w02 * w02 * k.B2 + w11 * w11 * k.B1 + w12 * w12 * k.B2) * (1.0 / (2.0 * lbar));
+  twisting = tau * tau * (k.beta / lbar);
+}
+
+// (t x d) . m1 of an edge x0 -> x1 with angle theta.
+template <class T>
+T alignment_value(const V3<T>& x0, const V3<T>& x1, const T& theta, const Vec3& t_ref, const Vec3& a_ref,
+                  const Vec3& d) {
+  const EdgeFrame<T> f = edge_frame(x1 - x0, theta, t_ref, a_ref);
+  return dot(cross(f.t, v3(d)), f.m1);
+}
+
+}  // namespace refrod
+}  // namespace iss
