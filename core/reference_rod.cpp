@@ -2,35 +2,67 @@
 
 #include <algorithm>
 #include <string>
+#include <type_traits>
 #include <stdexcept>
 
 namespace iss {
 
 // ---------------------------------------------------------------------------------------------
 // Forward-mode automatic differentiation with fixed-size derivatives: Jet1 carries the gradient,
-// Jet2 the gradient and the (symmetric) Hessian, each with respect to N seeded variables. Each
-// operation applies the chain rule once; nothing is stored on a tape.
+// Jet2 the gradient and the Hessian, each with respect to N seeded variables. The Hessian is
+// symmetric and stored packed (lower triangle, column by column). Each operation applies the chain
+// rule once; nothing is stored on a tape.
 namespace refrod::ad {
+
+struct NoInit {};
 
 template <int N>
 struct Jet1 {
   using Vec = Eigen::Matrix<double, N, 1>;
-  double v = 0;
-  Vec g = Vec::Zero();
-  Jet1() = default;
-  Jet1(double c) : v(c) {}  // NOLINT: constants convert implicitly
+  double v;
+  Vec g;
+  Jet1() : v(0), g(Vec::Zero()) {}
+  Jet1(double c) : v(c), g(Vec::Zero()) {}  // NOLINT: constants convert implicitly
+  explicit Jet1(NoInit) {}
 };
 
 template <int N>
 struct Jet2 {
+  static constexpr int P = N * (N + 1) / 2;
   using Vec = Eigen::Matrix<double, N, 1>;
-  using Mat = Eigen::Matrix<double, N, N>;
-  double v = 0;
-  Vec g = Vec::Zero();
-  Mat H = Mat::Zero();
-  Jet2() = default;
-  Jet2(double c) : v(c) {}  // NOLINT
+  using Packed = Eigen::Matrix<double, P, 1>;
+  double v;
+  Vec g;
+  Packed h;
+  Jet2() : v(0), g(Vec::Zero()), h(Packed::Zero()) {}
+  Jet2(double c) : v(c), g(Vec::Zero()), h(Packed::Zero()) {}  // NOLINT
+  explicit Jet2(NoInit) {}
+  // Position of (i, j), i >= j, in h.
+  static constexpr int index(int i, int j) { return j * N - j * (j - 1) / 2 + (i - j); }
+  Eigen::Matrix<double, N, N> hessian() const {
+    Eigen::Matrix<double, N, N> H;
+    for (int j = 0, k = 0; j < N; ++j)
+      for (int i = j; i < N; ++i, ++k) H(i, j) = H(j, i) = h[k];
+    return H;
+  }
 };
+
+// h += alpha u u^T and h += alpha (u w^T + w u^T), lower triangles.
+template <int N>
+inline void add_outer(typename Jet2<N>::Packed& h, double alpha, const Eigen::Matrix<double, N, 1>& u) {
+  for (int j = 0, k = 0; j < N; ++j) {
+    const double au = alpha * u[j];
+    for (int i = j; i < N; ++i, ++k) h[k] += au * u[i];
+  }
+}
+template <int N>
+inline void add_outer(typename Jet2<N>::Packed& h, double alpha, const Eigen::Matrix<double, N, 1>& u,
+                      const Eigen::Matrix<double, N, 1>& w) {
+  for (int j = 0, k = 0; j < N; ++j) {
+    const double au = alpha * u[j], aw = alpha * w[j];
+    for (int i = j; i < N; ++i, ++k) h[k] += au * w[i] + aw * u[i];
+  }
+}
 
 template <int N>
 double value(const Jet1<N>& a) {
@@ -44,45 +76,49 @@ double value(const Jet2<N>& a) {
 // f(a) with f' = d1, f'' = d2 at a.v.
 template <int N>
 Jet1<N> chain(const Jet1<N>& a, double f, double d1, double) {
-  Jet1<N> r;
+  Jet1<N> r{NoInit{}};
   r.v = f;
   r.g = d1 * a.g;
   return r;
 }
 template <int N>
 Jet2<N> chain(const Jet2<N>& a, double f, double d1, double d2) {
-  Jet2<N> r;
+  Jet2<N> r{NoInit{}};
   r.v = f;
   r.g = d1 * a.g;
-  r.H = d1 * a.H;
-  r.H.noalias() += d2 * a.g * a.g.transpose();
+  r.h = d1 * a.h;
+  add_outer<N>(r.h, d2, a.g);
   return r;
 }
 
 // Sums, differences and products with constants (first and second order alike).
 template <template <int> class J, int N>
 J<N> operator+(const J<N>& a, const J<N>& b) {
-  J<N> r = a;
-  r.v += b.v;
-  r.g += b.g;
-  if constexpr (requires { r.H; }) r.H += b.H;
+  J<N> r{NoInit{}};
+  r.v = a.v + b.v;
+  r.g = a.g + b.g;
+  if constexpr (requires { r.h; }) r.h = a.h + b.h;
   return r;
 }
 template <template <int> class J, int N>
 J<N> operator-(const J<N>& a, const J<N>& b) {
-  J<N> r = a;
-  r.v -= b.v;
-  r.g -= b.g;
-  if constexpr (requires { r.H; }) r.H -= b.H;
+  J<N> r{NoInit{}};
+  r.v = a.v - b.v;
+  r.g = a.g - b.g;
+  if constexpr (requires { r.h; }) r.h = a.h - b.h;
+  return r;
+}
+template <template <int> class J, int N>
+J<N> operator*(const J<N>& a, double c) {
+  J<N> r{NoInit{}};
+  r.v = a.v * c;
+  r.g = a.g * c;
+  if constexpr (requires { r.h; }) r.h = a.h * c;
   return r;
 }
 template <template <int> class J, int N>
 J<N> operator-(const J<N>& a) {
-  J<N> r = a;
-  r.v = -r.v;
-  r.g = -r.g;
-  if constexpr (requires { r.H; }) r.H = -r.H;
-  return r;
+  return a * -1.0;
 }
 template <template <int> class J, int N>
 J<N> operator+(const J<N>& a, double c) {
@@ -103,14 +139,6 @@ J<N> operator-(double c, const J<N>& a) {
   return (-a) + c;
 }
 template <template <int> class J, int N>
-J<N> operator*(const J<N>& a, double c) {
-  J<N> r = a;
-  r.v *= c;
-  r.g *= c;
-  if constexpr (requires { r.H; }) r.H *= c;
-  return r;
-}
-template <template <int> class J, int N>
 J<N> operator*(double c, const J<N>& a) {
   return a * c;
 }
@@ -121,19 +149,18 @@ J<N> operator/(const J<N>& a, double c) {
 
 template <int N>
 Jet1<N> operator*(const Jet1<N>& a, const Jet1<N>& b) {
-  Jet1<N> r;
+  Jet1<N> r{NoInit{}};
   r.v = a.v * b.v;
   r.g = b.v * a.g + a.v * b.g;
   return r;
 }
 template <int N>
 Jet2<N> operator*(const Jet2<N>& a, const Jet2<N>& b) {
-  Jet2<N> r;
+  Jet2<N> r{NoInit{}};
   r.v = a.v * b.v;
   r.g = b.v * a.g + a.v * b.g;
-  r.H = b.v * a.H + a.v * b.H;
-  r.H.noalias() += a.g * b.g.transpose();
-  r.H.noalias() += b.g * a.g.transpose();
+  r.h = b.v * a.h + a.v * b.h;
+  add_outer<N>(r.h, 1.0, a.g, b.g);
   return r;
 }
 
@@ -172,7 +199,7 @@ J<N> cos(const J<N>& a) {
 template <int N>
 Jet1<N> atan2(const Jet1<N>& y, const Jet1<N>& x) {
   const double r2 = x.v * x.v + y.v * y.v;
-  Jet1<N> r;
+  Jet1<N> r{NoInit{}};
   r.v = std::atan2(y.v, x.v);
   r.g = (x.v / r2) * y.g - (y.v / r2) * x.g;
   return r;
@@ -182,14 +209,13 @@ Jet2<N> atan2(const Jet2<N>& y, const Jet2<N>& x) {
   const double r2 = x.v * x.v + y.v * y.v, r4 = r2 * r2;
   const double fy = x.v / r2, fx = -y.v / r2;
   const double fyy = -2.0 * x.v * y.v / r4, fxy = (y.v * y.v - x.v * x.v) / r4;
-  Jet2<N> r;
+  Jet2<N> r{NoInit{}};
   r.v = std::atan2(y.v, x.v);
   r.g = fy * y.g + fx * x.g;
-  r.H = fy * y.H + fx * x.H;
-  r.H.noalias() += fyy * y.g * y.g.transpose();
-  r.H.noalias() -= fyy * x.g * x.g.transpose();
-  r.H.noalias() += fxy * y.g * x.g.transpose();
-  r.H.noalias() += fxy * x.g * y.g.transpose();
+  r.h = fy * y.h + fx * x.h;
+  add_outer<N>(r.h, fyy, y.g);
+  add_outer<N>(r.h, -fyy, x.g);
+  add_outer<N>(r.h, fxy, y.g, x.g);
   return r;
 }
 
@@ -198,6 +224,58 @@ template <template <int> class J, int N>
 J<N> seed(double v, int k) {
   J<N> r(v);
   r.g[k] = 1.0;
+  return r;
+}
+
+// A jet in M variables as a jet in N >= M variables: variable a becomes variable map[a]. map must
+// be increasing (so lower-triangle entries stay lower).
+template <int N, int M>
+Jet1<N> lift(const Jet1<M>& a, const std::type_identity_t<std::array<int, M>>& map) {
+  Jet1<N> r(a.v);
+  for (int k = 0; k < M; ++k) r.g[map[k]] = a.g[k];
+  return r;
+}
+template <int N, int M>
+Jet2<N> lift(const Jet2<M>& a, const std::type_identity_t<std::array<int, M>>& map) {
+  Jet2<N> r(a.v);
+  for (int k = 0; k < M; ++k) r.g[map[k]] = a.g[k];
+  for (int j = 0, k = 0; j < M; ++j)
+    for (int i = j; i < M; ++i, ++k) r.h[Jet2<N>::index(map[i], map[j])] = a.h[k];
+  return r;
+}
+template <int N, template <int> class J, int M>
+V3<J<N>> lift(const V3<J<M>>& a, const std::type_identity_t<std::array<int, M>>& map) {
+  return {{lift<N>(a[0], map), lift<N>(a[1], map), lift<N>(a[2], map)}};
+}
+
+// u . w for u depending on the first M of 2M variables and w on the last M, each given as an M-jet:
+// the product rule with the Hessian's known block structure (no lifting, no zero blocks multiplied).
+template <int M>
+Jet1<2 * M> split_dot(const V3<Jet1<M>>& u, const V3<Jet1<M>>& w) {
+  Jet1<2 * M> r(0.0);
+  for (int k = 0; k < 3; ++k) {
+    r.v += u[k].v * w[k].v;
+    r.g.template head<M>() += w[k].v * u[k].g;
+    r.g.template tail<M>() += u[k].v * w[k].g;
+  }
+  return r;
+}
+template <int M>
+Jet2<2 * M> split_dot(const V3<Jet2<M>>& u, const V3<Jet2<M>>& w) {
+  using R = Jet2<2 * M>;
+  R r(0.0);
+  for (int k = 0; k < 3; ++k) {
+    r.v += u[k].v * w[k].v;
+    r.g.template head<M>() += w[k].v * u[k].g;
+    r.g.template tail<M>() += u[k].v * w[k].g;
+    for (int j = 0, l = 0; j < M; ++j)
+      for (int i = j; i < M; ++i, ++l) {
+        r.h[R::index(i, j)] += w[k].v * u[k].h[l];
+        r.h[R::index(M + i, M + j)] += u[k].v * w[k].h[l];
+      }
+    for (int j = 0; j < M; ++j)
+      for (int i = 0; i < M; ++i) r.h[R::index(M + i, j)] += w[k].g[i] * u[k].g[j];
+  }
   return r;
 }
 
@@ -219,24 +297,49 @@ void check_frames(const RodParameters& p, const ReferenceFrames& f) {
     throw std::invalid_argument("ReferenceRod: frames need one tangent and director per edge, n + 1 twists");
 }
 
-// Vertex i's energy with AD over (e^{i-1}, e^i, theta^{i-1}, theta^i): 8 variables.
-template <class J>
-void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J& bend, J& tw) {
-  constexpr int N = 8;
+// Vertex i's energy with AD over (e^{i-1}, e^i, theta^{i-1}, theta^i): 8 variables, in three
+// layers, each in only the variables its quantities depend on:
+//  * per edge, in its own 3 components: t, a, b (edge_reference) and the cross products below;
+//  * in the 6 components of both edges, every quantity is a sum of dot products between an edge-0
+//    and an edge-1 vector (split_dot), using exact identities of the orthonormal frames:
+//      kb . a0 = 2 e1 . (a0 x e0) / D,  kb . b0 = 2 e1 . (b0 x e0) / D,
+//      kb . a1 = 2 e0 . (e1 x a1) / D,  kb . b1 = 2 e0 . (e1 x b1) / D,  D = e-bar^2 + e0 . e1,
+//    and, as P(t0 -> t1) u = u - (u . t1) / (1 + t0 . t1) (t0 + t1) for u perpendicular to t0,
+//      m = atan2(y, x),  x = a0.a1 - k (t0.a1),  y = k (t0.b1) - a0.b1,  k = (a0.t1) / (1 + t0.t1);
+//  * the angle terms (vertex_energy_from_invariants) in all 8.
+// This is algebraically refrod::vertex_energy, which energy() evaluates in double; the
+// finite-difference tests compare the two.
+template <template <int> class J>
+void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J<8>& bend, J<8>& tw) {
+  using refrod::ad::lift;
+  using refrod::ad::seed;
+  using refrod::ad::split_dot;
   const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
-  V3<J> je0, je1;
-  for (int r = 0; r < 3; ++r) {
-    je0[r] = J(e0[r]);
-    je0[r].g[r] = 1.0;
-    je1[r] = J(e1[r]);
-    je1[r].g[3 + r] = 1.0;
-  }
-  J th0(q[rod.theta_dof(i - 1)]), th1(q[rod.theta_dof(i)]);
-  th0.g[6] = 1.0;
-  th1.g[7] = 1.0;
-  static_assert(decltype(th0.g)::RowsAtCompileTime == N);
+  const VertexReference r = rod.vertex_reference(i);
   const auto& p = rod.parameters();
-  refrod::vertex_energy(je0, je1, th0, th1, rod.vertex_reference(i), p.rest_edge_length, p.stiffness, bend, tw);
+  constexpr std::array<int, 6> edges{0, 1, 2, 3, 4, 5};
+
+  const V3<J<3>> x0{{seed<J, 3>(e0[0], 0), seed<J, 3>(e0[1], 1), seed<J, 3>(e0[2], 2)}};
+  const V3<J<3>> x1{{seed<J, 3>(e1[0], 0), seed<J, 3>(e1[1], 1), seed<J, 3>(e1[2], 2)}};
+  const auto f0 = refrod::edge_reference(x0, r.t0, r.a0);
+  const auto f1 = refrod::edge_reference(x1, r.t1, r.a1);
+
+  const J<6> kk = split_dot(f0.a, f1.t) / (1.0 + split_dot(f0.t, f1.t));
+  const J<6> x = split_dot(f0.a, f1.a) - kk * split_dot(f0.t, f1.a);
+  const J<6> y = kk * split_dot(f0.t, f1.b) - split_dot(f0.a, f1.b);
+  using std::atan2;
+  const J<6> raw = atan2(y, x);
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  const J<6> m = raw + two_pi * std::round((r.twist - raw.v) / two_pi);
+
+  const J<6> s = 2.0 / (p.rest_edge_length * p.rest_edge_length + split_dot(x0, x1));
+  const J<8> P0 = lift<8>(split_dot(cross(f0.a, x0), x1) * s, edges);
+  const J<8> Q0 = lift<8>(split_dot(cross(f0.b, x0), x1) * s, edges);
+  const J<8> P1 = lift<8>(split_dot(x0, cross(x1, f1.a)) * s, edges);
+  const J<8> Q1 = lift<8>(split_dot(x0, cross(x1, f1.b)) * s, edges);
+  const J<8> th0 = seed<J, 8>(q[rod.theta_dof(i - 1)], 6), th1 = seed<J, 8>(q[rod.theta_dof(i)], 7);
+  refrod::vertex_energy_from_invariants(P0, Q0, P1, Q1, lift<8>(m, edges), th0, th1, p.rest_edge_length,
+                                        p.stiffness, bend, tw);
 }
 
 // d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs): the constant 8 x 11 map.
@@ -355,14 +458,34 @@ StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const doubl
   if (i < 1 || i >= rod.edges()) throw std::out_of_range("vertex_stencil: interior vertices only");
   Jet2<8> b, t;
   vertex_energy_jet(rod, q, i, b, t);
-  const auto& A = edge_map();
   StencilDerivatives s;
   s.energy.bending = b.v;
   s.energy.twisting = t.v;
   const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
-  const Eigen::Matrix<double, 8, 8> H8 = b.H + t.H;
+  const Eigen::Matrix<double, 8, 8> H8 = b.hessian() + t.hessian();
+  // Through the constant map A = d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs):
+  // g = A^T g8, H = A^T H8 A, written out (A has entries -1, +1 on the vertex blocks).
+  const auto& A = edge_map();
   s.gradient.noalias() = A.transpose() * g8;
-  s.hessian.noalias() = A.transpose() * H8 * A;
+  Eigen::Matrix<double, 8, 11> HA;  // H8 A
+  for (int r = 0; r < 8; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      HA(r, c) = -H8(r, c);
+      HA(r, 3 + c) = H8(r, c) - H8(r, 3 + c);
+      HA(r, 6 + c) = H8(r, 3 + c);
+    }
+    HA(r, 9) = H8(r, 6);
+    HA(r, 10) = H8(r, 7);
+  }
+  for (int c = 0; c < 11; ++c) {
+    for (int r = 0; r < 3; ++r) {
+      s.hessian(r, c) = -HA(r, c);
+      s.hessian(3 + r, c) = HA(r, c) - HA(3 + r, c);
+      s.hessian(6 + r, c) = HA(3 + r, c);
+    }
+    s.hessian(9, c) = HA(6, c);
+    s.hessian(10, c) = HA(7, c);
+  }
   return s;
 }
 
@@ -391,9 +514,9 @@ double reference_twist(const ReferenceRod& rod, std::span<const double> q, int i
   if (i < 1 || i >= rod.edges()) throw std::out_of_range("reference_twist: interior vertices only");
   const auto r = rod.vertex_reference(i);
   const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
-  const auto f0 = refrod::edge_frame(refrod::v3(e0), q[rod.theta_dof(i - 1)], r.t0, r.a0);
-  const auto f1 = refrod::edge_frame(refrod::v3(e1), q[rod.theta_dof(i)], r.t1, r.a1);
-  return refrod::reference_twist(f0, f1, r.twist);
+  const auto f0 = refrod::edge_reference(refrod::v3(e0), r.t0, r.a0);
+  const auto f1 = refrod::edge_reference(refrod::v3(e1), r.t1, r.a1);
+  return refrod::reference_twist(f0.t, f0.a, f1.t, f1.a, r.twist);
 }
 
 double twist(const ReferenceRod& rod, std::span<const double> q, int i) {
@@ -471,7 +594,7 @@ LocalConstraint<R, N> local_constraint(const std::array<LocalDof, N>& dofs, cons
   for (int r = 0; r < R; ++r) {
     out.value[r] = c[r].v;
     out.gradient.row(r) = c[r].g.transpose();
-    out.hessian[r] = c[r].H;
+    out.hessian[r] = c[r].hessian();
   }
   return out;
 }

@@ -197,46 +197,81 @@ auto transport(const V3<U>& u, const V3<A>& t0, const V3<B>& t1) {
   return u * c + cross(b, u) + b * (dot(b, u) / (1.0 + c));
 }
 
+// Tangent t = e / |e|, transported reference director a = P(t_ref -> t) a_ref, and b = t x a.
 template <class T>
-struct EdgeFrame {
-  V3<T> t, a, m1, m2;
+struct EdgeReference {
+  V3<T> t, a, b;
 };
-// Frame of an edge with vector e and angle theta against its fixed reference (t_ref, a_ref).
 template <class T>
-EdgeFrame<T> edge_frame(const V3<T>& e, const T& theta, const Vec3& t_ref, const Vec3& a_ref) {
-  using std::cos;
-  using std::sin;
+EdgeReference<T> edge_reference(const V3<T>& e, const Vec3& t_ref, const Vec3& a_ref) {
   using std::sqrt;
   const T len = sqrt(dot(e, e));
   const V3<T> t = e * (1.0 / len);
   const V3<T> a = transport(v3(a_ref), v3(t_ref), t);
-  const T c = cos(theta), s = sin(theta);
-  const V3<T> m1 = a * c + cross(t, a) * s;
-  return {t, a, m1, cross(t, m1)};
+  return {t, a, cross(t, a)};
 }
-// Reference twist between consecutive frames, on the branch nearest `branch`.
+
 template <class T>
-T reference_twist(const EdgeFrame<T>& f0, const EdgeFrame<T>& f1, double branch) {
+struct EdgeFrame {
+  V3<T> t, a, m1, m2;
+};
+// Material frame of an edge with vector e and angle theta against its fixed reference (t_ref, a_ref):
+// m1 = cos(theta) a + sin(theta) b, m2 = t x m1.
+template <class T>
+EdgeFrame<T> edge_frame(const V3<T>& e, const T& theta, const Vec3& t_ref, const Vec3& a_ref) {
+  using std::cos;
+  using std::sin;
+  const EdgeReference<T> r = edge_reference(e, t_ref, a_ref);
+  const T c = cos(theta), s = sin(theta);
+  const V3<T> m1 = r.a * c + r.b * s;
+  return {r.t, r.a, m1, cross(r.t, m1)};
+}
+
+// Reference twist at a vertex: signed angle about t1 from P(t0 -> t1) a0 to a1, on the branch
+// nearest `branch`. Depends on the vertex's two edge vectors only (not on the angles).
+template <class T>
+T reference_twist(const V3<T>& t0, const V3<T>& a0, const V3<T>& t1, const V3<T>& a1, double branch) {
   using std::atan2;
-  const V3<T> p = transport(f0.a, f0.t, f1.t);
-  const T raw = atan2(dot(cross(p, f1.a), f1.t), dot(p, f1.a));
+  const V3<T> p = transport(a0, t0, t1);
+  const T raw = atan2(dot(cross(p, a1), t1), dot(p, a1));
   const double two_pi = 2.0 * std::numbers::pi;
   return raw + two_pi * std::round((branch - value(raw)) / two_pi);
+}
+
+// Energy curvature binormal 2 e0 x e1 / (e-bar^2 + e0 . e1), rest lengths in the denominator.
+template <class T>
+V3<T> curvature_binormal(const V3<T>& e0, const V3<T>& e1, double rest_length) {
+  return cross(e0, e1) * (2.0 / (rest_length * rest_length + dot(e0, e1)));
+}
+
+// Vertex energy from its invariants. With P = kb . a, Q = kb . b of an edge (angle-free) and
+// m1 = c a + s b, m2 = t x m1 = c b - s a (t, a, b orthonormal):
+//   kb . m2 = c Q - s P = omega_1,   kb . m1 = c P + s Q = -omega_2,
+// tau = theta^i - theta^{i-1} + m. The angles enter only here.
+template <class T, class U>
+void vertex_energy_from_invariants(const U& P0, const U& Q0, const U& P1, const U& Q1, const U& m, const T& th0,
+                                   const T& th1, double rest_length, const SectionStiffness& k, T& bending,
+                                   T& twisting) {
+  using std::cos;
+  using std::sin;
+  const T c0 = cos(th0), s0 = sin(th0), c1 = cos(th1), s1 = sin(th1);
+  const T w01 = c0 * Q0 - s0 * P0, w02 = c0 * P0 + s0 * Q0;
+  const T w11 = c1 * Q1 - s1 * P1, w12 = c1 * P1 + s1 * Q1;
+  const double lbar = 2.0 * rest_length;
+  bending = (w01 * w01 * k.B1 + w02 * w02 * k.B2 + w11 * w11 * k.B1 + w12 * w12 * k.B2) * (1.0 / (2.0 * lbar));
+  const T tau = th1 - th0 + m;
+  twisting = tau * tau * (k.beta / lbar);
 }
 
 // Bending and twisting energy of interior vertex i from its edges e^{i-1}, e^i and angles.
 template <class T>
 void vertex_energy(const V3<T>& e0, const V3<T>& e1, const T& th0, const T& th1, const VertexReference& r,
                    double rest_length, const SectionStiffness& k, T& bending, T& twisting) {
-  const EdgeFrame<T> f0 = edge_frame(e0, th0, r.t0, r.a0);
-  const EdgeFrame<T> f1 = edge_frame(e1, th1, r.t1, r.a1);
-  const T tau = th1 - th0 + reference_twist(f0, f1, r.twist);
-  const double lbar = 2.0 * rest_length;
-  const V3<T> kb = cross(e0, e1) * (2.0 / (rest_length * rest_length + dot(e0, e1)));
-  const T w01 = dot(kb, f0.m2), w02 = dot(kb, f0.m1);  // omega^{i-1} = (w01, -w02)
-  const T w11 = dot(kb, f1.m2), w12 = dot(kb, f1.m1);
-  bending = (w01 * w01 * k.B1 + w02 * w02 * k.B2 + w11 * w11 * k.B1 + w12 * w12 * k.B2) * (1.0 / (2.0 * lbar));
-  twisting = tau * tau * (k.beta / lbar);
+  const EdgeReference<T> f0 = edge_reference(e0, r.t0, r.a0), f1 = edge_reference(e1, r.t1, r.a1);
+  const T m = reference_twist(f0.t, f0.a, f1.t, f1.a, r.twist);
+  const V3<T> kb = curvature_binormal(e0, e1, rest_length);
+  vertex_energy_from_invariants(dot(kb, f0.a), dot(kb, f0.b), dot(kb, f1.a), dot(kb, f1.b), m, th0, th1,
+                                rest_length, k, bending, twisting);
 }
 
 // (t x d) . m1 of an edge x0 -> x1 with angle theta.

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <numbers>
 #include <set>
 
@@ -188,9 +189,7 @@ TEST_CASE("reference-frame Hessian is symmetric and banded", "[reference-rod]") 
     CHECK(unique);
     CHECK(in_range);
     CHECK(banded);
-    // O(n) entries: at most the 66 of one stencil per interior vertex, and the same count as a
-    // band of this shape has (x-x: 9x9 blocks within 2 vertices, theta-theta within 1, x-theta within
-    // the stencils): every stencil entry is present, so the full FD comparison also covers zeros.
+    // O(n): at most one stencil's 66 entries per interior vertex.
     CHECK(S.size() <= static_cast<size_t>(66) * (n - 1));
     // Each stencil's own Hessian is symmetric to rounding.
     for (int i = 1; i < n; ++i) {
@@ -198,8 +197,6 @@ TEST_CASE("reference-frame Hessian is symmetric and banded", "[reference-rod]") 
       const double scale = s.hessian.cwiseAbs().maxCoeff();
       CHECK((s.hessian - s.hessian.transpose()).cwiseAbs().maxCoeff() <= 1e-13 * scale);
     }
-    // The dense matrix has no entry outside the structure that finite differences would see:
-    // checked by the FD test, since the dense matrix is assembled from the structure alone.
   }
 }
 
@@ -378,16 +375,21 @@ TEST_CASE("reference-frame energy, gradient and Hessian timing", "[reference-rod
     std::vector<double> g(c.rod.num_dofs()), h(c.rod.hessian_structure().size());
     const int reps = std::max(3, 200000 / n);
     double sink = 0;
+    // Wall time and process CPU time (the machine may be shared), per call.
     auto t0 = std::chrono::steady_clock::now();
+    std::clock_t c0 = std::clock();
     for (int r = 0; r < reps; ++r) sink += energy_gradient_hessian(c.rod, c.q, g, h).total();
     auto t1 = std::chrono::steady_clock::now();
+    std::clock_t c1 = std::clock();
     for (int r = 0; r < reps; ++r) sink += energy_and_gradient(c.rod, c.q, g).total();
     auto t2 = std::chrono::steady_clock::now();
+    std::clock_t c2 = std::clock();
     const double egh = std::chrono::duration<double>(t1 - t0).count() / reps;
     const double eg = std::chrono::duration<double>(t2 - t1).count() / reps;
-    std::printf("[reference-rod timing] edges %6d: energy+gradient+Hessian %10.3f ms (%.3f us/edge), "
-                "energy+gradient %9.3f ms, Hessian nnz %zu\n",
-                n, 1e3 * egh, 1e6 * egh / n, 1e3 * eg, h.size());
+    const double egh_cpu = double(c1 - c0) / CLOCKS_PER_SEC / reps, eg_cpu = double(c2 - c1) / CLOCKS_PER_SEC / reps;
+    std::printf("[reference-rod timing] edges %6d: energy+gradient+Hessian %9.3f ms wall, %9.3f ms cpu "
+                "(%.2f us/edge cpu); energy+gradient %8.3f ms wall, %8.3f ms cpu; Hessian nnz %zu\n",
+                n, 1e3 * egh, 1e3 * egh_cpu, 1e6 * egh_cpu / n, 1e3 * eg, 1e3 * eg_cpu, h.size());
     CHECK(std::isfinite(sink));
   }
 }
