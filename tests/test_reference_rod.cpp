@@ -53,13 +53,17 @@ Case make_case(int n, unsigned seed, SectionStiffness k = {3.0, 1.0, 2.0}) {
   return {rr, rod, q};
 }
 
+// Central-difference step: fd.hpp's 1e-6, smaller for short edges, where the truncation error
+// (relative ~ (h / e-bar)^2) would otherwise reach 3e-7 at 200 edges and hide errors of that size.
+double fd_step(int edges) { return std::min(1e-6, 2e-5 / edges); }
+
 double relative(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-300); }
 
 double gradient_error(const ReferenceRod& rod, const std::vector<double>& q) {
   std::vector<double> g(rod.num_dofs());
   energy_and_gradient(rod, q, g);
   auto f = [&](std::span<const double> x, std::span<double> out) { out[0] = energy(rod, x).total(); };
-  return fd_relative_error(f, q, 1, g);
+  return fd_relative_error(f, q, 1, g, fd_step(rod.edges()));
 }
 
 // Dense symmetric Hessian from the lower-triangle triplets.
@@ -78,7 +82,7 @@ std::vector<double> dense_hessian(const ReferenceRod& rod, const std::vector<dou
 double hessian_error(const ReferenceRod& rod, const std::vector<double>& q) {
   const int n = rod.num_dofs();
   auto f = [&](std::span<const double> x, std::span<double> out) { energy_and_gradient(rod, x, out); };
-  return fd_relative_error(f, q, n, dense_hessian(rod, q));
+  return fd_relative_error(f, q, n, dense_hessian(rod, q), fd_step(rod.edges()));
 }
 
 // Which vertex a DOF belongs to (x_a -> a), or for theta^j the edge's first vertex j.
@@ -272,7 +276,7 @@ namespace {
 // A constraint scattered onto the two strands' stacked DOFs (top first): value, gradient and
 // Hessian of each row against finite differences, values against the Bishop model's blocks.
 template <int R, int N, class Eval>
-void check_constraint(const char* kind, Eval eval, const std::vector<double>& qfull, int top_dofs) {
+void check_constraint(const char* kind, Eval eval, const std::vector<double>& qfull, int top_dofs, double step) {
   const int n = static_cast<int>(qfull.size());
   auto col = [&](const LocalDof& d) { return d.strand * top_dofs + d.index; };
   auto split = [&](std::span<const double> x) { return std::make_pair(x.first(top_dofs), x.subspan(top_dofs)); };
@@ -287,7 +291,7 @@ void check_constraint(const char* kind, Eval eval, const std::vector<double>& qf
     for (int r = 0; r < R; ++r) out[r] = c.value[r];
   };
   INFO("constraint " << kind);
-  CHECK(fd_relative_error(f, qfull, R, J) <= 1e-6);
+  CHECK(fd_relative_error(f, qfull, R, J, step) <= 1e-6);
   for (int r = 0; r < R; ++r) {
     INFO("row " << r);
     const auto& h = c0.hessian[r];
@@ -302,7 +306,7 @@ void check_constraint(const char* kind, Eval eval, const std::vector<double>& qf
       std::fill(out.begin(), out.end(), 0.0);
       for (int a = 0; a < N; ++a) out[col(c.dofs[a])] += c.gradient(r, a);
     };
-    CHECK(fd_relative_error(g, qfull, n, H) <= 1e-6);
+    CHECK(fd_relative_error(g, qfull, n, H, step) <= 1e-6);
   }
 }
 
@@ -342,14 +346,14 @@ TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod
       INFO("edge " << j);
       const double len = 1.0 / n;
       check_constraint<1, 6>(
-          "edge_length", [&](auto qt, auto) { return edge_length(rod, qt, j, len); }, q, nt);
+          "edge_length", [&](auto qt, auto) { return edge_length(rod, qt, j, len); }, q, nt, fd_step(n));
       CHECK(same(edge_length(rod, top.q, j, len).value, bishop_values(sys, qs, *edge_length_constraint(0, j, len))) <= 1e-14);
       check_constraint<1, 6>(
-          "plane", [&](auto qt, auto) { return plane(rod, qt, j, dir); }, q, nt);
+          "plane", [&](auto qt, auto) { return plane(rod, qt, j, dir); }, q, nt, fd_step(n));
       CHECK(same(plane(rod, top.q, j, dir).value, bishop_values(sys, qs, *plane_constraint(0, j, dir))) <= 1e-14);
       CHECK(plane(rod, top.q, j, dir).hessian[0].cwiseAbs().maxCoeff() == 0.0);
       check_constraint<1, 7>(
-          "end_frame_alignment", [&](auto qt, auto) { return end_frame_alignment(rod, qt, j, dir); }, q, nt);
+          "end_frame_alignment", [&](auto qt, auto) { return end_frame_alignment(rod, qt, j, dir); }, q, nt, fd_step(n));
       CHECK(same(end_frame_alignment(rod, top.q, j, dir).value,
                  bishop_values(sys, qs, *end_frame_alignment_constraint(0, j, dir))) <= 1e-12);
     }
@@ -358,9 +362,9 @@ TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod
       const int l = n / 2;
       const double d = 0.2;
       check_constraint<2, 10>(
-          "overlap_paper", [&](auto qt, auto qb) { return overlap_paper(rod, qt, p, qb, l, d); }, q, nt);
+          "overlap_paper", [&](auto qt, auto qb) { return overlap_paper(rod, qt, p, qb, l, d); }, q, nt, fd_step(n));
       check_constraint<3, 10>(
-          "overlap_vector", [&](auto qt, auto qb) { return overlap_vector(rod, qt, p, qb, l, d); }, q, nt);
+          "overlap_vector", [&](auto qt, auto qb) { return overlap_vector(rod, qt, p, qb, l, d); }, q, nt, fd_step(n));
       const OverlapSpec o{0, p, 1, l, d};
       CHECK(same(overlap_paper(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_paper_constraint(o))) <= 1e-12);
       CHECK(same(overlap_vector(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_vector_constraint(o))) <= 1e-12);
