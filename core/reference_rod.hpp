@@ -12,8 +12,15 @@
 // value stored with the frames (ReferenceFrames::twist), so it is smooth as long as it stays within
 // pi of it. Twist tau_i = theta^i - theta^{i-1} + m_i, the same discrete twist as free_energy.hpp's.
 // Every energy term at vertex i then depends on (x_{i-1}, x_i, x_{i+1}, theta^{i-1}, theta^i) only:
-// the Hessian is banded, and both gradient and Hessian are obtained by forward-mode automatic
-// differentiation of the templated kernels below (reference_rod.cpp).
+// the Hessian is banded. Gradient and Hessian come from forward-mode automatic differentiation
+// with fixed-size derivative vectors (reference_rod.cpp): constraints differentiate the templated
+// kernels below directly; the energy is differentiated in layers (an edge's frame in its own 3
+// variables, the reference twist and curvature terms in the stencil's 6 edge components, the
+// angles last), an algebraically equal rearrangement of vertex_energy, which energy() evaluates.
+// No closed-form derivative of the reference twist is assumed. The holonomy-like gradient
+// (grad m_i = -grad psi_i, rod.cpp's psi) is exact only where the frames were set: checked against
+// finite differences it is right to 1e-10 there, off by 5e-2 (relative) after vertex moves of
+// 0.01 e-bar and by 0.8 after 0.15 e-bar, so it cannot serve a solve with frames fixed.
 //
 // The time-parallel transport is undefined for t^j = -t-hat^j; for large motions re-base the frames
 // (reference_frames_at) between solves, which changes neither theta nor the energy.
