@@ -195,7 +195,9 @@ TEST_CASE("reference-frame Hessian is symmetric and banded", "[reference-rod]") 
     CHECK(banded);
     // O(n): at most one stencil's 66 entries per interior vertex.
     CHECK(S.size() <= static_cast<size_t>(66) * (n - 1));
-    // Each stencil's own Hessian is symmetric to rounding.
+    // The jets store one triangle, so each stencil's Hessian is symmetric by construction; this
+    // guards the unpacking and the map to the 11 DOFs. That the true Hessian is this symmetric
+    // matrix is the finite-difference test's job: it compares both triangles of the full matrix.
     for (int i = 1; i < n; ++i) {
       const auto s = vertex_stencil(c.rod, c.q, i);
       const double scale = s.hessian.cwiseAbs().maxCoeff();
