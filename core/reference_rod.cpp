@@ -295,6 +295,13 @@ void check_frames(const RodParameters& p, const ReferenceFrames& f) {
   const size_t n = static_cast<size_t>(p.edges);
   if (f.tangent.size() != n || f.director.size() != n || f.twist.size() != n + 1)
     throw std::invalid_argument("ReferenceRod: frames need one tangent and director per edge, n + 1 twists");
+  // The derivative layers use identities of orthonormal frames (reference_rod.hpp); frames made by
+  // make_reference_frames or reference_frames_at satisfy them to rounding.
+  for (size_t j = 0; j < n; ++j) {
+    const Vec3 &t = f.tangent[j], &a = f.director[j];
+    if (std::abs(t.norm() - 1.0) > 1e-12 || std::abs(a.norm() - 1.0) > 1e-12 || std::abs(t.dot(a)) > 1e-12)
+      throw std::invalid_argument("ReferenceRod: reference frames must be orthonormal (use make_reference_frames)");
+  }
 }
 
 // Vertex i's energy with AD over (e^{i-1}, e^i, theta^{i-1}, theta^i): 8 variables, in three

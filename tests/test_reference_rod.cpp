@@ -254,6 +254,15 @@ TEST_CASE("reference twist stays on its branch across pi", "[reference-rod]") {
   CHECK(crossed >= 3);
 }
 
+TEST_CASE("reference frames must be orthonormal", "[reference-rod]") {
+  const RandomRod rr = random_rod(4, 1);
+  const RodState s = bishop_state(rr.rod, rr.q);
+  ReferenceFrames f = reference_frames_from_bishop(s);
+  CHECK_NOTHROW(ReferenceRod(rr.rod.parameters(), f));
+  f.director[2] = (f.director[2] + 1e-6 * f.tangent[2]).normalized();
+  CHECK_THROWS_AS(ReferenceRod(rr.rod.parameters(), f), std::invalid_argument);
+}
+
 TEST_CASE("re-basing the reference frames keeps angles, geometry and energy", "[reference-rod]") {
   for (int n : {4, 21, 200}) {
     INFO("edges " << n);
