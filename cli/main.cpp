@@ -50,7 +50,8 @@ int main(int argc, char** argv) {
   auto* solvers_cmd = app.add_subcommand("solvers", "List the back-ends.");
 
   auto* solve = app.add_subcommand("solve", "Find the shape of a scene: elastica, twisted elastica, interlaced.");
-  std::string scene_path, solver = "ipopt-lbfgs", stages = "elastica,twisted,interlaced", overlap = "vector", out;
+  std::string scene_path, solver = "ipopt-lbfgs", stages = "elastica,twisted,interlaced", overlap = "vector", out,
+                                   frame = "auto";
   iss::SolverOptions so;
   iss::VerdictTolerances vt;
   solve->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
@@ -58,6 +59,11 @@ int main(int argc, char** argv) {
   solve->add_option("--stages", stages, "stages to run, a prefix of elastica,twisted,interlaced")->capture_default_str();
   solve->add_option("--overlap", overlap, "overlap equations: vector (regular, 3 rows) or paper (the paper's pair)")
       ->check(CLI::IsMember({"vector", "paper"}))
+      ->capture_default_str();
+  solve->add_option("--frame", frame, "parametrisation handed to the back-end: bishop (the paper's), reference "
+                                      "(frames transported in time, exact Hessians), or auto (reference for back-ends "
+                                      "that need a Hessian); the verdict is always computed in the Bishop one")
+      ->check(CLI::IsMember({"auto", "bishop", "reference"}))
       ->capture_default_str();
   solve->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
   solve->add_option("--constraint-tol", so.constraint_tolerance, "the back-end's feasibility tolerance")->capture_default_str();
@@ -166,6 +172,12 @@ int main(int argc, char** argv) {
     std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
               << ":\n";
     iss::PipelineResult r;
+    po.frame = frame == "reference" || (frame == "auto" && s->needs_hessian) ? iss::Frame::Reference : iss::Frame::Bishop;
+    if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
+      std::cerr << "iss solve: --frame bishop: " << s->name
+                << " needs exact Hessians, which only the reference frame provides\n";
+      return kExitBadInput;
+    }
     try {
       r = iss::run_pipeline(scene, s->name, s->solve, po);
     } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex

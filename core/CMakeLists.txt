@@ -14,6 +14,7 @@ add_library(iss_core STATIC
   pipeline.cpp
   result_io.cpp
   check.cpp
+  reference_stage_problem.cpp
 )
 target_include_directories(iss_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl)

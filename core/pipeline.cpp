@@ -4,7 +4,11 @@
 #include <numeric>
 #include <sstream>
 
+#include "reference_stage_problem.hpp"
+
 namespace iss {
+
+const char* frame_name(Frame f) { return f == Frame::Bishop ? "bishop" : "reference"; }
 
 bool PipelineResult::all_converged() const {
   return std::all_of(stages.begin(), stages.end(), [](const StageResult& s) { return s.status == "converged"; });
@@ -77,9 +81,15 @@ struct SubSolve {
   SolverReport report;
 };
 
-SubSolve solve_subproblem(StageProblem& p, const SolveFunction& solve, SolverOptions opt, StageResult& stage,
-                          double energy_others, double violation_others, double time_offset, int iteration_offset) {
-  CountingProblem counted(p);
+SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& solve, SolverOptions opt,
+                          StageResult& stage, double energy_others, double violation_others, double time_offset,
+                          int iteration_offset) {
+  // In the reference frame the back-end solves the same stage in other coordinates; its point is
+  // mapped back through the geometry.
+  std::unique_ptr<ReferenceStageProblem> ref;
+  if (frame == Frame::Reference) ref = std::make_unique<ReferenceStageProblem>(p);
+  Problem& solved = ref ? static_cast<Problem&>(*ref) : static_cast<Problem&>(p);
+  CountingProblem counted(solved);
   const long eval_offset = stage.evaluations.total();
   IterationObserver obs = [&](const IterationRecord& r) {
     IterationRecord s = r;
@@ -98,12 +108,13 @@ SubSolve solve_subproblem(StageProblem& p, const SolveFunction& solve, SolverOpt
     out.report.message = std::string("back-end threw: ") + e.what();
   }
   out.x = out.report.x;
-  if (static_cast<int>(out.x.size()) != p.num_variables()) {  // a back-end that returned no point
-    out.x.resize(p.num_variables());
-    p.start_point(out.x);
+  if (static_cast<int>(out.x.size()) != solved.num_variables()) {  // a back-end that returned no point
+    out.x.resize(solved.num_variables());
+    solved.start_point(out.x);
     if (out.report.exit == SolverExit::Success) out.report.exit = SolverExit::Failure;
     out.report.message += " (no point returned; start point kept)";
   }
+  if (ref) out.x = p.reduced_point(ref->bishop_full_point(out.x));
   const auto& c = counted.counts();
   stage.evaluations.energy += c.energy, stage.evaluations.gradient += c.gradient;
   stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
@@ -149,6 +160,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
   result.solver = solver_name;
   result.options = opt.solver;
   result.overlap = opt.overlap;
+  result.frame = opt.frame;
   const size_t ns = scene.strands.size();
 
   // Stage I's clamps come from the scene; its fixed source is the start itself.
@@ -207,7 +219,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       for (size_t h = 0; h < groups.size(); ++h)
         if (h != g) e_others += e_now[h], v_others = std::max(v_others, v_now[h]);
       const int it0 = stage.history.empty() ? 0 : stage.history.back().iteration + 1;
-      SubSolve sub = solve_subproblem(problems[g], solve, so, stage, e_others, v_others, clock.seconds(), it0);
+      SubSolve sub = solve_subproblem(problems[g], opt.frame, solve, so, stage, e_others, v_others, clock.seconds(), it0);
       e_now[g] = problems[g].energy(sub.x);
       v_now[g] = point_violation(problems[g], sub.x);
       const auto q = problems[g].full_point(sub.x);

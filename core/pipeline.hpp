@@ -12,8 +12,13 @@
 
 namespace iss {
 
+// The parametrisation a back-end is handed. The verdict is always computed in the Bishop one.
+enum class Frame { Bishop, Reference };
+const char* frame_name(Frame f);  // bishop, reference
+
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
+  Frame frame = Frame::Bishop;  // Reference: exact Hessians (reference_stage_problem.hpp)
   OverlapForm overlap = OverlapForm::Vector;
   VerdictTolerances verdict;
   SolverOptions solver;  // time_limit_s is the budget of one stage
@@ -55,6 +60,7 @@ struct PipelineResult {
   std::string solver;
   SolverOptions options;
   OverlapForm overlap = OverlapForm::Vector;
+  Frame frame = Frame::Bishop;
   std::vector<StageResult> stages;
   bool all_converged() const;
 };

@@ -65,7 +65,7 @@ json result_to_json(const PipelineResult& r) {
   return {{"format", "iss-result/1"},
           {"scene", r.scene},
           {"solver", {{"name", r.solver}, {"options", opts}}},
-          {"formulation", {{"frame", "bishop"}, {"overlap", overlap_form_name(r.overlap)}}},
+          {"formulation", {{"frame", frame_name(r.frame)}, {"overlap", overlap_form_name(r.overlap)}}},
           {"stages", stages}};
 }
 

@@ -129,7 +129,12 @@ StudySpec read_study_file(const std::string& path) {
     if (e.is_string()) {
       sv.name = e;
     } else if (e.is_object()) {
-      only_keys(e, {"name", "label", "options"}, path, p);
+      only_keys(e, {"name", "label", "options", "frame"}, path, p);
+      if (e.contains("frame")) {
+        if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference")
+          fail(path, p + ".frame", "expected \"auto\", \"bishop\" or \"reference\"");
+        sv.frame = e["frame"];
+      }
       if (!e.contains("name") || !e["name"].is_string()) fail(path, p + ".name", "expected a back-end name");
       sv.name = e["name"];
       if (e.contains("label")) {
@@ -153,6 +158,8 @@ StudySpec read_study_file(const std::string& path) {
       fail(path, p, "expected a back-end name or {name, label, options}");
     }
     if (!find_solver(sv.name)) fail(path, p + ".name", "unknown back-end '" + sv.name + "'; known: " + solver_names());
+    if (find_solver(sv.name)->needs_hessian && sv.frame == "bishop")
+      fail(path, p + ".frame", sv.name + " needs exact Hessians, which only the reference frame provides");
     if (sv.label.empty()) sv.label = sv.name;
     if (!labels.insert(sv.label).second) fail(path, p + ".label", "label '" + sv.label + "' used twice");
     s.solvers.push_back(sv);
@@ -277,6 +284,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     po.solver = key.solver->options;
     po.solver.tolerance = po.solver.constraint_tolerance = key.tolerance;
     const SolverInfo* info = find_solver(key.solver->name);
+    po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && info->needs_hessian) ? Frame::Reference
+                                                                                                       : Frame::Bishop;
     Stopwatch run_clock;
     PipelineResult last;
     std::vector<std::vector<double>> times;  // [stage][repeat]
@@ -294,6 +303,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"tolerance", key.tolerance},
                  {"edges", key.edges == 0 ? sc.strands.front().edges : key.edges},
                  {"overlap", overlap_form_name(key.overlap)},
+                 {"frame", frame_name(po.frame)},
                  {"repeats", spec.repeats},
                  {"wall_times_s", times}};
     // The result first, then the meta file that marks the run as finished (resume looks for both).

@@ -13,6 +13,7 @@ struct StudySolver {
   std::string name;   // registry name
   std::string label;  // unique label in the study (defaults to name)
   SolverOptions options;
+  std::string frame = "auto";  // bishop, reference, or auto (reference when the back-end needs Hessians)
 };
 
 struct StudySpec {

@@ -1,0 +1,183 @@
+#include "reference_stage_problem.hpp"
+
+#include <stdexcept>
+
+namespace iss {
+
+namespace {
+long long key(int r, int c) { return (static_cast<long long>(r) << 32) | static_cast<unsigned>(c); }
+}  // namespace
+
+template <class F>
+void ReferenceStageProblem::for_each_constraint(const std::vector<double>& q, F&& f) const {
+  for (size_t k = 0; k < desc_.size(); ++k) {
+    const auto& d = desc_[k];
+    const auto& rod = rods_[d.rod];
+    const auto qa = rod_q(q, d.rod);
+    switch (d.kind) {
+      case ConstraintKind::EdgeLength: f(k, edge_length(rod, qa, d.index, d.value)); break;
+      case ConstraintKind::Plane: f(k, plane(rod, qa, d.index, d.vector)); break;
+      case ConstraintKind::EndFrameAlignment: f(k, end_frame_alignment(rod, qa, d.index, d.vector)); break;
+      case ConstraintKind::OverlapPaper:
+        f(k, overlap_paper(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset));
+        break;
+      case ConstraintKind::OverlapVector:
+        f(k, overlap_vector(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset));
+        break;
+      case ConstraintKind::FixedVertex:
+        throw std::logic_error("ReferenceStageProblem: fixed vertices are eliminated, not constrained");
+    }
+  }
+}
+
+ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bishop_(&bishop) {
+  const RodSystem& sys = bishop.system();
+  const int N = sys.num_dofs;
+  q_fixed_ = bishop.fixed_values();
+  std::vector<double> x0(bishop.num_variables());
+  bishop.start_point(x0);
+  q_start_ = bishop.full_point(x0);
+  // Frames at the start: t-hat = t, a-hat = u (Bishop), so the angles are the Bishop ones there.
+  SystemState st;
+  evaluate_state(sys, q_start_, st);
+  for (size_t r = 0; r < sys.rods.size(); ++r) {
+    rods_.emplace_back(sys.rods[r].parameters(), reference_frames_from_bishop(st.rods[r]));
+    bishop_rods_.push_back(sys.rods[r]);
+    offset_.push_back(sys.offset[r]);
+  }
+  // Free DOFs: the same as the Bishop stage's.
+  const auto xr = bishop.reduced_point(std::vector<double>(N, 0.0));
+  std::vector<double> probe(N);
+  for (int k = 0; k < N; ++k) probe[k] = k;
+  const auto free_vals = bishop.reduced_point(probe);
+  reduced_.assign(N, -1);
+  for (double v : free_vals) {
+    reduced_[static_cast<int>(v)] = static_cast<int>(free_.size());
+    free_.push_back(static_cast<int>(v));
+  }
+  (void)xr;
+  for (const auto& b : bishop.constraint_set().blocks()) desc_.push_back(b->describe());
+
+  // Structures.
+  std::unordered_map<long long, int> hpos;
+  auto hslot = [&](int gi, int gj) {
+    const int a = reduced_[gi], b = reduced_[gj];
+    if (a < 0 || b < 0) return -1;
+    const int r = std::max(a, b), c = std::min(a, b);
+    auto [it, fresh] = hpos.try_emplace(key(r, c), static_cast<int>(hess_structure_.size()));
+    if (fresh) hess_structure_.push_back({r, c});
+    return it->second;
+  };
+  for (size_t r = 0; r < rods_.size(); ++r)
+    for (const auto& e : rods_[r].hessian_structure())
+      hess_energy_slot_.push_back(hslot(offset_[r] + e.row, offset_[r] + e.col));
+  rows_ = 0;
+  for_each_constraint(q_start_, [&](size_t k, const auto& lc) {
+    const auto& d = desc_[k];
+    auto global = [&](const LocalDof& ld) { return offset_[ld.strand == 0 ? d.rod : d.bottom_rod] + ld.index; };
+    for (int row = 0; row < lc.rows; ++row) {
+      for (int a = 0; a < lc.size; ++a) {
+        const int red = reduced_[global(lc.dofs[a])];
+        if (red >= 0) {
+          jac_slot_.push_back(static_cast<int>(jac_structure_.size()));
+          jac_structure_.push_back({rows_ + row, red});
+        } else {
+          jac_slot_.push_back(-1);
+        }
+      }
+      for (int a = 0; a < lc.size; ++a)
+        for (int b = 0; b <= a; ++b) hess_con_slot_.push_back(hslot(global(lc.dofs[a]), global(lc.dofs[b])));
+    }
+    rows_ += lc.rows;
+  });
+  if (rows_ != bishop.num_constraints())
+    throw std::logic_error("ReferenceStageProblem: constraint rows differ from the Bishop stage");
+}
+
+std::vector<double> ReferenceStageProblem::full(std::span<const double> x) const {
+  std::vector<double> q = q_fixed_;
+  for (size_t i = 0; i < free_.size(); ++i) q[free_[i]] = x[i];
+  return q;
+}
+
+void ReferenceStageProblem::start_point(std::span<double> x) const {
+  for (size_t i = 0; i < free_.size(); ++i) x[i] = q_start_[free_[i]];
+}
+
+double ReferenceStageProblem::energy(std::span<const double> x) {
+  const auto q = full(x);
+  double E = 0;
+  for (size_t r = 0; r < rods_.size(); ++r) E += iss::energy(rods_[r], rod_q(q, static_cast<int>(r))).total();
+  return E;
+}
+
+void ReferenceStageProblem::gradient(std::span<const double> x, std::span<double> g) {
+  const auto q = full(x);
+  std::vector<double> gr;
+  for (size_t r = 0; r < rods_.size(); ++r) {
+    gr.resize(rods_[r].num_dofs());
+    energy_and_gradient(rods_[r], rod_q(q, static_cast<int>(r)), gr);
+    for (size_t k = 0; k < gr.size(); ++k) {
+      const int red = reduced_[offset_[r] + k];
+      if (red >= 0) g[red] = gr[k];
+    }
+  }
+}
+
+void ReferenceStageProblem::constraints(std::span<const double> x, std::span<double> c) {
+  const auto q = full(x);
+  int row = 0;
+  for_each_constraint(q, [&](size_t, const auto& lc) {
+    for (int r = 0; r < lc.rows; ++r) c[row + r] = lc.value[r];
+    row += lc.rows;
+  });
+}
+
+void ReferenceStageProblem::jacobian_values(std::span<const double> x, std::span<double> values) {
+  const auto q = full(x);
+  size_t s = 0;
+  for_each_constraint(q, [&](size_t, const auto& lc) {
+    for (int r = 0; r < lc.rows; ++r)
+      for (int a = 0; a < lc.size; ++a, ++s)
+        if (jac_slot_[s] >= 0) values[jac_slot_[s]] = lc.gradient(r, a);
+  });
+}
+
+void ReferenceStageProblem::hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
+                                           std::span<double> values) {
+  const auto q = full(x);
+  std::fill(values.begin(), values.end(), 0.0);
+  std::vector<double> gr, hr;
+  size_t s = 0;
+  for (size_t r = 0; r < rods_.size(); ++r) {
+    gr.resize(rods_[r].num_dofs());
+    hr.resize(rods_[r].hessian_structure().size());
+    energy_gradient_hessian(rods_[r], rod_q(q, static_cast<int>(r)), gr, hr);
+    for (size_t e = 0; e < hr.size(); ++e, ++s)
+      if (hess_energy_slot_[s] >= 0) values[hess_energy_slot_[s]] += obj_factor * hr[e];
+  }
+  size_t h = 0;
+  int row = 0;
+  for_each_constraint(q, [&](size_t, const auto& lc) {
+    for (int r = 0; r < lc.rows; ++r) {
+      const double l = lambda[row + r];
+      for (int a = 0; a < lc.size; ++a)
+        for (int b = 0; b <= a; ++b, ++h)
+          if (hess_con_slot_[h] >= 0) values[hess_con_slot_[h]] += l * lc.hessian[r](a, b);
+    }
+    row += lc.rows;
+  });
+}
+
+std::vector<double> ReferenceStageProblem::bishop_full_point(std::span<const double> x) const {
+  const auto q = full(x);
+  std::vector<double> out;
+  for (size_t r = 0; r < rods_.size(); ++r) {
+    const auto g = strand_geometry(rods_[r], rod_q(q, static_cast<int>(r)));
+    const auto qb = bishop_dofs_from_geometry(bishop_rods_[r], g.vertices, g.directors);
+    out.insert(out.end(), qb.begin(), qb.end());
+  }
+  return out;
+}
+
+}  // namespace iss
