@@ -3,6 +3,7 @@
 add_library(iss_solvers STATIC
   registry.cpp
   ipopt_solver.cpp
+  newton_solver.cpp
   nlopt_solvers.cpp
   augmented_lagrangian.cpp
 )

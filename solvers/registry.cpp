@@ -2,6 +2,7 @@
 
 #include "augmented_lagrangian.hpp"
 #include "ipopt_solver.hpp"
+#include "newton_solver.hpp"
 #include "nlopt_solvers.hpp"
 
 namespace iss {
@@ -13,6 +14,7 @@ const std::vector<SolverInfo>& all_solvers() {
        [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, false); }},
       {"ipopt-exact", "Ipopt 3.11 interior point with the exact Hessian of the Lagrangian, MUMPS", true, false,
        [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, true); }},
+      {"newton", "our sparse Newton-KKT SQP with exact Hessian", true, false, solve_with_newton},
       {"nlopt-slsqp", "NLopt 2.7 LD_SLSQP (dense SQP)", false, false, solve_with_nlopt_slsqp},
       {"nlopt-auglag", "NLopt 2.7 AUGLAG_EQ with LD_LBFGS inside", false, false, solve_with_nlopt_auglag},
       {"ceres-al", "our augmented Lagrangian, inner Ceres least squares (sparse normal Cholesky)", false, true,

@@ -1,0 +1,571 @@
+// Line-search SQP with the exact Hessian for equality-constrained problems: see newton_solver.hpp.
+//
+// Notation: L(x, l) = f(x) + l^T (c(x) - cl), g = grad f, A = the Jacobian of c, H = the Hessian of
+// L (from Problem::hessian_values with obj_factor 1). The Newton step (dx, dl) solves
+//     [ H + dw I   A^T  ] [dx]     [ g + A^T l ]
+//     [ A         -dc I ] [dl] = - [ c - cl    ]
+// and the iterate moves to (x + a dx, l + a dl).
+#include "newton_solver.hpp"
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace iss {
+namespace {
+
+using Vec = Eigen::VectorXd;
+using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+using Ldlt = Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>>;  // ordered by KktSystem
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+double inf_norm(const Vec& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+double one_norm(const Vec& v) { return v.size() ? v.lpNorm<1>() : 0.0; }
+bool all_finite(const Vec& v) { return v.allFinite(); }
+std::span<const double> cspan(const Vec& v) { return {v.data(), static_cast<size_t>(v.size())}; }
+std::span<double> mspan(Vec& v) { return {v.data(), static_cast<size_t>(v.size())}; }
+
+std::string sci(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2e", v);
+  return buf;
+}
+
+double extra_option(const SolverOptions& o, const char* key, double fallback) {
+  const auto it = o.extra.find(key);
+  if (it == o.extra.end()) return fallback;
+  try {
+    return std::stod(it->second);
+  } catch (...) {
+    return fallback;
+  }
+}
+
+// The KKT matrix in a fixed compressed pattern: the Hessian pattern, the full diagonal and the
+// Jacobian, stored as the upper triangle of a symmetrically permuted matrix. The elimination order
+// puts every constraint node first: the constraint block is diagonal, so those pivots are exactly
+// -dc, and what remains is H + dw I + A^T A / dc, positive definite exactly when K has the right
+// inertia. An LDL^T without pivoting is therefore never derailed by zero diagonal entries of H (a
+// linear variable), and its pivot signs are the inertia. The variables follow in an AMD order of the
+// pattern of H + A^T A. The symbolic analysis is done once; every iteration only refills the values.
+class KktSystem {
+ public:
+  KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js)
+      : n_(n), m_(m), hs_(hs), js_(js), pos_(static_cast<size_t>(n + m)) {
+    // AMD order of the variables on the pattern of H + A^T A (both triangles).
+    {
+      std::vector<Eigen::Triplet<double>> t;
+      std::vector<std::vector<int>> rows(static_cast<size_t>(m));
+      for (const auto& e : js) rows[e.row].push_back(e.col);
+      size_t clique = 0;
+      for (const auto& r : rows) clique += r.size() * r.size();
+      t.reserve(2 * hs.size() + static_cast<size_t>(n) + clique);
+      for (const auto& e : hs) {
+        t.emplace_back(e.row, e.col, 1.0);
+        t.emplace_back(e.col, e.row, 1.0);
+      }
+      for (int i = 0; i < n; ++i) t.emplace_back(i, i, 1.0);
+      for (const auto& r : rows)
+        for (int a : r)
+          for (int b : r) t.emplace_back(a, b, 1.0);
+      SpMat S(n, n);
+      S.setFromTriplets(t.begin(), t.end());
+      Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
+      Eigen::AMDOrdering<int>()(S, order);  // order.indices()[k]: the variable eliminated k-th
+      for (int k = 0; k < m; ++k) pos_[n + k] = k;
+      for (int k = 0; k < n; ++k) pos_[order.indices()[k]] = m + k;
+    }
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(hs.size() + js.size() + static_cast<size_t>(n + m));
+    for (const auto& e : hs) t.emplace_back(upper(e.row, e.col).first, upper(e.row, e.col).second, 0.0);
+    for (const auto& e : js) t.emplace_back(upper(n + e.row, e.col).first, upper(n + e.row, e.col).second, 0.0);
+    for (int i = 0; i < n + m; ++i) t.emplace_back(pos_[i], pos_[i], 0.0);
+    K_.resize(n + m, n + m);
+    K_.setFromTriplets(t.begin(), t.end());
+    K_.makeCompressed();
+    h_slot_.reserve(hs.size());
+    for (const auto& e : hs) h_slot_.push_back(slot(upper(e.row, e.col)));
+    a_slot_.reserve(js.size());
+    for (const auto& e : js) a_slot_.push_back(slot(upper(n + e.row, e.col)));
+    d_slot_.reserve(static_cast<size_t>(n + m));
+    for (int i = 0; i < n + m; ++i) d_slot_.push_back(slot({pos_[i], pos_[i]}));
+    ldlt_.analyzePattern(K_);
+  }
+
+  bool analysed() const { return ldlt_.info() == Eigen::Success; }
+  long nonzeros() const { return K_.nonZeros(); }
+
+  // Fills K with H (or the identity when h is null) + dw I in the top block, A below it and -dc I in
+  // the bottom block, and remembers what it holds so that apply() multiplies by it with dc = 0.
+  void assemble(const double* h, const double* a, double dw, double dc) {
+    h_ = h;
+    a_ = a;
+    dw_ = dw;
+    double* v = K_.valuePtr();
+    std::fill(v, v + K_.nonZeros(), 0.0);
+    if (h) {
+      for (size_t e = 0; e < h_slot_.size(); ++e) v[h_slot_[e]] += h[e];
+    } else {
+      for (int i = 0; i < n_; ++i) v[d_slot_[i]] += 1.0;
+    }
+    for (int i = 0; i < n_; ++i) v[d_slot_[i]] += dw;
+    for (size_t e = 0; e < a_slot_.size(); ++e) v[a_slot_[e]] += a[e];
+    for (int k = 0; k < m_; ++k) v[d_slot_[n_ + k]] -= dc;
+    // Infinity norm of the symmetric matrix, for the relative residual of the refinement.
+    Vec rows = Vec::Zero(n_ + m_);
+    const int* outer = K_.outerIndexPtr();
+    const int* inner = K_.innerIndexPtr();
+    for (int col = 0; col < n_ + m_; ++col)
+      for (int q = outer[col]; q < outer[col + 1]; ++q) {
+        rows[inner[q]] += std::abs(v[q]);
+        if (inner[q] != col) rows[col] += std::abs(v[q]);
+      }
+    norm_ = inf_norm(rows);
+  }
+
+  // Numeric LDL^T; false on a zero or non-finite pivot. Counts the signs of the pivots: by
+  // Sylvester's law of inertia they are the inertia of K.
+  bool factorize(int& positive, int& negative) {
+    positive = negative = 0;
+    ldlt_.factorize(K_);
+    if (ldlt_.info() != Eigen::Success) return false;
+    const Vec d = ldlt_.vectorD();
+    for (Eigen::Index i = 0; i < d.size(); ++i) {
+      if (!std::isfinite(d[i]) || d[i] == 0.0) return false;
+      (d[i] > 0 ? positive : negative)++;
+    }
+    return true;
+  }
+
+  // y = K0 s, K0 the assembled matrix without the -dc I block.
+  void apply(const Vec& s, Vec& y) const {
+    y.setZero(n_ + m_);
+    if (h_) {
+      for (size_t e = 0; e < hs_.size(); ++e) {
+        const int r = hs_[e].row, c = hs_[e].col;
+        y[r] += h_[e] * s[c];
+        if (r != c) y[c] += h_[e] * s[r];
+      }
+    } else {
+      y.head(n_) += s.head(n_);
+    }
+    y.head(n_) += dw_ * s.head(n_);
+    for (size_t e = 0; e < js_.size(); ++e) {
+      const int k = n_ + js_[e].row, j = js_[e].col;
+      y[j] += a_[e] * s[k];
+      y[k] += a_[e] * s[j];
+    }
+  }
+
+  // Solves K0 s = rhs with the factorisation of K (dc > 0) and iterative refinement against K0:
+  // the iteration contracts at a rate ~ dc / (dc + sigma_min(A H^-1 A^T)), so with A of full row
+  // rank the regularisation leaves no trace in the step. Where A is (nearly) rank deficient the
+  // refinement stalls, and the step is that of the regularised system; `exact` says which happened.
+  Vec solve(const Vec& rhs, bool& exact) const {
+    Vec s = ldl_solve(rhs);
+    Vec y(n_ + m_);
+    apply(s, y);
+    Vec r = rhs - y;
+    double rn = inf_norm(r);
+    const double rhs_norm = inf_norm(rhs);
+    for (int it = 0; it < 12; ++it) {
+      if (!(rn > 4 * kEps * (norm_ * inf_norm(s) + rhs_norm))) break;
+      Vec s2 = s + ldl_solve(r);
+      apply(s2, y);
+      Vec r2 = rhs - y;
+      const double rn2 = inf_norm(r2);
+      const bool better = rn2 < rn;
+      if (better) {
+        s.swap(s2);
+        r.swap(r2);
+      }
+      if (!(rn2 < 0.5 * rn)) {
+        if (better) rn = rn2;
+        break;
+      }
+      rn = rn2;
+    }
+    exact = rn <= 1e-10 * (norm_ * inf_norm(s) + rhs_norm);
+    return s;
+  }
+
+ private:
+  // K^-1 b in the original numbering.
+  Vec ldl_solve(const Vec& b) const {
+    Vec bp(n_ + m_);
+    for (int i = 0; i < n_ + m_; ++i) bp[pos_[i]] = b[i];
+    const Vec sp = ldlt_.solve(bp);
+    Vec out(n_ + m_);
+    for (int i = 0; i < n_ + m_; ++i) out[i] = sp[pos_[i]];
+    return out;
+  }
+  // (row, col) of the permuted upper-triangle position of the original entry (i, j).
+  std::pair<int, int> upper(int i, int j) const {
+    const int a = pos_[i], b = pos_[j];
+    return {std::min(a, b), std::max(a, b)};
+  }
+  int slot(std::pair<int, int> rc) const {
+    const auto [r, c] = rc;
+    const int* inner = K_.innerIndexPtr();
+    const int* b = inner + K_.outerIndexPtr()[c];
+    const int* e = inner + K_.outerIndexPtr()[c + 1];
+    return static_cast<int>(std::lower_bound(b, e, r) - inner);
+  }
+
+  int n_, m_;
+  const std::vector<SparsityEntry>& hs_;
+  const std::vector<SparsityEntry>& js_;
+  std::vector<int> pos_;  // original index (variables, then constraints) -> position in K_
+  SpMat K_;
+  std::vector<int> h_slot_, a_slot_, d_slot_;
+  Ldlt ldlt_;
+  const double* h_ = nullptr;
+  const double* a_ = nullptr;
+  double dw_ = 0, norm_ = 0;
+};
+
+class NewtonRun {
+ public:
+  NewtonRun(Problem& p, const SolverOptions& o, const IterationObserver& obs, const Stopwatch& clock,
+            SolverReport& rep, Vec cl)
+      : p_(p), o_(o), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
+        hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)), kkt_(n_, m_, hs_, js_) {}
+
+  void run();
+
+ private:
+  // Objective and shifted constraints c - cl at x; false when either is not finite.
+  bool eval_fc(const Vec& x, double& f, Vec& c) {
+    f = p_.energy(cspan(x));
+    c.resize(m_);
+    if (m_ > 0) {
+      p_.constraints(cspan(x), mspan(c));
+      c -= cl_;
+    }
+    return std::isfinite(f) && all_finite(c);
+  }
+  bool eval_derivatives(const Vec& x) {
+    g_.resize(n_);
+    p_.gradient(cspan(x), mspan(g_));
+    aval_.resize(static_cast<Eigen::Index>(js_.size()));
+    if (!js_.empty()) p_.jacobian_values(cspan(x), mspan(aval_));
+    return all_finite(g_) && all_finite(aval_);
+  }
+  Vec jac_times(const Vec& dx) const {  // A dx
+    Vec y = Vec::Zero(m_);
+    for (size_t e = 0; e < js_.size(); ++e) y[js_[e].row] += aval_[e] * dx[js_[e].col];
+    return y;
+  }
+  Vec jac_transpose_times(const Vec& l) const {  // A^T l
+    Vec y = Vec::Zero(n_);
+    for (size_t e = 0; e < js_.size(); ++e) y[js_[e].col] += aval_[e] * l[js_[e].row];
+    return y;
+  }
+  double hess_quadratic(const Vec& dx) const {  // dx^T H dx
+    double q = 0;
+    for (size_t e = 0; e < hs_.size(); ++e) {
+      const int r = hs_[e].row, c = hs_[e].col;
+      q += (r == c ? 1.0 : 2.0) * hval_[e] * dx[r] * dx[c];
+    }
+    return q;
+  }
+  void least_squares_multipliers();
+  bool newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::string& why);
+  bool line_search(const Vec& dx, const Vec& dl, double dw);
+  void finish(SolverExit exit, const std::string& head);
+
+  Problem& p_;
+  const SolverOptions& o_;
+  const IterationObserver& obs_;
+  const Stopwatch& clock_;
+  SolverReport& rep_;
+  const int n_, m_;
+  const std::vector<SparsityEntry>& hs_;
+  const std::vector<SparsityEntry>& js_;
+  Vec cl_;
+  KktSystem kkt_;
+
+  Vec x_, lam_, g_, c_, aval_, hval_;
+  double f_ = 0;
+  double dc_ = 0, h_scale_ = 1, nu_ = 0, dw_last_ = 0;
+  // Accepted trial point of the last line search.
+  Vec x_new_, c_new_;
+  double f_new_ = 0, alpha_ = 0;
+  bool soc_used_ = false;
+  std::vector<double> residuals_;
+  int n_inertia_ = 0, n_soc_ = 0, n_backtracks_ = 0, n_inexact_ = 0, n_negligible_ = 0;
+};
+
+// l minimising |g + A^T l|_2, from the KKT matrix with the identity in the top block.
+void NewtonRun::least_squares_multipliers() {
+  lam_ = Vec::Zero(m_);
+  if (m_ == 0) return;
+  const double a = std::max(aval_.size() ? aval_.lpNorm<Eigen::Infinity>() : 0.0, 1e-300);
+  kkt_.assemble(nullptr, aval_.data(), 0.0, 1e-8 * a * a);
+  int pos = 0, neg = 0;
+  if (!kkt_.factorize(pos, neg)) return;
+  Vec rhs = Vec::Zero(n_ + m_);
+  rhs.head(n_) = -g_;
+  bool exact = false;
+  const Vec s = kkt_.solve(rhs, exact);
+  if (all_finite(s)) lam_ = s.tail(m_);
+}
+
+// The Newton step with inertia correction: dw starts at dw_floor (normally 0) and grows until K has
+// n positive and m negative pivots. False (with the reason) when no admissible shift is found.
+bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::string& why) {
+  const double dw0 = 1e-4 * h_scale_, dw_min = 1e-20 * h_scale_;
+  const double dw_max = extra_option(o_, "newton_max_delta_w", 1e20) * h_scale_;
+  dw = dw_floor;
+  for (;;) {
+    kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
+    int pos = 0, neg = 0;
+    const bool ok = kkt_.factorize(pos, neg);
+    if (ok && pos == n_ && neg == m_) break;
+    if (dw == 0)
+      dw = dw_last_ == 0 ? dw0 : std::max(dw_min, dw_last_ / 3);
+    else
+      dw *= dw_last_ == 0 ? 100 : 8;
+    if (!(dw <= dw_max)) {
+      why = "inertia correction failed: the KKT matrix has the wrong inertia even with a Hessian shift of " +
+            sci(dw) + " (" + (ok ? std::to_string(pos) + " positive, " + std::to_string(neg) + " negative pivots"
+                                 : std::string("zero pivot")) + ")";
+      return false;
+    }
+  }
+  if (dw > 0) dw_last_ = dw;
+  Vec rhs(n_ + m_);
+  rhs.head(n_) = -(g_ + jac_transpose_times(lam_));
+  rhs.tail(m_) = -c_;
+  bool exact = true;
+  const Vec s = kkt_.solve(rhs, exact);
+  if (!exact) ++n_inexact_;
+  if (!all_finite(s)) {
+    why = "the KKT solve produced a non-finite step";
+    return false;
+  }
+  dx = s.head(n_);
+  dl = s.tail(m_);
+  return true;
+}
+
+// Armijo backtracking on phi = f + nu |c - cl|_1, with a second-order correction when the full step
+// is rejected and does not reduce the infeasibility. On success x_new_, f_new_, c_new_, alpha_ hold
+// the accepted point.
+bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
+  constexpr double eta = 1e-4, rho = 0.1;
+  const Vec adx = jac_times(dx);
+  const double theta0 = one_norm(c_);
+  const double pred = theta0 - one_norm(c_ + adx);  // decrease of |c|_1 predicted by the linearisation
+  const double gdx = g_.dot(dx);
+  const double quad = hess_quadratic(dx) + dw * dx.squaredNorm();
+  double nu_needed = m_ > 0 ? inf_norm(lam_ + dl) : 0.0;
+  if (pred > 0) nu_needed = std::max(nu_needed, (gdx + 0.5 * std::max(quad, 0.0)) / ((1 - rho) * pred));
+  if (nu_ < nu_needed) nu_ = 1.1 * nu_needed;
+  const double phi0 = f_ + nu_ * theta0;
+  // Upper bound on the directional derivative of phi along dx (phi is convex in the constraints).
+  const double slope = std::min(gdx - nu_ * pred, 0.0);
+  const double noise = 10 * kEps * std::abs(phi0);  // differences of phi below this are rounding
+
+  const double x_norm = std::max(1.0, inf_norm(x_)), dx_norm = inf_norm(dx);
+  double alpha = 1.0;
+  Vec xt(n_), ct(m_);
+  double ft = 0;
+  for (int backtrack = 0; backtrack < 60; ++backtrack) {
+    xt = x_ + alpha * dx;
+    const bool finite = eval_fc(xt, ft, ct);
+    const double phit = finite ? ft + nu_ * one_norm(ct) : std::numeric_limits<double>::infinity();
+    if (phit <= phi0 + eta * alpha * slope + noise) {
+      x_new_.swap(xt);
+      c_new_.swap(ct);
+      f_new_ = ft;
+      alpha_ = alpha;
+      soc_used_ = false;
+      return true;
+    }
+    if (alpha == 1.0 && finite && m_ > 0 && one_norm(ct) >= theta0) {
+      // Second-order correction: p with A p = -(c(x + dx) - cl), minimal in the (H + dw I)-norm.
+      Vec rhs = Vec::Zero(n_ + m_);
+      rhs.tail(m_) = -ct;
+      bool exact = true;
+      const Vec s = kkt_.solve(rhs, exact);
+      Vec xs = xt + s.head(n_), cs(m_);
+      double fs = 0;
+      if (all_finite(s) && eval_fc(xs, fs, cs) && fs + nu_ * one_norm(cs) <= phi0 + eta * slope + noise) {
+        x_new_.swap(xs);
+        c_new_.swap(cs);
+        f_new_ = fs;
+        alpha_ = 1.0;
+        soc_used_ = true;
+        return true;
+      }
+    }
+    ++n_backtracks_;
+    alpha *= 0.5;
+    if (alpha * dx_norm <= 1e-16 * x_norm) break;
+  }
+  return false;
+}
+
+void NewtonRun::finish(SolverExit exit, const std::string& head) {
+  rep_.exit = exit;
+  rep_.x.assign(x_.data(), x_.data() + n_);
+  rep_.wall_time_s = clock_.seconds();
+  std::string msg = "newton: " + head + " (" + std::to_string(n_inertia_) + " iterations with inertia correction, " +
+                    std::to_string(n_soc_) + " second-order corrections, " + std::to_string(n_backtracks_) +
+                    " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
+                    "); KKT residuals";
+  const size_t shown = 25;
+  const size_t from = residuals_.size() > shown ? residuals_.size() - shown : 0;
+  if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(residuals_.size()) + ")";
+  msg += ":";
+  for (size_t i = from; i < residuals_.size(); ++i) msg += " " + sci(residuals_[i]);
+  rep_.message = msg;
+}
+
+void NewtonRun::run() {
+  x_ = Eigen::Map<const Vec>(rep_.x.data(), n_);
+  const double x0_norm = std::max(1.0, inf_norm(x_));
+  if (!eval_fc(x_, f_, c_) || !eval_derivatives(x_)) {
+    rep_.iterations = 0;
+    return finish(SolverExit::Diverged, "non-finite energy, constraints or derivatives at the start point");
+  }
+  hval_.resize(static_cast<Eigen::Index>(hs_.size()));
+  least_squares_multipliers();
+  const double dc_rel = extra_option(o_, "newton_delta_c", 1e-8);
+  bool dc_set = false;
+
+  for (int k = 0;; ++k) {
+    rep_.iterations = k;
+    const Vec grad_l = g_ + jac_transpose_times(lam_);
+    const double viol = inf_norm(c_);
+    const double stat = inf_norm(grad_l) / std::max(1.0, inf_norm(g_));
+    residuals_.push_back(std::max(viol, stat));
+    const IterationRecord rec{k, f_, viol, clock_.seconds(), 0};
+    rep_.history.push_back(rec);
+    if (obs_) obs_(rec);
+
+    if (viol <= o_.constraint_tolerance && stat <= o_.tolerance)
+      return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
+    if (k >= o_.max_iterations)
+      return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");
+    if (clock_.seconds() >= o_.time_limit_s)
+      return finish(SolverExit::TimeLimit, "time limit " + sci(o_.time_limit_s) + " s reached after " +
+                                               std::to_string(k) + " iterations");
+
+    if (!hs_.empty()) p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
+    if (!all_finite(hval_)) return finish(SolverExit::Diverged, "non-finite Hessian at iteration " + std::to_string(k));
+    const double h_max = hval_.size() ? hval_.lpNorm<Eigen::Infinity>() : 0.0;
+    h_scale_ = h_max > 0 ? h_max : 1.0;
+    if (!dc_set) {
+      // dc has the units of c^2 / f: scale it by max|A|^2 / max|H|.
+      const double a_max = aval_.size() ? aval_.lpNorm<Eigen::Infinity>() : 0.0;
+      dc_ = dc_rel * (a_max > 0 ? a_max * a_max : 1.0) / h_scale_;
+      dc_set = true;
+    }
+
+    // A failed line search is retried with a larger Hessian shift (a shorter, more gradient-like step).
+    bool accepted = false, shifted = false;
+    double dw_floor = 0, dw = 0;
+    std::string why;
+    Vec dx, dl;
+    for (int attempt = 0; attempt < 4 && !accepted; ++attempt) {
+      if (!newton_step(dw_floor, dx, dl, dw, why)) return finish(SolverExit::Failure, why);
+      shifted = shifted || dw > 0;
+      accepted = line_search(dx, dl, dw);
+      if (!accepted) dw_floor = std::max(10 * dw, 1e-4 * h_scale_);
+    }
+    if (shifted) ++n_inertia_;
+    if (!accepted)
+      return finish(SolverExit::Failure,
+                    "line search failed at iteration " + std::to_string(k) +
+                        ": no sufficient decrease of the l1 merit function, even with Hessian shifts up to " + sci(dw) +
+                        " (KKT residual " + sci(residuals_.back()) + ", maybe below the attainable precision)");
+    if (soc_used_) ++n_soc_;
+    if (o_.verbose)
+      std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  stat %.2e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",
+                   k, f_, viol, stat, dw, alpha_, soc_used_ ? " soc" : "", inf_norm(dx), inf_norm(dl), nu_);
+
+    // Steps below the rounding of x and l change nothing: the residual is at its floor for this
+    // scaling of the problem. Three in a row end the run instead of spinning to the iteration limit.
+    const bool negligible = alpha_ * inf_norm(dx) <= 10 * kEps * std::max(1.0, inf_norm(x_)) &&
+                            alpha_ * inf_norm(dl) <= 10 * kEps * std::max(1.0, inf_norm(lam_)) && !soc_used_;
+    n_negligible_ = negligible ? n_negligible_ + 1 : 0;
+    x_.swap(x_new_);
+    c_.swap(c_new_);
+    f_ = f_new_;
+    lam_ += alpha_ * dl;
+    rep_.x.assign(x_.data(), x_.data() + n_);  // so that even an exception leaves the last iterate
+    rep_.iterations = k + 1;
+    if (!eval_derivatives(x_) || !all_finite(lam_))
+      return finish(SolverExit::Diverged, "non-finite gradient, Jacobian or multipliers at iteration " + std::to_string(k + 1));
+    if (n_negligible_ >= 3) {
+      rep_.iterations = k + 1;
+      return finish(SolverExit::Failure,
+                    "stalled after " + std::to_string(k + 1) + " iterations: the Newton steps are below the rounding of x; "
+                    "KKT residual " + sci(residuals_.back()) + " is the attainable precision at this scaling (tolerances " +
+                    sci(o_.tolerance) + ", " + sci(o_.constraint_tolerance) + ")");
+    }
+    if (inf_norm(x_) > 1e20 * x0_norm)
+      return finish(SolverExit::Diverged, "|x| grew beyond 1e20 times its start value at iteration " + std::to_string(k + 1));
+  }
+}
+
+}  // namespace
+
+SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, const IterationObserver& observer) {
+  Stopwatch clock;
+  SolverReport rep;
+  auto refuse = [&](const std::string& why) {
+    rep.exit = SolverExit::Refused;
+    rep.message = "newton: " + why;
+    rep.wall_time_s = clock.seconds();
+    return rep;
+  };
+  try {
+    const int n = problem.num_variables(), m = problem.num_constraints();
+    if (n <= 0) return refuse("the problem has no variables");
+    if (m < 0) return refuse("negative number of constraints");
+    rep.x.assign(n, 0.0);
+    problem.start_point(rep.x);
+    if (!problem.has_hessian())
+      return refuse("needs the exact Hessian of the Lagrangian, and this problem provides none (has_hessian() is false)");
+    std::vector<double> lo(n), hi(n);
+    problem.variable_bounds(lo, hi);
+    for (int i = 0; i < n; ++i)
+      if (std::isfinite(lo[i]) || std::isfinite(hi[i]))
+        return refuse("handles no variable bounds, and variable " + std::to_string(i) + " has a finite bound");
+    std::vector<double> cl(m), cu(m);
+    problem.constraint_bounds(cl, cu);
+    for (int k = 0; k < m; ++k)
+      if (!(cl[k] == cu[k]) || !std::isfinite(cl[k]))
+        return refuse("handles equality constraints only, and constraint " + std::to_string(k) +
+                      " is an inequality (cl != cu)");
+    for (const auto& e : problem.jacobian_structure())
+      if (e.row < 0 || e.row >= m || e.col < 0 || e.col >= n) return refuse("Jacobian structure entry out of range");
+    for (const auto& e : problem.hessian_structure())
+      if (e.row < 0 || e.row >= n || e.col < 0 || e.col >= n) return refuse("Hessian structure entry out of range");
+
+    Vec clv = Eigen::Map<const Vec>(cl.data(), m);
+    NewtonRun run(problem, options, observer, clock, rep, std::move(clv));
+    run.run();
+  } catch (const std::exception& e) {
+    rep.exit = SolverExit::Failure;
+    rep.message = std::string("newton: stopped by an exception: ") + e.what();
+  } catch (...) {
+    rep.exit = SolverExit::Failure;
+    rep.message = "newton: stopped by an unknown exception";
+  }
+  rep.wall_time_s = clock.seconds();
+  return rep;
+}
+
+}  // namespace iss

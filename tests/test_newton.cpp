@@ -1,0 +1,658 @@
+// The `newton` back-end (solvers/newton_solver.cpp) on problems with known solutions and exact
+// Hessians: Hock-Schittkowski 6, 7 and 39, quadratics on the unit sphere, a nonconvex double well, a
+// redundant and a tangent constraint pair, and a hanging chain of 2 000 links checked against the
+// exact discrete solution.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "newton_solver.hpp"
+#include "registry.hpp"
+
+using namespace iss;
+
+namespace {
+
+// A small problem with dense derivatives given as functions: Jacobian m x n row-major, Hessian of
+// the Lagrangian n x n row-major (only its lower triangle is handed out).
+class DenseProblem : public Problem {
+ public:
+  using Fn = std::function<double(const double*)>;
+  using VecFn = std::function<void(const double*, double*)>;
+  using HessFn = std::function<void(const double* x, double obj_factor, const double* lambda, double* H)>;
+
+  DenseProblem(int n, int m, std::vector<double> x0, Fn f, VecFn grad, VecFn cons, VecFn jac, HessFn hess)
+      : n_(n), m_(m), x0_(std::move(x0)), f_(std::move(f)), grad_(std::move(grad)), cons_(std::move(cons)),
+        jac_(std::move(jac)), hess_(std::move(hess)) {
+    lo_.assign(n, -std::numeric_limits<double>::infinity());
+    hi_.assign(n, std::numeric_limits<double>::infinity());
+    cl_.assign(m, 0.0);
+    cu_.assign(m, 0.0);
+    for (int k = 0; k < m; ++k)
+      for (int j = 0; j < n; ++j) js_.push_back({k, j});
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j <= i; ++j) hs_.push_back({i, j});
+  }
+
+  int num_variables() const override { return n_; }
+  int num_constraints() const override { return m_; }
+  void start_point(std::span<double> x) const override { std::copy(x0_.begin(), x0_.end(), x.begin()); }
+  void variable_bounds(std::span<double> lo, std::span<double> hi) const override {
+    std::copy(lo_.begin(), lo_.end(), lo.begin());
+    std::copy(hi_.begin(), hi_.end(), hi.begin());
+  }
+  void constraint_bounds(std::span<double> cl, std::span<double> cu) const override {
+    std::copy(cl_.begin(), cl_.end(), cl.begin());
+    std::copy(cu_.begin(), cu_.end(), cu.begin());
+  }
+  double energy(std::span<const double> x) override { return f_(x.data()); }
+  void gradient(std::span<const double> x, std::span<double> g) override { grad_(x.data(), g.data()); }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    if (m_ > 0) cons_(x.data(), c.data());
+  }
+  const std::vector<SparsityEntry>& jacobian_structure() const override { return js_; }
+  void jacobian_values(std::span<const double> x, std::span<double> v) override {
+    if (m_ > 0) jac_(x.data(), v.data());
+  }
+  bool has_hessian() const override { return with_hessian; }
+  const std::vector<SparsityEntry>& hessian_structure() const override { return hs_; }
+  void hessian_values(std::span<const double> x, double of, std::span<const double> l, std::span<double> v) override {
+    std::vector<double> H(static_cast<size_t>(n_) * n_, 0.0);
+    hess_(x.data(), of, l.data(), H.data());
+    for (size_t e = 0; e < hs_.size(); ++e) v[e] = H[static_cast<size_t>(hs_[e].row) * n_ + hs_[e].col];
+  }
+
+  bool with_hessian = true;
+  std::vector<double> lo_, hi_, cl_, cu_;
+
+ private:
+  int n_, m_;
+  std::vector<double> x0_;
+  Fn f_;
+  VecFn grad_, cons_, jac_;
+  HessFn hess_;
+  std::vector<SparsityEntry> js_, hs_;
+};
+
+// Hock & Schittkowski problem 6: min (1 - x1)^2, 10 (x2 - x1^2) = 0; x* = (1, 1), f* = 0.
+DenseProblem hs6() {
+  return DenseProblem(
+      2, 1, {-1.2, 1.0}, [](const double* x) { return (1 - x[0]) * (1 - x[0]); },
+      [](const double* x, double* g) {
+        g[0] = -2 * (1 - x[0]);
+        g[1] = 0;
+      },
+      [](const double* x, double* c) { c[0] = 10 * (x[1] - x[0] * x[0]); },
+      [](const double* x, double* J) {
+        J[0] = -20 * x[0];
+        J[1] = 10;
+      },
+      [](const double*, double of, const double* l, double* H) {
+        H[0] = 2 * of - 20 * l[0];
+        H[1] = H[2] = H[3] = 0;
+      });
+}
+
+// HS 7: min log(1 + x1^2) - x2, (1 + x1^2)^2 + x2^2 - 4 = 0; x* = (0, sqrt 3), f* = -sqrt 3.
+DenseProblem hs7() {
+  return DenseProblem(
+      2, 1, {2.0, 2.0}, [](const double* x) { return std::log(1 + x[0] * x[0]) - x[1]; },
+      [](const double* x, double* g) {
+        g[0] = 2 * x[0] / (1 + x[0] * x[0]);
+        g[1] = -1;
+      },
+      [](const double* x, double* c) { c[0] = (1 + x[0] * x[0]) * (1 + x[0] * x[0]) + x[1] * x[1] - 4; },
+      [](const double* x, double* J) {
+        J[0] = 4 * x[0] * (1 + x[0] * x[0]);
+        J[1] = 2 * x[1];
+      },
+      [](const double* x, double of, const double* l, double* H) {
+        const double s = 1 + x[0] * x[0];
+        H[0] = of * 2 * (1 - x[0] * x[0]) / (s * s) + l[0] * (4 + 12 * x[0] * x[0]);
+        H[1] = H[2] = 0;
+        H[3] = l[0] * 2;
+      });
+}
+
+// HS 39: min -x1, x2 - x1^3 - x3^2 = 0, x1^2 - x2 - x4^2 = 0; x* = (1, 1, 0, 0), f* = -1.
+DenseProblem hs39() {
+  return DenseProblem(
+      4, 2, {2, 2, 2, 2}, [](const double* x) { return -x[0]; },
+      [](const double*, double* g) {
+        g[0] = -1;
+        g[1] = g[2] = g[3] = 0;
+      },
+      [](const double* x, double* c) {
+        c[0] = x[1] - x[0] * x[0] * x[0] - x[2] * x[2];
+        c[1] = x[0] * x[0] - x[1] - x[3] * x[3];
+      },
+      [](const double* x, double* J) {
+        const double J0[] = {-3 * x[0] * x[0], 1, -2 * x[2], 0, 2 * x[0], -1, 0, -2 * x[3]};
+        std::copy(J0, J0 + 8, J);
+      },
+      [](const double* x, double, const double* l, double* H) {
+        std::fill(H, H + 16, 0.0);
+        H[0] = -6 * x[0] * l[0] + 2 * l[1];
+        H[10] = -2 * l[0];
+        H[15] = -2 * l[1];
+      });
+}
+
+// Q = R diag(ev) R with the Householder reflection R = I - 2 v v^T / v^T v, v = (1, 2, 3, 4): its
+// eigenvectors are the columns of R.
+struct SphereQuadratic {
+  double ev[4] = {3, -1, 2, 5};
+  double R[16], Q[16];
+  SphereQuadratic() {
+    const double v[4] = {1, 2, 3, 4}, vv = 30;
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) R[4 * i + j] = (i == j ? 1.0 : 0.0) - 2 * v[i] * v[j] / vv;
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        Q[4 * i + j] = 0;
+        for (int k = 0; k < 4; ++k) Q[4 * i + j] += R[4 * i + k] * ev[k] * R[4 * j + k];
+      }
+  }
+  std::vector<double> eigenvector(int k) const { return {R[k], R[4 + k], R[8 + k], R[12 + k]}; }
+};
+
+// min x^T Q x on |x|^2 = 1 (written as c(x) = |x|^2 with cl = cu = 1), the constraint repeated
+// `copies` times. The minimum is the smallest eigenvalue, -1.
+DenseProblem sphere(const SphereQuadratic& S, std::vector<double> x0, int copies = 1) {
+  const SphereQuadratic s = S;
+  DenseProblem p(
+      4, copies, std::move(x0),
+      [s](const double* x) {
+        double f = 0;
+        for (int i = 0; i < 4; ++i)
+          for (int j = 0; j < 4; ++j) f += x[i] * s.Q[4 * i + j] * x[j];
+        return f;
+      },
+      [s](const double* x, double* g) {
+        for (int i = 0; i < 4; ++i) {
+          g[i] = 0;
+          for (int j = 0; j < 4; ++j) g[i] += 2 * s.Q[4 * i + j] * x[j];
+        }
+      },
+      [copies](const double* x, double* c) {
+        for (int k = 0; k < copies; ++k) c[k] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3];
+      },
+      [copies](const double* x, double* J) {
+        for (int k = 0; k < copies; ++k)
+          for (int j = 0; j < 4; ++j) J[4 * k + j] = 2 * x[j];
+      },
+      [s, copies](const double*, double of, const double* l, double* H) {
+        double lsum = 0;
+        for (int k = 0; k < copies; ++k) lsum += l[k];
+        for (int i = 0; i < 16; ++i) H[i] = 2 * of * s.Q[i] + (i % 5 == 0 ? 2 * lsum : 0.0);
+      });
+  p.cl_.assign(copies, 1.0);
+  p.cu_.assign(copies, 1.0);
+  return p;
+}
+
+std::vector<double> normalised(std::vector<double> v) {
+  double s = 0;
+  for (double a : v) s += a * a;
+  for (double& a : v) a /= std::sqrt(s);
+  return v;
+}
+
+// The per-iteration KKT residuals the solver lists at the end of its message.
+std::vector<double> kkt_residuals(const std::string& message) {
+  std::vector<double> r;
+  auto pos = message.find("KKT residuals");
+  if (pos == std::string::npos) return r;
+  pos = message.find(':', pos);
+  if (pos == std::string::npos) return r;
+  std::istringstream is(message.substr(pos + 1));
+  double v = 0;
+  while (is >> v) r.push_back(v);
+  return r;
+}
+
+int inertia_corrections(const std::string& message) {
+  std::smatch m;
+  static const std::regex re(R"((\d+) iterations with inertia correction)");
+  return std::regex_search(message, m, re) ? std::stoi(m[1]) : -1;
+}
+
+// Quadratic convergence: r_{k+1} <= C r_k^2 for every pair once r_k <= 1e-2, with C = 1e3. At least
+// one pair must have r_k <= 1e-4, where a linear rate slower than 0.1 already violates the bound.
+void check_quadratic(const std::vector<double>& r) {
+  constexpr double C = 1e3;
+  INFO("residuals: " << [&] {
+    std::ostringstream s;
+    for (double v : r) s << v << ' ';
+    return s.str();
+  }());
+  REQUIRE(r.size() >= 3);
+  REQUIRE(r.back() <= 1e-10);
+  int decisive = 0;
+  for (size_t k = 0; k + 1 < r.size(); ++k) {
+    if (r[k] > 1e-2) continue;
+    CHECK(r[k + 1] <= C * r[k] * r[k] + 1e-15);
+    if (r[k] <= 1e-4) ++decisive;
+  }
+  CHECK(decisive >= 1);
+}
+
+// Hanging chain: N links of length L = 1 between fixed ends (0,0,0) and (D,0,0), a weight w = 1/N at
+// every interior node (gravity along -z), so the chain weighs about 1 whatever N.
+// (With unit weights the rounding of the O(N) coordinates alone leaves a stationarity residual of
+// ~ N^2 eps, above 1e-10 for N = 2000: no solver could meet the tolerance.) Variables: the 3 (N - 1) interior coordinates. Constraints: one
+// per link, |p_{k+1} - p_k|^2 - L^2 = 0. The energy is linear; the Hessian of the Lagrangian is
+// sum_k lambda_k 2 [[I, -I], [-I, I]] over each link: banded.
+class HangingChain : public Problem {
+ public:
+  HangingChain(int links, double length_ratio) : N_(links), L_(1.0), D_(links / length_ratio), w_(1.0 / links) {
+    const int n = 3 * (N_ - 1);
+    for (int k = 0; k < N_; ++k)
+      for (int a = 0; a < 3; ++a) {
+        if (k >= 1) js_.push_back({k, var(k, a)});
+        if (k + 1 <= N_ - 1) js_.push_back({k, var(k + 1, a)});
+      }
+    for (int i = 1; i <= N_ - 1; ++i)
+      for (int a = 0; a < 3; ++a) {
+        if (i >= 2) hs_.push_back({var(i, a), var(i - 1, a)});
+        hs_.push_back({var(i, a), var(i, a)});
+      }
+    (void)n;
+  }
+  int num_variables() const override { return 3 * (N_ - 1); }
+  int num_constraints() const override { return N_; }
+  // A parabola in the xz-plane whose length is about N L, bulged sideways by 1 % of the span.
+  void start_point(std::span<double> x) const override {
+    const double h = D_ * std::sqrt(3.0 / 8.0 * (N_ * L_ / D_ - 1));
+    for (int i = 1; i <= N_ - 1; ++i) {
+      const double s = static_cast<double>(i) / N_;
+      x[var(i, 0)] = D_ * s;
+      x[var(i, 1)] = 0.01 * D_ * std::sin(M_PI * s);
+      x[var(i, 2)] = -4 * h * s * (1 - s);
+    }
+  }
+  double energy(std::span<const double> x) override {
+    double f = 0;
+    for (int i = 1; i <= N_ - 1; ++i) f += w_ * x[var(i, 2)];
+    return f;
+  }
+  void gradient(std::span<const double>, std::span<double> g) override {
+    for (int i = 1; i <= N_ - 1; ++i) {
+      g[var(i, 0)] = 0;
+      g[var(i, 1)] = 0;
+      g[var(i, 2)] = w_;
+    }
+  }
+  void constraints(std::span<const double> x, std::span<double> c) override {
+    for (int k = 0; k < N_; ++k) {
+      double d2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double d = node(x, k + 1, a) - node(x, k, a);
+        d2 += d * d;
+      }
+      c[k] = d2 - L_ * L_;
+    }
+  }
+  const std::vector<SparsityEntry>& jacobian_structure() const override { return js_; }
+  void jacobian_values(std::span<const double> x, std::span<double> v) override {
+    size_t e = 0;
+    for (int k = 0; k < N_; ++k)
+      for (int a = 0; a < 3; ++a) {
+        const double d = node(x, k + 1, a) - node(x, k, a);
+        if (k >= 1) v[e++] = -2 * d;
+        if (k + 1 <= N_ - 1) v[e++] = 2 * d;
+      }
+  }
+  bool has_hessian() const override { return true; }
+  const std::vector<SparsityEntry>& hessian_structure() const override { return hs_; }
+  void hessian_values(std::span<const double>, double, std::span<const double> l, std::span<double> v) override {
+    size_t e = 0;
+    for (int i = 1; i <= N_ - 1; ++i)
+      for (int a = 0; a < 3; ++a) {
+        if (i >= 2) v[e++] = -2 * l[i - 1];
+        v[e++] = 2 * (l[i - 1] + l[i]);
+      }
+  }
+
+  // Node i's coordinate a, the fixed ends included.
+  double node(std::span<const double> x, int i, int a) const {
+    if (i == 0) return 0.0;
+    if (i == N_) return a == 0 ? D_ : 0.0;
+    return x[var(i, a)];
+  }
+  // The exact equilibrium: the horizontal tension T is constant, the vertical one drops by the weight
+  // w at each node, so link k has slope -((N - 1)/2 - k) w / T; T makes the links span D.
+  std::vector<double> exact_nodes_xz() const {
+    auto span_of = [&](double T) {
+      double s = 0;
+      for (int k = 0; k < N_; ++k) {
+        const double t = -((N_ - 1) / 2.0 - k) * w_ / T;
+        s += L_ / std::sqrt(1 + t * t);
+      }
+      return s;
+    };
+    double lo = 1e-6, hi = 1e12;
+    for (int it = 0; it < 300; ++it) {
+      const double mid = std::sqrt(lo * hi);
+      (span_of(mid) < D_ ? lo : hi) = mid;
+    }
+    const double T = std::sqrt(lo * hi);
+    std::vector<double> p(2 * (N_ + 1), 0.0);
+    for (int k = 0; k < N_; ++k) {
+      const double t = -((N_ - 1) / 2.0 - k) * w_ / T, q = L_ / std::sqrt(1 + t * t);
+      p[2 * (k + 1)] = p[2 * k] + q;
+      p[2 * (k + 1) + 1] = p[2 * k + 1] + q * t;
+    }
+    return p;
+  }
+  int links() const { return N_; }
+  double span() const { return D_; }
+
+ private:
+  int var(int i, int a) const { return 3 * (i - 1) + a; }
+  int N_;
+  double L_, D_, w_;
+  std::vector<SparsityEntry> js_, hs_;
+};
+
+double max_abs_constraint(Problem& p, const std::vector<double>& x) {
+  std::vector<double> c(p.num_constraints()), cl(c.size()), cu(c.size());
+  p.constraints(x, c);
+  p.constraint_bounds(cl, cu);
+  double v = 0;
+  for (size_t k = 0; k < c.size(); ++k) v = std::max(v, std::abs(c[k] - cl[k]));
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("newton solves HS6, HS7 and HS39 to their known optima", "[newton]") {
+  SolverOptions o;
+  SECTION("HS6") {
+    auto p = hs6();
+    const auto r = solve_with_newton(p, o, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    CHECK(std::abs(r.x[0] - 1) <= 1e-10);
+    CHECK(std::abs(r.x[1] - 1) <= 1e-10);
+    CHECK(std::abs(p.energy(r.x)) <= 1e-10);
+    // No quadratic-rate check here: the last step lands on the solution from a residual of ~0.3.
+  }
+  SECTION("HS7") {
+    auto p = hs7();
+    const auto r = solve_with_newton(p, o, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    CHECK(std::abs(r.x[0]) <= 1e-10);
+    CHECK(std::abs(r.x[1] - std::sqrt(3.0)) <= 1e-10);
+    CHECK(std::abs(p.energy(r.x) + std::sqrt(3.0)) <= 1e-10);
+    check_quadratic(kkt_residuals(r.message));
+  }
+  SECTION("HS39") {
+    auto p = hs39();
+    const auto r = solve_with_newton(p, o, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    const double xs[] = {1, 1, 0, 0};
+    for (int i = 0; i < 4; ++i) CHECK(std::abs(r.x[i] - xs[i]) <= 1e-10);
+    CHECK(std::abs(p.energy(r.x) + 1) <= 1e-10);
+    check_quadratic(kkt_residuals(r.message));
+  }
+}
+
+TEST_CASE("newton finds the smallest eigenvalue of a quadratic on the unit sphere", "[newton]") {
+  const SphereQuadratic S;
+  auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2}));
+  const auto r = solve_with_newton(p, SolverOptions{}, {});
+  INFO(r.message);
+  REQUIRE(r.exit == SolverExit::Success);
+  CHECK(std::abs(p.energy(r.x) - (-1.0)) <= 1e-10);
+  const auto v = S.eigenvector(1);
+  const double sign = (r.x[0] * v[0] + r.x[1] * v[1] + r.x[2] * v[2] + r.x[3] * v[3]) > 0 ? 1.0 : -1.0;
+  for (int i = 0; i < 4; ++i) CHECK(std::abs(r.x[i] - sign * v[i]) <= 1e-10);
+  CHECK(max_abs_constraint(p, r.x) <= 1e-10);
+  check_quadratic(kkt_residuals(r.message));
+}
+
+TEST_CASE("newton corrects the inertia where the Hessian is indefinite and ends at a minimum", "[newton]") {
+  SECTION("sphere, started next to the largest eigenvector (a local maximum)") {
+    const SphereQuadratic S;
+    auto x0 = S.eigenvector(3);
+    const auto w = S.eigenvector(0);
+    for (int i = 0; i < 4; ++i) x0[i] += 0.05 * w[i];
+    auto p = sphere(S, normalised(x0));
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    CHECK(inertia_corrections(r.message) >= 1);
+    // The only local minimum on the sphere is the smallest eigenvector: the other eigenvectors are
+    // saddles or the maximum, KKT points too, where plain Newton would happily stop.
+    CHECK(std::abs(p.energy(r.x) - (-1.0)) <= 1e-10);
+  }
+  SECTION("double well along a line") {
+    // min x^4/4 - x^2 + y^2 subject to y = x/2: along the line f = x^4/4 - 3x^2/4, a maximum at 0 and
+    // minima at x = +-sqrt(3/2), f = -9/16. Plain Newton from x = 0.1 goes to the maximum.
+    DenseProblem p(
+        2, 1, {0.1, 0.05}, [](const double* x) { return std::pow(x[0], 4) / 4 - x[0] * x[0] + x[1] * x[1]; },
+        [](const double* x, double* g) {
+          g[0] = std::pow(x[0], 3) - 2 * x[0];
+          g[1] = 2 * x[1];
+        },
+        [](const double* x, double* c) { c[0] = x[1] - 0.5 * x[0]; },
+        [](const double*, double* J) {
+          J[0] = -0.5;
+          J[1] = 1;
+        },
+        [](const double* x, double of, const double*, double* H) {
+          H[0] = of * (3 * x[0] * x[0] - 2);
+          H[1] = H[2] = 0;
+          H[3] = 2 * of;
+        });
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    CHECK(inertia_corrections(r.message) >= 1);
+    CHECK(std::abs(std::abs(r.x[0]) - std::sqrt(1.5)) <= 1e-10);
+    CHECK(std::abs(r.x[1] - 0.5 * r.x[0]) <= 1e-10);
+    CHECK(std::abs(p.energy(r.x) + 9.0 / 16.0) <= 1e-10);
+    // Second-order check: the reduced Hessian along the line, 3 x^2 - 3/2, is positive.
+    CHECK(3 * r.x[0] * r.x[0] - 1.5 > 1);
+  }
+}
+
+TEST_CASE("newton converges with a rank-deficient Jacobian", "[newton]") {
+  SECTION("the sphere constraint written twice") {
+    const SphereQuadratic S;
+    auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2}), 2);
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    CHECK(std::abs(p.energy(r.x) - (-1.0)) <= 1e-10);
+    CHECK(max_abs_constraint(p, r.x) <= 1e-10);
+  }
+  SECTION("two circles tangent at the solution") {
+    // x^2 + (y - 1)^2 = 1 and x^2 + (y + 1)^2 = 1 meet only on the line x = y = 0, where their
+    // gradients are parallel. min x^2 + (y - 1/2)^2 + (z - 1)^2: the solution is (0, 0, 1), f = 1/4,
+    // multipliers (-3/4, -1/4). Feasibility is quadratic in x there: |c| <= 1e-10 means |x| ~ 1e-5.
+    DenseProblem p(
+        3, 2, {0.3, 0.2, 0.0},
+        [](const double* x) { return x[0] * x[0] + (x[1] - 0.5) * (x[1] - 0.5) + (x[2] - 1) * (x[2] - 1); },
+        [](const double* x, double* g) {
+          g[0] = 2 * x[0];
+          g[1] = 2 * (x[1] - 0.5);
+          g[2] = 2 * (x[2] - 1);
+        },
+        [](const double* x, double* c) {
+          c[0] = x[0] * x[0] + (x[1] - 1) * (x[1] - 1) - 1;
+          c[1] = x[0] * x[0] + (x[1] + 1) * (x[1] + 1) - 1;
+        },
+        [](const double* x, double* J) {
+          const double J0[] = {2 * x[0], 2 * (x[1] - 1), 0, 2 * x[0], 2 * (x[1] + 1), 0};
+          std::copy(J0, J0 + 6, J);
+        },
+        [](const double*, double of, const double* l, double* H) {
+          std::fill(H, H + 9, 0.0);
+          H[0] = 2 * of + 2 * l[0] + 2 * l[1];
+          H[4] = 2 * of + 2 * l[0] + 2 * l[1];
+          H[8] = 2 * of;
+        });
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    CHECK(max_abs_constraint(p, r.x) <= 1e-10);
+    CHECK(std::abs(r.x[0]) <= 1e-5);
+    CHECK(std::abs(r.x[1]) <= 1e-10);
+    CHECK(std::abs(r.x[2] - 1) <= 1e-10);
+    CHECK(std::abs(p.energy(r.x) - 0.25) <= 1e-9);
+  }
+}
+
+TEST_CASE("newton solves a hanging chain of 2 000 links in a few quadratically convergent steps", "[newton]") {
+  HangingChain chain(2000, 1.2);
+  const auto r = solve_with_newton(chain, SolverOptions{}, {});
+  INFO(r.message);
+  REQUIRE(r.exit == SolverExit::Success);
+  CHECK(r.iterations <= 25);
+  CHECK(max_abs_constraint(chain, r.x) <= 1e-10);
+  check_quadratic(kkt_residuals(r.message));
+  // Against the exact equilibrium, node by node (coordinates are O(N) = O(2000)).
+  const auto exact = chain.exact_nodes_xz();
+  double err = 0;
+  for (int i = 1; i < chain.links(); ++i) {
+    err = std::max(err, std::abs(chain.node(r.x, i, 0) - exact[2 * i]));
+    err = std::max(err, std::abs(chain.node(r.x, i, 1)));
+    err = std::max(err, std::abs(chain.node(r.x, i, 2) - exact[2 * i + 1]));
+  }
+  CHECK(err <= 1e-6 * chain.span());
+}
+
+// Not part of the default run: solves the chain with 2 000 and 20 000 links and prints the time per
+// iteration (tests never assert on wall-clock times). Run with ./iss_tests "[.newton-timing]".
+TEST_CASE("newton timing on long hanging chains", "[.newton-timing]") {
+  for (int links : {2000, 20000}) {
+    HangingChain chain(links, 1.2);
+    const auto r = solve_with_newton(chain, SolverOptions{}, {});
+    INFO(r.message);
+    REQUIRE(r.exit == SolverExit::Success);
+    CHECK(max_abs_constraint(chain, r.x) <= 1e-10);
+    std::printf("hanging chain %d links (%d variables, %d constraints): %d iterations, %.3f s, %.4f s/iteration\n  %s\n",
+                links, chain.num_variables(), chain.num_constraints(), r.iterations, r.wall_time_s,
+                r.wall_time_s / std::max(1, r.iterations), r.message.c_str());
+  }
+}
+
+TEST_CASE("newton stops at the iteration and time limits", "[newton]") {
+  auto p = hs6();
+  SolverOptions o;
+  SECTION("max_iterations = 1") {
+    o.max_iterations = 1;
+    std::vector<IterationRecord> seen;
+    const auto r = solve_with_newton(p, o, [&](const IterationRecord& rec) { seen.push_back(rec); });
+    INFO(r.message);
+    CHECK(r.exit == SolverExit::IterationLimit);
+    CHECK(r.iterations == 1);
+    REQUIRE(seen.size() == 2);
+    CHECK(seen[0].iteration == 0);
+    CHECK(seen[1].iteration == 1);
+    CHECK(seen[0].energy == Approx(p.energy(std::vector<double>{-1.2, 1.0})));
+    CHECK(r.history.size() == 2);
+    CHECK(r.x.size() == 2);
+    CHECK(r.x[0] != -1.2);  // one step was taken
+  }
+  SECTION("time_limit_s = 0") {
+    o.time_limit_s = 0;
+    const auto r = solve_with_newton(p, o, {});
+    CHECK(r.exit == SolverExit::TimeLimit);
+    CHECK(r.iterations == 0);
+  }
+}
+
+TEST_CASE("newton reports every iteration to the observer and in the history", "[newton]") {
+  auto p = hs7();
+  std::vector<IterationRecord> seen;
+  const auto r = solve_with_newton(p, SolverOptions{}, [&](const IterationRecord& rec) { seen.push_back(rec); });
+  REQUIRE(r.exit == SolverExit::Success);
+  REQUIRE(seen.size() == static_cast<size_t>(r.iterations) + 1);
+  REQUIRE(r.history.size() == seen.size());
+  for (size_t k = 0; k < seen.size(); ++k) {
+    CHECK(seen[k].iteration == static_cast<int>(k));
+    CHECK(r.history[k].energy == seen[k].energy);
+    if (k > 0) CHECK(seen[k].time_s >= seen[k - 1].time_s);
+  }
+  CHECK(seen[0].max_violation == Approx(std::abs(25.0 + 4.0 - 4.0)));  // c(2, 2) = 25 + 4 - 4
+  CHECK(seen.back().max_violation <= 1e-10);
+  CHECK(kkt_residuals(r.message).size() == seen.size());
+  CHECK(r.wall_time_s > 0);
+}
+
+TEST_CASE("newton reports divergence on an unbounded problem", "[newton]") {
+  // min x without constraints: the Hessian is zero, every step is a shifted gradient step that grows.
+  DenseProblem p(
+      1, 0, {0.0}, [](const double* x) { return x[0]; }, [](const double*, double* g) { g[0] = 1; },
+      [](const double*, double*) {}, [](const double*, double*) {},
+      [](const double*, double, const double*, double* H) { H[0] = 0; });
+  const auto r = solve_with_newton(p, SolverOptions{}, {});
+  INFO(r.message);
+  CHECK(r.exit == SolverExit::Diverged);
+}
+
+TEST_CASE("newton refuses problems it cannot handle", "[newton]") {
+  SECTION("no Hessian") {
+    auto p = hs6();
+    p.with_hessian = false;
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    CHECK(r.exit == SolverExit::Refused);
+    CHECK(r.message.find("Hessian") != std::string::npos);
+  }
+  SECTION("an inequality row") {
+    auto p = hs6();
+    p.cl_[0] = -std::numeric_limits<double>::infinity();
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    CHECK(r.exit == SolverExit::Refused);
+    CHECK(r.message.find("inequality") != std::string::npos);
+  }
+  SECTION("a finite variable bound") {
+    auto p = hs6();
+    p.lo_[1] = 0.0;
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    CHECK(r.exit == SolverExit::Refused);
+    CHECK(r.message.find("bound") != std::string::npos);
+  }
+}
+
+TEST_CASE("newton is in the registry as a Hessian-based back-end", "[newton]") {
+  const SolverInfo* s = find_solver("newton");
+  REQUIRE(s != nullptr);
+  CHECK(s->needs_hessian);
+  CHECK_FALSE(s->needs_energy_residuals);
+  auto p = hs39();
+  CountingProblem counted(p);
+  const auto r = s->solve(counted, SolverOptions{}, {});
+  CHECK(r.exit == SolverExit::Success);
+  CHECK(counted.counts().hessian == r.iterations);
+}
+
+TEST_CASE("newton debug", "[.newton-debug]") {
+  const SphereQuadratic S;
+  auto show = [](const char* name, Problem& p) {
+    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    std::printf("%s: %s | %s\n", name, to_string(r.exit), r.message.c_str());
+  };
+  { auto p = hs6(); show("hs6", p); }
+  { auto p = hs7(); show("hs7", p); }
+  { auto p = hs39(); show("hs39", p); }
+  { auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2})); show("sphere", p); }
+  { auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2}), 2); show("sphere2", p); }
+  { auto x0 = S.eigenvector(3); const auto w = S.eigenvector(0);
+    for (int i = 0; i < 4; ++i) x0[i] += 0.05 * w[i];
+    auto p = sphere(S, normalised(x0)); show("sphere-max", p); }
+  { HangingChain c(2000, 1.2); show("chain", c); }
+}
