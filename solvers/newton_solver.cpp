@@ -134,6 +134,13 @@ class KktSystem {
   // Numeric LDL^T; false on a zero or non-finite pivot. Counts the signs of the pivots: by
   // Sylvester's law of inertia they are the inertia of K.
   bool factorize(int& positive, int& negative) {
+    const Stopwatch t;
+    struct Add {
+      const Stopwatch& t;
+      double& to;
+      ~Add() { to += t.seconds(); }
+    } add{t, factor_s};
+    ++factorizations;
     positive = negative = 0;
     ldlt_.factorize(K_);
     if (ldlt_.info() != Eigen::Success) return false;
@@ -169,16 +176,21 @@ class KktSystem {
   // the iteration contracts at a rate ~ dc / (dc + sigma_min(A H^-1 A^T)), so with A of full row
   // rank the regularisation leaves no trace in the step. Where A is (nearly) rank deficient the
   // refinement stalls, and the step is that of the regularised system; `exact` says which happened.
-  Vec solve(const Vec& rhs, bool& exact) const {
+  // Refinement stops once |rhs - K0 s| <= eta |rhs| (an inexact Newton step with forcing term eta:
+  // eta = O(KKT residual) keeps the convergence quadratic) or at rounding level.
+  Vec solve(const Vec& rhs, double eta, bool& exact) {
+    const Stopwatch t;
     Vec s = ldl_solve(rhs);
+    ++solves;
     Vec y(n_ + m_);
     apply(s, y);
     Vec r = rhs - y;
     double rn = inf_norm(r);
     const double rhs_norm = inf_norm(rhs);
     for (int it = 0; it < 12; ++it) {
-      if (!(rn > 4 * kEps * (norm_ * inf_norm(s) + rhs_norm))) break;
+      if (!(rn > std::max(4 * kEps * (norm_ * inf_norm(s) + rhs_norm), eta * rhs_norm))) break;
       Vec s2 = s + ldl_solve(r);
+      ++solves;
       apply(s2, y);
       Vec r2 = rhs - y;
       const double rn2 = inf_norm(r2);
@@ -193,9 +205,14 @@ class KktSystem {
       }
       rn = rn2;
     }
-    exact = rn <= 1e-10 * (norm_ * inf_norm(s) + rhs_norm);
+    exact = rn <= std::max(1e-10 * (norm_ * inf_norm(s) + rhs_norm), eta * rhs_norm);
+    solve_s += t.seconds();
     return s;
   }
+
+  // Where the time goes, for the message.
+  double factor_s = 0, solve_s = 0;
+  int factorizations = 0, solves = 0;
 
  private:
   // K^-1 b in the original numbering.
@@ -237,7 +254,8 @@ class NewtonRun {
   NewtonRun(Problem& p, const SolverOptions& o, const IterationObserver& obs, const Stopwatch& clock,
             SolverReport& rep, Vec cl)
       : p_(p), o_(o), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
-        hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)), kkt_(n_, m_, hs_, js_) {}
+        hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)), kkt_(n_, m_, hs_, js_),
+        setup_s_(clock.seconds()) {}
 
   void run();
 
@@ -292,6 +310,7 @@ class NewtonRun {
   const std::vector<SparsityEntry>& js_;
   Vec cl_;
   KktSystem kkt_;
+  double setup_s_;
 
   Vec x_, lam_, g_, c_, aval_, hval_;
   double f_ = 0;
@@ -315,7 +334,7 @@ void NewtonRun::least_squares_multipliers() {
   Vec rhs = Vec::Zero(n_ + m_);
   rhs.head(n_) = -g_;
   bool exact = false;
-  const Vec s = kkt_.solve(rhs, exact);
+  const Vec s = kkt_.solve(rhs, 1e-10, exact);
   if (all_finite(s)) lam_ = s.tail(m_);
 }
 
@@ -346,7 +365,7 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
   rhs.head(n_) = -(g_ + jac_transpose_times(lam_));
   rhs.tail(m_) = -c_;
   bool exact = true;
-  const Vec s = kkt_.solve(rhs, exact);
+  const Vec s = kkt_.solve(rhs, std::min(1e-8, residuals_.back()), exact);
   if (!exact) ++n_inexact_;
   if (!all_finite(s)) {
     why = "the KKT solve produced a non-finite step";
@@ -396,7 +415,7 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
       Vec rhs = Vec::Zero(n_ + m_);
       rhs.tail(m_) = -ct;
       bool exact = true;
-      const Vec s = kkt_.solve(rhs, exact);
+      const Vec s = kkt_.solve(rhs, 1e-6, exact);
       Vec xs = xt + s.head(n_), cs(m_);
       double fs = 0;
       if (all_finite(s) && eval_fc(xs, fs, cs) && fs + nu_ * one_norm(cs) <= phi0 + eta * slope + noise) {
@@ -422,7 +441,9 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
   std::string msg = "newton: " + head + " (" + std::to_string(n_inertia_) + " iterations with inertia correction, " +
                     std::to_string(n_soc_) + " second-order corrections, " + std::to_string(n_backtracks_) +
                     " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
-                    "); KKT residuals";
+                    "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
+                    " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
+                    sci(kkt_.solve_s) + " s); KKT residuals";
   const size_t shown = 25;
   const size_t from = residuals_.size() > shown ? residuals_.size() - shown : 0;
   if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(residuals_.size()) + ")";

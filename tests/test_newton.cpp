@@ -253,7 +253,8 @@ void check_quadratic(const std::vector<double>& r) {
 // sum_k lambda_k 2 [[I, -I], [-I, I]] over each link: banded.
 class HangingChain : public Problem {
  public:
-  HangingChain(int links, double length_ratio) : N_(links), L_(1.0), D_(links / length_ratio), w_(1.0 / links) {
+  HangingChain(int links, double length_ratio, double weight = -1)
+      : N_(links), L_(1.0), D_(links / length_ratio), w_(weight > 0 ? weight : 1.0 / links) {
     const int n = 3 * (N_ - 1);
     for (int k = 0; k < N_; ++k)
       for (int a = 0; a < 3; ++a) {
@@ -375,7 +376,10 @@ double max_abs_constraint(Problem& p, const std::vector<double>& x) {
 }  // namespace
 
 TEST_CASE("newton solves HS6, HS7 and HS39 to their known optima", "[newton]") {
+  // A KKT residual of 1e-10 bounds the error in x only up to the conditioning of the problem, so the
+  // solver is asked for 1e-12 and x is checked to 1e-10.
   SolverOptions o;
+  o.tolerance = o.constraint_tolerance = 1e-12;
   SECTION("HS6") {
     auto p = hs6();
     const auto r = solve_with_newton(p, o, {});
@@ -411,7 +415,9 @@ TEST_CASE("newton solves HS6, HS7 and HS39 to their known optima", "[newton]") {
 TEST_CASE("newton finds the smallest eigenvalue of a quadratic on the unit sphere", "[newton]") {
   const SphereQuadratic S;
   auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2}));
-  const auto r = solve_with_newton(p, SolverOptions{}, {});
+  SolverOptions o;
+  o.tolerance = o.constraint_tolerance = 1e-12;  // see the HS tests
+  const auto r = solve_with_newton(p, o, {});
   INFO(r.message);
   REQUIRE(r.exit == SolverExit::Success);
   CHECK(std::abs(p.energy(r.x) - (-1.0)) <= 1e-10);
@@ -534,6 +540,21 @@ TEST_CASE("newton solves a hanging chain of 2 000 links in a few quadratically c
   CHECK(err <= 1e-6 * chain.span());
 }
 
+TEST_CASE("newton stops when its steps fall below the rounding of x", "[newton]") {
+  // Unit weights: the coordinates are O(1e3) and the Hessian O(1e3), so rounding x alone leaves a
+  // stationarity residual of ~5e-10 > 1e-10. The solver must say so instead of spinning to the limit.
+  HangingChain chain(2000, 1.2, 1.0);
+  const auto r = solve_with_newton(chain, SolverOptions{}, {});
+  INFO(r.message);
+  CHECK(r.exit == SolverExit::Failure);
+  CHECK(r.message.find("stalled") != std::string::npos);
+  CHECK(r.iterations <= 20);
+  CHECK(max_abs_constraint(chain, r.x) <= 1e-10);
+  const auto res = kkt_residuals(r.message);
+  REQUIRE(!res.empty());
+  CHECK(res.back() <= 1e-8);
+}
+
 // Not part of the default run: solves the chain with 2 000 and 20 000 links and prints the time per
 // iteration (tests never assert on wall-clock times). Run with ./iss_tests "[.newton-timing]".
 TEST_CASE("newton timing on long hanging chains", "[.newton-timing]") {
@@ -546,6 +567,13 @@ TEST_CASE("newton timing on long hanging chains", "[.newton-timing]") {
     std::printf("hanging chain %d links (%d variables, %d constraints): %d iterations, %.3f s, %.4f s/iteration\n  %s\n",
                 links, chain.num_variables(), chain.num_constraints(), r.iterations, r.wall_time_s,
                 r.wall_time_s / std::max(1, r.iterations), r.message.c_str());
+    if (const SolverInfo* ipopt = find_solver("ipopt-exact")) {  // for comparison, same tolerances
+      HangingChain again(links, 1.2);
+      const auto ri = ipopt->solve(again, SolverOptions{}, {});
+      std::printf("  ipopt-exact: %s, %d iterations, %.3f s, %.4f s/iteration, max |c| %.1e\n", to_string(ri.exit),
+                  ri.iterations, ri.wall_time_s, ri.wall_time_s / std::max(1, ri.iterations),
+                  max_abs_constraint(again, ri.x));
+    }
   }
 }
 
