@@ -399,10 +399,14 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   Vec xt(n_), ct(m_);
   double ft = 0;
   for (int backtrack = 0; backtrack < 60; ++backtrack) {
+    // A backtracked step that rounds away in x is no step: give up rather than accept x itself.
+    if (alpha < 1.0 && alpha * dx_norm <= 10 * kEps * x_norm) break;
     xt = x_ + alpha * dx;
     const bool finite = eval_fc(xt, ft, ct);
     const double phit = finite ? ft + nu_ * one_norm(ct) : std::numeric_limits<double>::infinity();
-    if (phit <= phi0 + eta * alpha * slope + noise) {
+    // Rounding is forgiven for the full step only (near the solution phi cannot decrease any more),
+    // never for a backtracked one, which would otherwise creep along an ascent direction.
+    if (phit <= phi0 + eta * alpha * slope + (alpha == 1.0 ? noise : 0.0)) {
       x_new_.swap(xt);
       c_new_.swap(ct);
       f_new_ = ft;
@@ -429,7 +433,6 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
     }
     ++n_backtracks_;
     alpha *= 0.5;
-    if (alpha * dx_norm <= 1e-16 * x_norm) break;
   }
   return false;
 }
@@ -509,7 +512,10 @@ void NewtonRun::run() {
       return finish(SolverExit::Failure,
                     "line search failed at iteration " + std::to_string(k) +
                         ": no sufficient decrease of the l1 merit function, even with Hessian shifts up to " + sci(dw) +
-                        " (KKT residual " + sci(residuals_.back()) + ", maybe below the attainable precision)");
+                        " (KKT residual " + sci(residuals_.back()) +
+                        (residuals_.back() < 1e3 * std::max(o_.tolerance, o_.constraint_tolerance)
+                             ? ", probably at the rounding floor of this problem's scaling)"
+                             : ", far from converged: are the derivatives consistent with the energy and constraints?)"));
     if (soc_used_) ++n_soc_;
     if (o_.verbose)
       std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  stat %.2e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",

@@ -632,6 +632,20 @@ TEST_CASE("newton reports divergence on an unbounded problem", "[newton]") {
   CHECK(r.exit == SolverExit::Diverged);
 }
 
+TEST_CASE("newton fails with a reason when the line search cannot decrease the merit", "[newton]") {
+  // f = x^2 with the gradient's sign flipped: every Newton step goes uphill, whatever the shift.
+  DenseProblem p(
+      1, 0, {1.0}, [](const double* x) { return x[0] * x[0]; }, [](const double* x, double* g) { g[0] = -2 * x[0]; },
+      [](const double*, double*) {}, [](const double*, double*) {},
+      [](const double*, double of, const double*, double* H) { H[0] = 2 * of; });
+  const auto r = solve_with_newton(p, SolverOptions{}, {});
+  INFO(r.message);
+  CHECK(r.exit == SolverExit::Failure);
+  CHECK(r.message.find("line search failed") != std::string::npos);
+  CHECK(r.iterations == 0);
+  CHECK(r.x[0] == 1.0);
+}
+
 TEST_CASE("newton refuses problems it cannot handle", "[newton]") {
   SECTION("no Hessian") {
     auto p = hs6();
@@ -666,21 +680,4 @@ TEST_CASE("newton is in the registry as a Hessian-based back-end", "[newton]") {
   const auto r = s->solve(counted, SolverOptions{}, {});
   CHECK(r.exit == SolverExit::Success);
   CHECK(counted.counts().hessian == r.iterations);
-}
-
-TEST_CASE("newton debug", "[.newton-debug]") {
-  const SphereQuadratic S;
-  auto show = [](const char* name, Problem& p) {
-    const auto r = solve_with_newton(p, SolverOptions{}, {});
-    std::printf("%s: %s | %s\n", name, to_string(r.exit), r.message.c_str());
-  };
-  { auto p = hs6(); show("hs6", p); }
-  { auto p = hs7(); show("hs7", p); }
-  { auto p = hs39(); show("hs39", p); }
-  { auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2})); show("sphere", p); }
-  { auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2}), 2); show("sphere2", p); }
-  { auto x0 = S.eigenvector(3); const auto w = S.eigenvector(0);
-    for (int i = 0; i < 4; ++i) x0[i] += 0.05 * w[i];
-    auto p = sphere(S, normalised(x0)); show("sphere-max", p); }
-  { HangingChain c(2000, 1.2); show("chain", c); }
 }
