@@ -457,6 +457,7 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
 
 void NewtonRun::run() {
   x_ = Eigen::Map<const Vec>(rep_.x.data(), n_);
+  if (!kkt_.analysed()) return finish(SolverExit::Failure, "symbolic analysis of the KKT pattern failed");
   const double x0_norm = std::max(1.0, inf_norm(x_));
   if (!eval_fc(x_, f_, c_) || !eval_derivatives(x_)) {
     rep_.iterations = 0;
@@ -464,7 +465,8 @@ void NewtonRun::run() {
   }
   hval_.resize(static_cast<Eigen::Index>(hs_.size()));
   least_squares_multipliers();
-  const double dc_rel = extra_option(o_, "newton_delta_c", 1e-8);
+  double dc_rel = extra_option(o_, "newton_delta_c", 1e-8);
+  if (!(dc_rel > 0)) dc_rel = 1e-8;  // the elimination order relies on dc > 0
   bool dc_set = false;
 
   for (int k = 0;; ++k) {

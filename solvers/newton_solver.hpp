@@ -2,14 +2,22 @@
 // `newton`: our own line-search SQP (Newton's method on the KKT conditions) with the exact Hessian of
 // the Lagrangian, for equality-constrained problems without variable bounds.
 //
-// Each iteration factorises the sparse, quasi-definite KKT matrix
+// Each iteration factorises the sparse KKT matrix
 //     [ H + dw I    A^T   ]
 //     [ A         -dc I   ]
-// with a sparse LDL^T (Eigen SimplicialLDLT, AMD ordering analysed once), checks its inertia
-// (n positive, m negative pivots) and raises dw until it is right (IPOPT-style). dc > 0 is small and
-// fixed; iterative refinement against the unregularised matrix (dc = 0) removes its effect on the
-// step whenever A has full row rank. Steps are globalised by Armijo backtracking on the l1 exact
+// with a sparse LDL^T without pivoting (Eigen SimplicialLDLT; elimination order fixed once: all
+// constraint nodes first, then an AMD order of the variables on the pattern of H + A^T A, so the
+// pivots are -dc and then those of H + dw I + A^T A / dc, positive definite exactly when K has the
+// right inertia), checks the inertia (n positive, m negative pivots) and raises dw until it is right
+// (IPOPT-style). dc > 0 is small and fixed; iterative refinement against the unregularised matrix
+// (dc = 0) removes its effect on the step whenever A has full row rank (up to an inexact-Newton
+// forcing term min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
 // penalty merit f + nu |c - cl|_1 with a second-order correction against the Maratos effect.
+//
+// Stops with Success when max |c - cl| <= constraint_tolerance and |g + A^T l|_inf / max(1, |g|_inf)
+// <= tolerance at the current multipliers l. The message ends with the per-iteration KKT residual
+// max of those two numbers ("...; KKT residuals: 4.4e+00 ... 3.0e-11"), the last 25 at most.
+// SolverOptions::verbose prints one line per iteration to stderr.
 //
 // Options read from SolverOptions::extra (all optional):
 //   newton_delta_c        regularisation of the constraint block, relative to max|A|^2 / max|H| (1e-8)
