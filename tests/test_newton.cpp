@@ -521,15 +521,17 @@ TEST_CASE("newton converges with a rank-deficient Jacobian", "[newton]") {
   }
 }
 
-TEST_CASE("newton solves a hanging chain of 2 000 links in a few quadratically convergent steps", "[newton]") {
-  HangingChain chain(2000, 1.2);
+TEST_CASE("newton solves hanging chains of 2 000 and 20 000 links in a few quadratically convergent steps",
+          "[newton]") {
+  const int links = GENERATE(2000, 20000);
+  HangingChain chain(links, 1.2);
   const auto r = solve_with_newton(chain, SolverOptions{}, {});
   INFO(r.message);
   REQUIRE(r.exit == SolverExit::Success);
   CHECK(r.iterations <= 25);
   CHECK(max_abs_constraint(chain, r.x) <= 1e-10);
   check_quadratic(kkt_residuals(r.message));
-  // Against the exact equilibrium, node by node (coordinates are O(N) = O(2000)).
+  // Against the exact equilibrium, node by node (coordinates are O(N)).
   const auto exact = chain.exact_nodes_xz();
   double err = 0;
   for (int i = 1; i < chain.links(); ++i) {
@@ -537,7 +539,8 @@ TEST_CASE("newton solves a hanging chain of 2 000 links in a few quadratically c
     err = std::max(err, std::abs(chain.node(r.x, i, 1)));
     err = std::max(err, std::abs(chain.node(r.x, i, 2) - exact[2 * i + 1]));
   }
-  CHECK(err <= 1e-6 * chain.span());
+  INFO("largest node error " << err << " for a span of " << chain.span());
+  CHECK(err <= 1e-9 * chain.span());
 }
 
 TEST_CASE("newton stops when its steps fall below the rounding of x", "[newton]") {
@@ -644,6 +647,17 @@ TEST_CASE("newton fails with a reason when the line search cannot decrease the m
   CHECK(r.message.find("line search failed") != std::string::npos);
   CHECK(r.iterations == 0);
   CHECK(r.x[0] == 1.0);
+}
+
+TEST_CASE("newton reports divergence on a non-finite start", "[newton]") {
+  DenseProblem p(
+      1, 0, {-1.0}, [](const double* x) { return std::log(x[0]); }, [](const double* x, double* g) { g[0] = 1 / x[0]; },
+      [](const double*, double*) {}, [](const double*, double*) {},
+      [](const double* x, double of, const double*, double* H) { H[0] = -of / (x[0] * x[0]); });
+  const auto r = solve_with_newton(p, SolverOptions{}, {});
+  INFO(r.message);
+  CHECK(r.exit == SolverExit::Diverged);
+  CHECK(r.message.find("start point") != std::string::npos);
 }
 
 TEST_CASE("newton refuses problems it cannot handle", "[newton]") {
