@@ -1,18 +1,839 @@
-// Placeholder until this back-end lands: every call refuses, so the workbench reports it as such.
+// Our own augmented-Lagrangian method for equality-constrained problems,
+//   minimise f(x)  subject to  c(x) = cl  (every row with cl == cu, no finite variable bounds),
+// with the augmented Lagrangian  L_A(x; lambda, rho) = f + lambda . c~ + rho/2 |c~|^2,  c~ = c - cl.
+//
+// The outer loop (run_outer below) is shared; an InnerSolver minimises L_A for fixed (lambda, rho):
+//   - CeresInner: Levenberg-Marquardt on the least-squares form. Energy residuals r(x) from the
+//     Problem, constraint residuals sqrt(rho) (c~_k + lambda_k / rho); half their squared norm is
+//     L_A + |lambda|^2 / (2 rho), so both have the same minimisers and the same gradient.
+//     Sparsity: one scalar parameter block per variable that occurs in some row, one residual block
+//     per residual row over exactly the variables of that row (read from the triplet structures,
+//     duplicates summed). Ceres therefore sees the true sparsity of J^T J and SPARSE_NORMAL_CHOLESKY
+//     (SuiteSparse/CHOLMOD) factorises it. All rows are evaluated together, once per point, by a
+//     ceres::EvaluationCallback; the row cost functions only read that cache.
+//   - GslInner: GSL multimin vector_bfgs2 on L_A with gradient  grad f + J^T (lambda + rho c~).
+//
+// Outer loop, iteration k = 1, 2, ... (options.max_iterations counts these):
+//   1. inner solve to |grad L_A|_inf <= omega_k * max(1, |grad f(x_k)|_inf), at most
+//      kInnerIterationsPerOuter * options.max_iterations inner iterations (extra "inner_max_iterations"
+//      overrides), within the remaining wall time;
+//   2. lambda+ = lambda + rho c~(x)  (penalty mode: lambda stays 0, its multiplier estimate is rho c~);
+//   3. Success when max|c~| <= options.constraint_tolerance and
+//      |grad f + J^T lambda+|_inf / max(1, |grad f|_inf) <= options.tolerance;
+//   4. AL: lambda <- lambda+, and rho <- min(10 rho, rho_max) when max|c~| > 0.25 * (previous max|c~|);
+//      penalty: rho <- min(10 rho, rho_max) while max|c~| > options.constraint_tolerance;
+//   5. omega_{k+1} = max(0.1 * options.tolerance, 0.1 * omega_k), omega_1 = max(1e-2, options.tolerance).
+//
+// Initial penalty rho_0 (extra "rho0" overrides): chosen so that at the start point the gradient of the
+// penalty term, rho J^T c~, is ten times the energy gradient in the inf-norm,
+//   rho_0 = 10 |grad f(x0)|_inf / |J(x0)^T c~(x0)|_inf,
+// which has the right units whatever the units of f, x and c. When either norm is zero (a feasible
+// start, or a stationary energy such as a straight unloaded rod) it falls back to balancing values,
+//   rho_0 = 10 max(1, |f(x0)|) / max(1, |c~(x0)|^2 / 2).
+// rho_0 is clamped to [1e-8, 1e8]; rho never exceeds rho_max = 1e12 (extra "rho_max").
 #include "augmented_lagrangian.hpp"
+
+#include <ceres/ceres.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_multimin.h>
+#include <gsl/gsl_vector.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
 
 namespace iss {
 namespace {
-SolverReport refused(Problem& p) {
+
+constexpr int kInnerIterationsPerOuter = 10;  // inner budget per inner solve = this x max_iterations
+constexpr int kMinInnerIterations = 10;
+constexpr double kRhoIncrease = 10.0;
+constexpr double kSufficientDecrease = 0.25;
+constexpr double kDefaultRhoMax = 1e12;
+constexpr double kOmegaFirst = 1e-2;
+constexpr double kOmegaFactor = 0.1;
+constexpr int kMaxUnmovedOuter = 3;  // outer iterations in a row without an inner step: stalled
+
+double inf_norm(std::span<const double> v) {
+  double m = 0;
+  for (double a : v) m = std::max(m, std::abs(a));
+  return m;
+}
+
+bool all_finite(std::span<const double> v) {
+  return std::all_of(v.begin(), v.end(), [](double a) { return std::isfinite(a); });
+}
+
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+// ---- Everything the outer loop needs at one point -------------------------------------------------
+
+struct PointValues {
+  double f = 0;
+  std::vector<double> g, c, jac;  // c is shifted: c(x) - cl
+  bool finite = true;
+};
+
+void evaluate_point(Problem& p, std::span<const double> cl, std::span<const double> x, PointValues& out) {
+  out.g.resize(x.size());
+  out.c.resize(cl.size());
+  out.jac.resize(p.jacobian_structure().size());
+  out.f = p.energy(x);
+  p.gradient(x, out.g);
+  p.constraints(x, out.c);
+  for (size_t k = 0; k < cl.size(); ++k) out.c[k] -= cl[k];
+  p.jacobian_values(x, out.jac);
+  out.finite = std::isfinite(out.f) && all_finite(out.g) && all_finite(out.c) && all_finite(out.jac);
+}
+
+// out = J^T y
+void jacobian_transpose_times(const std::vector<SparsityEntry>& s, std::span<const double> vals,
+                              std::span<const double> y, std::span<double> out) {
+  std::fill(out.begin(), out.end(), 0.0);
+  for (size_t e = 0; e < s.size(); ++e) out[s[e].col] += vals[e] * y[s[e].row];
+}
+
+// ---- The inner solvers -----------------------------------------------------------------------------
+
+struct InnerResult {
+  enum class Status { Converged, IterationLimit, Stalled, TimeLimit, NonFinite, Failure };
+  Status status = Status::Failure;
+  int iterations = 0;
+  std::string message;
+};
+
+class InnerSolver {
+ public:
+  virtual ~InnerSolver() = default;
+  virtual const char* name() const = 0;
+  // Minimises L_A(.; lambda, rho) from x, which receives the result (an iterate at which L_A and its
+  // gradient are finite, or the start point if the solver could not move), until
+  // |grad L_A|_inf <= gradient_tolerance, within max_iterations and seconds_left.
+  virtual InnerResult minimise(std::vector<double>& x, std::span<const double> lambda, double rho,
+                               double gradient_tolerance, int max_iterations, double seconds_left) = 0;
+};
+
+// -- Ceres --
+
+// Evaluates every residual row and its Jacobian once per point, for all row cost functions.
+class CeresRowCache final : public ceres::EvaluationCallback {
+ public:
+  struct Row {
+    std::vector<int> cols;  // distinct variables of the row
+    int first_slot = 0;     // its Jacobian entries are slots first_slot .. first_slot + cols.size() - 1
+  };
+
+  CeresRowCache(Problem& p, std::span<const double> cl)
+      : p_(p), cl_(cl.begin(), cl.end()), n_(p.num_variables()), me_(p.num_energy_residuals()),
+        mc_(p.num_constraints()) {
+    x.assign(n_, 0.0);
+    evaluated_at_.assign(n_, 0.0);
+    r_.assign(me_, 0.0);
+    c_.assign(mc_, 0.0);
+    jr_.assign(p.energy_residual_jacobian_structure().size(), 0.0);
+    jc_.assign(p.jacobian_structure().size(), 0.0);
+    rows.resize(me_ + mc_);
+    // Distinct columns per row, in order of first appearance; every triplet gets its slot.
+    auto build = [&](const std::vector<SparsityEntry>& s, int row_offset, int nrows, std::vector<int>& slot_of) {
+      std::vector<std::vector<std::pair<int, int>>> per_row(nrows);  // (col, entry)
+      for (size_t e = 0; e < s.size(); ++e) per_row[s[e].row].push_back({s[e].col, static_cast<int>(e)});
+      slot_of.assign(s.size(), -1);
+      for (int i = 0; i < nrows; ++i) {
+        Row& row = rows[row_offset + i];
+        for (auto [col, e] : per_row[i]) {
+          auto it = std::find(row.cols.begin(), row.cols.end(), col);
+          slot_of[e] = static_cast<int>(it - row.cols.begin());
+          if (it == row.cols.end()) row.cols.push_back(col);
+        }
+      }
+    };
+    build(p.energy_residual_jacobian_structure(), 0, me_, slot_r_);
+    build(p.jacobian_structure(), me_, mc_, slot_c_);
+    int slot = 0;
+    for (Row& row : rows) {
+      row.first_slot = slot;
+      slot += static_cast<int>(row.cols.size());
+    }
+    for (size_t e = 0; e < slot_r_.size(); ++e) slot_r_[e] += rows[p.energy_residual_jacobian_structure()[e].row].first_slot;
+    for (size_t e = 0; e < slot_c_.size(); ++e) slot_c_[e] += rows[me_ + p.jacobian_structure()[e].row].first_slot;
+    slots_.assign(slot, 0.0);
+  }
+
+  void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override {
+    // Re-evaluate on Ceres' word or when x differs from the cached point, whichever says so.
+    if (new_evaluation_point || !have_values_ || x != evaluated_at_) {
+      have_values_ = have_jacobian_ = false;
+      evaluated_at_ = x;
+      try {
+        p_.energy_residuals(x, r_);
+        p_.constraints(x, c_);
+        for (int k = 0; k < mc_; ++k) c_[k] -= cl_[k];
+        values_finite_ = all_finite(r_) && all_finite(c_);
+      } catch (const std::exception& e) {
+        values_finite_ = false;
+        error = e.what();
+      }
+      have_values_ = true;
+    }
+    if (evaluate_jacobians && !have_jacobian_) {
+      try {
+        p_.energy_residual_jacobian_values(x, jr_);
+        p_.jacobian_values(x, jc_);
+        std::fill(slots_.begin(), slots_.end(), 0.0);
+        for (size_t e = 0; e < jr_.size(); ++e) slots_[slot_r_[e]] += jr_[e];
+        for (size_t e = 0; e < jc_.size(); ++e) slots_[slot_c_[e]] += jc_[e];
+        jacobian_finite_ = all_finite(slots_);
+      } catch (const std::exception& e) {
+        jacobian_finite_ = false;
+        error = e.what();
+      }
+      have_jacobian_ = true;
+    }
+  }
+
+  // Residual of row i (energy rows first, then constraint rows) and the factor on its Jacobian.
+  bool residual(int i, double& value, double& jacobian_scale) const {
+    if (!have_values_ || !values_finite_) return false;
+    if (i < me_) {
+      value = r_[i];
+      jacobian_scale = 1.0;
+    } else {
+      const int k = i - me_;
+      value = sqrt_rho * (c_[k] + (lambda.empty() ? 0.0 : lambda[k]) / rho);
+      jacobian_scale = sqrt_rho;
+    }
+    return std::isfinite(value);
+  }
+  bool jacobian_ready() const { return have_jacobian_ && jacobian_finite_; }
+  double slot(int s) const { return slots_[s]; }
+  double evaluated_at(int col) const { return evaluated_at_[col]; }
+  int num_energy_rows() const { return me_; }
+  void invalidate() { have_values_ = have_jacobian_ = false; }
+
+  std::vector<double> x;  // the user memory of the scalar parameter blocks
+  std::vector<Row> rows;
+  double rho = 1, sqrt_rho = 1;
+  std::vector<double> lambda;  // empty in penalty mode
+  mutable bool contract_broken = false;  // a cost function saw a point the callback had not announced
+  std::string error;
+
+ private:
+  Problem& p_;
+  std::vector<double> cl_;
+  int n_, me_, mc_;
+  std::vector<double> evaluated_at_, r_, c_, jr_, jc_, slots_;
+  std::vector<int> slot_r_, slot_c_;
+  bool have_values_ = false, have_jacobian_ = false, values_finite_ = true, jacobian_finite_ = true;
+};
+
+class RowCost final : public ceres::CostFunction {
+ public:
+  RowCost(const CeresRowCache& cache, int row) : cache_(cache), row_(row) {
+    set_num_residuals(1);
+    mutable_parameter_block_sizes()->assign(cache.rows[row].cols.size(), 1);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const auto& row = cache_.rows[row_];
+    for (size_t j = 0; j < row.cols.size(); ++j)
+      if (parameters[j][0] != cache_.evaluated_at(row.cols[j])) {
+        cache_.contract_broken = true;
+        return false;
+      }
+    double scale = 1;
+    if (!cache_.residual(row_, residuals[0], scale)) return false;
+    if (jacobians != nullptr) {
+      if (!cache_.jacobian_ready()) return false;
+      for (size_t j = 0; j < row.cols.size(); ++j)
+        if (jacobians[j] != nullptr) jacobians[j][0] = scale * cache_.slot(row.first_slot + static_cast<int>(j));
+    }
+    return true;
+  }
+
+ private:
+  const CeresRowCache& cache_;
+  int row_;
+};
+
+class CeresInner final : public InnerSolver {
+ public:
+  CeresInner(Problem& p, std::span<const double> cl, bool verbose) : cache_(p, cl), verbose_(verbose) {
+    ceres::Problem::Options po;
+    po.evaluation_callback = &cache_;
+    problem_ = std::make_unique<ceres::Problem>(po);
+    std::vector<char> used(p.num_variables(), 0);
+    for (const auto& row : cache_.rows)
+      for (int col : row.cols) used[col] = 1;
+    for (int i = 0; i < p.num_variables(); ++i)
+      if (used[i]) problem_->AddParameterBlock(&cache_.x[i], 1);
+    for (int i = 0; i < static_cast<int>(cache_.rows.size()); ++i) {
+      const auto& row = cache_.rows[i];
+      if (row.cols.empty()) continue;  // a constant row does not move the minimiser
+      std::vector<double*> blocks;
+      for (int col : row.cols) blocks.push_back(&cache_.x[col]);
+      problem_->AddResidualBlock(new RowCost(cache_, i), nullptr, blocks);
+      ++num_blocks_;
+    }
+  }
+  const char* name() const override { return "Ceres LM"; }
+
+  void set_penalty_only() { penalty_only_ = true; }
+
+  InnerResult minimise(std::vector<double>& x, std::span<const double> lambda, double rho, double gtol,
+                       int max_iterations, double seconds_left) override {
+    InnerResult res;
+    if (num_blocks_ == 0) {
+      res.status = InnerResult::Status::Converged;
+      res.message = "nothing to minimise";
+      return res;
+    }
+    cache_.x = x;
+    cache_.rho = rho;
+    cache_.sqrt_rho = std::sqrt(rho);
+    if (penalty_only_) cache_.lambda.clear();
+    else cache_.lambda.assign(lambda.begin(), lambda.end());
+    cache_.invalidate();  // the residuals depend on rho and lambda only through the row functions,
+                          // but a fresh start costs one evaluation and rules out stale state
+
+    ceres::Solver::Options so;
+    so.minimizer_type = ceres::TRUST_REGION;
+    so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    so.max_num_iterations = max_iterations;
+    so.max_solver_time_in_seconds = std::max(0.0, seconds_left);
+    // The gradient of the Ceres cost is grad L_A exactly: that is the test that matters. The
+    // function test compares relative cost decreases, which reach rounding level long before the
+    // gradient does (cost ~ error^2), so it is set below rounding and only ends a stalled solve.
+    // The parameter test ends a solve whose steps are at the rounding level of x.
+    so.gradient_tolerance = gtol;
+    so.function_tolerance = 1e-20;
+    so.parameter_tolerance = 1e-15;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    std::string err;
+    if (!so.IsValid(&err)) {
+      res.status = InnerResult::Status::Failure;
+      res.message = "invalid Ceres options: " + err;
+      return res;
+    }
+    ceres::Solver::Summary summary;
+    cache_.contract_broken = false;
+    cache_.error.clear();
+    ceres::Solve(so, problem_.get(), &summary);
+    res.iterations = std::max(0, summary.num_successful_steps) + std::max(0, summary.num_unsuccessful_steps);
+    res.message = summary.message;
+    if (cache_.contract_broken) {
+      res.status = InnerResult::Status::Failure;
+      res.message = "Ceres evaluated a point the evaluation callback had not announced";
+      return res;
+    }
+    if (!cache_.error.empty()) res.message += " (evaluation threw: " + cache_.error + ")";
+    switch (summary.termination_type) {
+      case ceres::CONVERGENCE:
+      case ceres::USER_SUCCESS:
+        res.status = InnerResult::Status::Converged;
+        break;
+      case ceres::NO_CONVERGENCE:
+        res.status = summary.message.find("time") != std::string::npos ? InnerResult::Status::TimeLimit
+                                                                        : InnerResult::Status::IterationLimit;
+        break;
+      default:
+        // No usable solution (Ceres leaves the last evaluated point in the user memory): keep x.
+        res.status = summary.initial_cost == -1 || !std::isfinite(summary.initial_cost)
+                         ? InnerResult::Status::NonFinite
+                         : InnerResult::Status::Failure;
+        return res;
+    }
+    x = cache_.x;
+    return res;
+  }
+
+ private:
+  CeresRowCache cache_;
+  std::unique_ptr<ceres::Problem> problem_;
+  int num_blocks_ = 0;
+  bool verbose_ = false;
+  bool penalty_only_ = false;
+};
+
+// -- GSL --
+
+class GslErrorHandlerOff {
+ public:
+  GslErrorHandlerOff() : old_(gsl_set_error_handler_off()) {}
+  ~GslErrorHandlerOff() { gsl_set_error_handler(old_); }
+  GslErrorHandlerOff(const GslErrorHandlerOff&) = delete;
+  GslErrorHandlerOff& operator=(const GslErrorHandlerOff&) = delete;
+
+ private:
+  gsl_error_handler_t* old_;
+};
+
+class GslInner final : public InnerSolver {
+ public:
+  GslInner(Problem& p, std::span<const double> cl)
+      : p_(p), cl_(cl.begin(), cl.end()), n_(p.num_variables()), m_(p.num_constraints()),
+        s_(gsl_multimin_fdfminimizer_alloc(gsl_multimin_fdfminimizer_vector_bfgs2, std::max(1, n_))),
+        gx_(gsl_vector_alloc(std::max(1, n_))) {
+    xv_.assign(n_, 0.0);
+    at_values_.assign(n_, 0.0);
+    at_grad_.assign(n_, 0.0);
+    g_.assign(n_, 0.0);
+    c_.assign(m_, 0.0);
+    jv_.assign(p.jacobian_structure().size(), 0.0);
+    y_.assign(m_, 0.0);
+    jty_.assign(n_, 0.0);
+    fdf_.n = n_;
+    fdf_.f = &GslInner::f_cb;
+    fdf_.df = &GslInner::df_cb;
+    fdf_.fdf = &GslInner::fdf_cb;
+    fdf_.params = this;
+  }
+  ~GslInner() override {
+    gsl_multimin_fdfminimizer_free(s_);
+    gsl_vector_free(gx_);
+  }
+  GslInner(const GslInner&) = delete;
+  GslInner& operator=(const GslInner&) = delete;
+  const char* name() const override { return "GSL vector_bfgs2"; }
+
+  InnerResult minimise(std::vector<double>& x, std::span<const double> lambda, double rho, double gtol,
+                       int max_iterations, double seconds_left) override {
+    InnerResult res;
+    Stopwatch clock;
+    lambda_.assign(lambda.begin(), lambda.end());
+    rho_ = rho;
+    have_values_ = have_grad_ = false;
+    error_.clear();
+    if (n_ == 0) {
+      res.status = InnerResult::Status::Converged;
+      return res;
+    }
+    for (int i = 0; i < n_; ++i) gsl_vector_set(gx_, i, x[i]);
+    // First trial step: 1% of the largest coordinate (at least 1e-2); bfgs2 scales later steps itself.
+    const double step = 1e-2 * std::max(1.0, inf_norm(x));
+    const double line_search_tol = 0.1;
+    int st = gsl_multimin_fdfminimizer_set(s_, &fdf_, gx_, step, line_search_tol);
+    if (st != GSL_SUCCESS || !std::isfinite(gsl_multimin_fdfminimizer_minimum(s_))) {
+      res.status = nonfinite_ ? InnerResult::Status::NonFinite : InnerResult::Status::Failure;
+      res.message = std::string("gsl_multimin_fdfminimizer_set: ") + gsl_strerror(st) + error_;
+      return res;
+    }
+    bool restarted = false;
+    for (;;) {
+      const gsl_vector* gr = gsl_multimin_fdfminimizer_gradient(s_);
+      double gn = 0;
+      for (int i = 0; i < n_; ++i) gn = std::max(gn, std::abs(gsl_vector_get(gr, i)));
+      if (gn <= gtol) {
+        res.status = InnerResult::Status::Converged;
+        res.message = "gradient norm " + fmt(gn) + " <= " + fmt(gtol);
+        break;
+      }
+      if (res.iterations >= max_iterations) {
+        res.status = InnerResult::Status::IterationLimit;
+        res.message = "inner iteration limit, gradient norm " + fmt(gn);
+        break;
+      }
+      if (clock.seconds() >= seconds_left) {
+        res.status = InnerResult::Status::TimeLimit;
+        res.message = "time limit inside bfgs2";
+        break;
+      }
+      nonfinite_ = false;
+      st = gsl_multimin_fdfminimizer_iterate(s_);
+      ++res.iterations;
+      if (st == GSL_SUCCESS) {
+        restarted = false;
+        continue;
+      }
+      // No progress (usually the line search at rounding level): restart once along the steepest
+      // descent; a second failure in a row ends this inner solve.
+      if (restarted) {
+        res.status = InnerResult::Status::Stalled;
+        res.message = std::string("bfgs2 stopped: ") + gsl_strerror(st) + ", gradient norm " + fmt(gn) + error_;
+        break;
+      }
+      gsl_multimin_fdfminimizer_restart(s_);
+      restarted = true;
+    }
+    const gsl_vector* xs = gsl_multimin_fdfminimizer_x(s_);
+    std::vector<double> out(n_);
+    for (int i = 0; i < n_; ++i) out[i] = gsl_vector_get(xs, i);
+    if (!all_finite(out) || !std::isfinite(gsl_multimin_fdfminimizer_minimum(s_))) {
+      res.status = InnerResult::Status::NonFinite;
+      res.message += " (non-finite iterate)";
+      return res;
+    }
+    x = std::move(out);
+    return res;
+  }
+
+ private:
+  void load(const gsl_vector* v) {
+    for (int i = 0; i < n_; ++i) xv_[i] = gsl_vector_get(v, i);
+  }
+  bool ensure_values() {
+    if (have_values_ && at_values_ == xv_) return values_ok_;
+    at_values_ = xv_;
+    have_values_ = true;
+    try {
+      f_ = p_.energy(xv_);
+      p_.constraints(xv_, c_);
+      for (int k = 0; k < m_; ++k) c_[k] -= cl_[k];
+      values_ok_ = std::isfinite(f_) && all_finite(c_);
+    } catch (const std::exception& e) {
+      error_ = std::string(" (evaluation threw: ") + e.what() + ")";
+      values_ok_ = false;
+    }
+    return values_ok_;
+  }
+  bool ensure_gradient() {
+    if (!ensure_values()) return false;
+    if (have_grad_ && at_grad_ == xv_) return grad_ok_;
+    at_grad_ = xv_;
+    have_grad_ = true;
+    try {
+      p_.gradient(xv_, g_);
+      p_.jacobian_values(xv_, jv_);
+      grad_ok_ = all_finite(g_) && all_finite(jv_);
+    } catch (const std::exception& e) {
+      error_ = std::string(" (evaluation threw: ") + e.what() + ")";
+      grad_ok_ = false;
+    }
+    return grad_ok_;
+  }
+  double value() {
+    if (!ensure_values()) {
+      nonfinite_ = true;
+      return std::numeric_limits<double>::quiet_NaN();
+    }
+    double v = f_;
+    for (int k = 0; k < m_; ++k) v += (lambda_[k] + 0.5 * rho_ * c_[k]) * c_[k];
+    return v;
+  }
+  void gradient(gsl_vector* out) {
+    if (!ensure_gradient()) {
+      nonfinite_ = true;
+      for (int i = 0; i < n_; ++i) gsl_vector_set(out, i, std::numeric_limits<double>::quiet_NaN());
+      return;
+    }
+    for (int k = 0; k < m_; ++k) y_[k] = lambda_[k] + rho_ * c_[k];
+    jacobian_transpose_times(p_.jacobian_structure(), jv_, y_, jty_);
+    for (int i = 0; i < n_; ++i) gsl_vector_set(out, i, g_[i] + jty_[i]);
+  }
+  static double f_cb(const gsl_vector* v, void* self) {
+    auto* s = static_cast<GslInner*>(self);
+    s->load(v);
+    return s->value();
+  }
+  static void df_cb(const gsl_vector* v, void* self, gsl_vector* g) {
+    auto* s = static_cast<GslInner*>(self);
+    s->load(v);
+    s->gradient(g);
+  }
+  static void fdf_cb(const gsl_vector* v, void* self, double* f, gsl_vector* g) {
+    auto* s = static_cast<GslInner*>(self);
+    s->load(v);
+    *f = s->value();
+    s->gradient(g);
+  }
+
+  Problem& p_;
+  std::vector<double> cl_;
+  int n_, m_;
+  gsl_multimin_fdfminimizer* s_;
+  gsl_vector* gx_;
+  gsl_multimin_function_fdf fdf_{};
+  std::vector<double> xv_, at_values_, at_grad_, g_, c_, jv_, y_, jty_, lambda_;
+  double f_ = 0, rho_ = 1;
+  bool have_values_ = false, have_grad_ = false, values_ok_ = false, grad_ok_ = false, nonfinite_ = false;
+  std::string error_;
+};
+
+// ---- The outer loop --------------------------------------------------------------------------------
+
+SolverReport start_report(Problem& p) {
   SolverReport r;
-  r.x.resize(p.num_variables());
+  r.x.assign(p.num_variables(), 0.0);
   p.start_point(r.x);
-  r.exit = SolverExit::Refused;
-  r.message = "back-end not built yet";
   return r;
 }
+
+// Refusal reasons, or nothing when the problem is one we handle; fills cl with the equality levels.
+std::optional<std::string> check_equality_problem(Problem& p, std::vector<double>& cl) {
+  const int n = p.num_variables(), m = p.num_constraints();
+  std::vector<double> lo(n), hi(n), cu(m);
+  cl.assign(m, 0.0);
+  p.variable_bounds(lo, hi);
+  p.constraint_bounds(cl, cu);
+  int bounded = 0, inequalities = 0;
+  for (int i = 0; i < n; ++i)
+    if (std::isfinite(lo[i]) || std::isfinite(hi[i])) ++bounded;
+  for (int k = 0; k < m; ++k)
+    if (!(cl[k] == cu[k]) || !std::isfinite(cl[k])) ++inequalities;
+  if (bounded == 0 && inequalities == 0) return std::nullopt;
+  std::string msg = "equality-constrained problems only:";
+  if (inequalities > 0) msg += " " + std::to_string(inequalities) + " constraint rows with cl != cu";
+  if (bounded > 0)
+    msg += std::string(inequalities > 0 ? ";" : "") + " " + std::to_string(bounded) + " variables with finite bounds";
+  return msg;
+}
+
+double extra_number(const SolverOptions& o, const std::string& key, double fallback, std::string& errors) {
+  auto it = o.extra.find(key);
+  if (it == o.extra.end()) return fallback;
+  try {
+    size_t used = 0;
+    const double v = std::stod(it->second, &used);
+    if (used == it->second.size() && std::isfinite(v) && v > 0) return v;
+  } catch (const std::exception&) {
+  }
+  errors += " option " + key + "='" + it->second + "' is not a positive number;";
+  return fallback;
+}
+
+enum class Mode { AugmentedLagrangian, Penalty };
+
+SolverReport run_outer(Problem& p, const SolverOptions& options, const IterationObserver& observer,
+                       const std::vector<double>& cl, InnerSolver& inner, Mode mode) {
+  Stopwatch clock;
+  SolverReport report = start_report(p);
+  const int n = p.num_variables(), m = p.num_constraints();
+  const auto& js = p.jacobian_structure();
+  std::vector<double>& x = report.x;
+
+  std::string option_errors;
+  const double rho_max = extra_number(options, "rho_max", kDefaultRhoMax, option_errors);
+  const double rho0_given = extra_number(options, "rho0", 0.0, option_errors);
+  const double inner_max_given = extra_number(options, "inner_max_iterations", 0.0, option_errors);
+  if (!option_errors.empty()) {
+    report.exit = SolverExit::Refused;
+    report.message = "invalid options:" + option_errors;
+    return report;
+  }
+  const long inner_budget_l =
+      inner_max_given > 0 ? static_cast<long>(inner_max_given)
+                          : std::max<long>(kMinInnerIterations, static_cast<long>(kInnerIterationsPerOuter) *
+                                                                    std::max(0, options.max_iterations));
+  const int inner_budget = static_cast<int>(std::min<long>(inner_budget_l, std::numeric_limits<int>::max()));
+
+  PointValues pv;
+  std::vector<double> jty(n), y(m);
+  evaluate_point(p, cl, x, pv);
+  if (!pv.finite) {
+    report.exit = SolverExit::Diverged;
+    report.message = "non-finite energy, gradient, constraints or Jacobian at the start point";
+    report.wall_time_s = clock.seconds();
+    return report;
+  }
+
+  // Initial penalty (see the top of the file).
+  double rho = rho0_given;
+  std::string rho_rule = "given";
+  if (rho <= 0) {
+    jacobian_transpose_times(js, pv.jac, pv.c, jty);
+    const double gn = inf_norm(pv.g), jtc = inf_norm(jty);
+    if (gn > 0 && jtc > 0) {
+      rho = 10.0 * gn / jtc;
+      rho_rule = "gradient balance";
+    } else {
+      double c2 = 0;
+      for (double ck : pv.c) c2 += ck * ck;
+      rho = 10.0 * std::max(1.0, std::abs(pv.f)) / std::max(1.0, 0.5 * c2);
+      rho_rule = "value balance";
+    }
+    rho = std::clamp(rho, 1e-8, 1e8);
+  }
+  rho = std::min(rho, rho_max);
+  const double rho0 = rho;
+
+  std::vector<double> lambda(m, 0.0), lambda_plus(m, 0.0);
+  double omega = std::max(kOmegaFirst, options.tolerance);
+  const double omega_min = kOmegaFactor * options.tolerance;
+  double prev_violation = inf_norm(pv.c);
+  long inner_total = 0;
+  std::string last_inner;
+  std::string reason;
+  SolverExit exit = SolverExit::IterationLimit;
+  double violation = prev_violation, kkt = std::numeric_limits<double>::infinity();
+  std::vector<double> prev_x;
+  int outer = 0, unmoved = 0;
+
+  for (;;) {
+    if (outer >= options.max_iterations) {
+      exit = SolverExit::IterationLimit;
+      reason = "outer iteration limit " + std::to_string(options.max_iterations) + " reached";
+      break;
+    }
+    const double left = options.time_limit_s - clock.seconds();
+    if (left <= 0) {
+      exit = SolverExit::TimeLimit;
+      reason = "time limit " + fmt(options.time_limit_s) + " s reached";
+      break;
+    }
+    ++outer;
+    const double gtol = omega * std::max(1.0, inf_norm(pv.g));
+    prev_x = x;
+    InnerResult ir = inner.minimise(x, mode == Mode::Penalty ? std::span<const double>() : std::span<const double>(lambda),
+                                    rho, gtol, inner_budget, left);
+    inner_total += ir.iterations;
+    last_inner = std::string(inner.name()) + ": " + ir.message;
+
+    evaluate_point(p, cl, x, pv);
+    if (!pv.finite || ir.status == InnerResult::Status::NonFinite) {
+      exit = SolverExit::Diverged;
+      reason = "non-finite values at the iterate";
+      break;
+    }
+    violation = inf_norm(pv.c);
+    for (int k = 0; k < m; ++k) lambda_plus[k] = (mode == Mode::Penalty ? 0.0 : lambda[k]) + rho * pv.c[k];
+    jacobian_transpose_times(js, pv.jac, lambda_plus, jty);
+    double lg = 0;
+    for (int i = 0; i < n; ++i) lg = std::max(lg, std::abs(pv.g[i] + jty[i]));
+    kkt = lg / std::max(1.0, inf_norm(pv.g));
+    if (!std::isfinite(kkt) || !all_finite(lambda_plus)) {
+      exit = SolverExit::Diverged;
+      reason = "non-finite multipliers";
+      break;
+    }
+
+    if (options.verbose)
+      std::fprintf(stderr, "outer %3d  f %.10g  max|c| %.3e  kkt %.3e  rho %.3e  inner %d (%s)\n", outer, pv.f,
+                   violation, kkt, rho, ir.iterations, ir.message.c_str());
+
+    IterationRecord rec;
+    rec.iteration = outer;
+    rec.energy = pv.f;
+    rec.max_violation = violation;
+    rec.time_s = clock.seconds();
+    rec.evaluations = 0;
+    report.history.push_back(rec);
+    if (observer) observer(rec);
+
+    if (violation <= options.constraint_tolerance && kkt <= options.tolerance) {
+      exit = SolverExit::Success;
+      reason = "converged";
+      break;
+    }
+    if (ir.status == InnerResult::Status::Failure) {
+      exit = SolverExit::Failure;
+      reason = "inner solver failed";
+      break;
+    }
+    if (ir.status == InnerResult::Status::TimeLimit || clock.seconds() >= options.time_limit_s) {
+      exit = SolverExit::TimeLimit;
+      reason = "time limit " + fmt(options.time_limit_s) + " s reached";
+      break;
+    }
+
+    // Next subproblem.
+    const std::vector<double> old_lambda = lambda;
+    const double old_rho = rho, old_omega = omega;
+    if (mode == Mode::AugmentedLagrangian) {
+      lambda = lambda_plus;
+      if (violation > options.constraint_tolerance && violation > kSufficientDecrease * prev_violation)
+        rho = std::min(kRhoIncrease * rho, rho_max);
+    } else if (violation > options.constraint_tolerance) {
+      rho = std::min(kRhoIncrease * rho, rho_max);
+    }
+    omega = std::max(omega_min, kOmegaFactor * omega);
+    prev_violation = violation;
+    // The inner solver could not move: the subproblems now differ only at rounding level.
+    unmoved = x == prev_x ? unmoved + 1 : 0;
+    if (unmoved >= kMaxUnmovedOuter || (x == prev_x && lambda == old_lambda && rho == old_rho && omega == old_omega)) {
+      exit = SolverExit::Failure;
+      reason = "stalled: the inner solver made no step in " + std::to_string(unmoved) +
+               " consecutive outer iterations (rounding level reached before the tolerances)";
+      break;
+    }
+  }
+
+  report.exit = exit;
+  report.iterations = outer;
+  report.wall_time_s = clock.seconds();
+  std::ostringstream msg;
+  msg << (mode == Mode::Penalty ? "quadratic penalty" : "augmented Lagrangian") << ": " << reason << " after "
+      << outer << " outer iterations, " << inner_total << " inner iterations (" << inner.name()
+      << "); max|c| " << fmt(violation) << ", relative Lagrangian gradient " << fmt(kkt) << ", rho " << fmt(rho0)
+      << " (" << rho_rule << ") -> " << fmt(rho);
+  if (!last_inner.empty()) msg << "; last inner solve: " << last_inner;
+  report.message = msg.str();
+  return report;
+}
+
+template <class Body>
+SolverReport guarded(Problem& p, const char* who, Body body) {
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    SolverReport r;
+    try {
+      r = start_report(p);
+    } catch (...) {
+    }
+    r.exit = SolverExit::Failure;
+    r.message = std::string(who) + ": exception: " + e.what();
+    return r;
+  }
+}
+
+SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObserver& obs, Mode mode) {
+  const char* who = mode == Mode::Penalty ? "ceres-penalty" : "ceres-al";
+  return guarded(p, who, [&] {
+    std::vector<double> cl;
+    if (auto why = check_equality_problem(p, cl)) {
+      SolverReport r = start_report(p);
+      r.exit = SolverExit::Refused;
+      r.message = std::string(who) + ": " + *why;
+      return r;
+    }
+    if (p.num_energy_residuals() <= 0) {
+      SolverReport r = start_report(p);
+      r.exit = SolverExit::Refused;
+      r.message = std::string(who) + ": the problem offers no least-squares form of its energy (num_energy_residuals() == 0)";
+      return r;
+    }
+    CeresInner inner(p, cl, o.verbose);
+    if (mode == Mode::Penalty) inner.set_penalty_only();
+    return run_outer(p, o, obs, cl, inner, mode);
+  });
+}
+
 }  // namespace
-SolverReport solve_with_ceres_al(Problem& p, const SolverOptions&, const IterationObserver&) { return refused(p); }
-SolverReport solve_with_ceres_penalty(Problem& p, const SolverOptions&, const IterationObserver&) { return refused(p); }
-SolverReport solve_with_gsl_al(Problem& p, const SolverOptions&, const IterationObserver&) { return refused(p); }
+
+SolverReport solve_with_ceres_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
+  return solve_ceres(p, o, obs, Mode::AugmentedLagrangian);
+}
+
+SolverReport solve_with_ceres_penalty(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
+  return solve_ceres(p, o, obs, Mode::Penalty);
+}
+
+SolverReport solve_with_gsl_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
+  return guarded(p, "gsl-al", [&] {
+    std::vector<double> cl;
+    if (auto why = check_equality_problem(p, cl)) {
+      SolverReport r = start_report(p);
+      r.exit = SolverExit::Refused;
+      r.message = std::string("gsl-al: ") + *why;
+      return r;
+    }
+    GslErrorHandlerOff quiet;
+    GslInner inner(p, cl);
+    return run_outer(p, o, obs, cl, inner, Mode::AugmentedLagrangian);
+  });
+}
+
 }  // namespace iss
