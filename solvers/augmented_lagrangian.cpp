@@ -20,9 +20,17 @@
 //   2. lambda+ = lambda + rho c~(x)  (penalty mode: lambda stays 0, its multiplier estimate is rho c~);
 //   3. Success when max|c~| <= options.constraint_tolerance and
 //      |grad f + J^T lambda+|_inf / max(1, |grad f|_inf) <= options.tolerance;
-//   4. AL: lambda <- lambda+, and rho <- min(10 rho, rho_max) when max|c~| > 0.25 * (previous max|c~|);
+//   4. AL: lambda <- lambda+, and rho <- min(10 rho, rho_max) when max|c~| is above both
+//      options.constraint_tolerance and 0.25 * (previous max|c~|);
 //      penalty: rho <- min(10 rho, rho_max) while max|c~| > options.constraint_tolerance;
-//   5. omega_{k+1} = max(0.1 * options.tolerance, 0.1 * omega_k), omega_1 = max(1e-2, options.tolerance).
+//   5. omega_{k+1} = max(0.1 * options.tolerance, 0.1 * omega_k), omega_1 = max(1e-2, options.tolerance);
+//   6. Failure ("stalled") when the inner solver has not moved x in 3 consecutive outer iterations:
+//      both inner solvers accept steps by comparing values of L_A, so once the decrease still
+//      available is below the rounding of L_A (gradient ~ sqrt(eps |L_A| |Hessian|)) nothing more can
+//      happen; without this rule the loop would spin to max_iterations on rounding noise.
+// IterationLimit after options.max_iterations outer iterations; TimeLimit at options.time_limit_s
+// (checked between outer iterations and inside both inner solvers); Diverged on a non-finite iterate,
+// energy, gradient, constraint, Jacobian or multiplier; Failure when the inner solver fails.
 //
 // Initial penalty rho_0 (extra "rho0" overrides): chosen so that at the start point the gradient of the
 // penalty term, rho J^T c~, is ten times the energy gradient in the inf-norm,
@@ -219,7 +227,6 @@ class CeresRowCache final : public ceres::EvaluationCallback {
   double slot(int s) const { return slots_[s]; }
   double evaluated_at(int col) const { return evaluated_at_[col]; }
   int num_energy_rows() const { return me_; }
-  void invalidate() { have_values_ = have_jacobian_ = false; }
 
   std::vector<double> x;  // the user memory of the scalar parameter blocks
   std::vector<Row> rows;
@@ -297,13 +304,12 @@ class CeresInner final : public InnerSolver {
       res.message = "nothing to minimise";
       return res;
     }
-    cache_.x = x;
+    std::copy(x.begin(), x.end(), cache_.x.begin());  // in place: the parameter blocks point into it
     cache_.rho = rho;
     cache_.sqrt_rho = std::sqrt(rho);
     if (penalty_only_) cache_.lambda.clear();
     else cache_.lambda.assign(lambda.begin(), lambda.end());
-    cache_.invalidate();  // the residuals depend on rho and lambda only through the row functions,
-                          // but a fresh start costs one evaluation and rules out stale state
+    // The cache holds r, c and their Jacobians, which do not depend on rho or lambda: it stays valid.
 
     ceres::Solver::Options so;
     so.minimizer_type = ceres::TRUST_REGION;
@@ -752,7 +758,13 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
     prev_violation = violation;
     // The inner solver could not move: the subproblems now differ only at rounding level.
     unmoved = x == prev_x ? unmoved + 1 : 0;
-    if (unmoved >= kMaxUnmovedOuter || (x == prev_x && lambda == old_lambda && rho == old_rho && omega == old_omega)) {
+    if (x == prev_x && lambda == old_lambda && rho == old_rho && omega == old_omega) {
+      exit = SolverExit::Failure;
+      reason = "stalled: neither the point nor the subproblem changes any more (rounding level reached "
+               "before the tolerances)";
+      break;
+    }
+    if (unmoved >= kMaxUnmovedOuter) {
       exit = SolverExit::Failure;
       reason = "stalled: the inner solver made no step in " + std::to_string(unmoved) +
                " consecutive outer iterations (rounding level reached before the tolerances)";

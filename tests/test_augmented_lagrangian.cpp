@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <numeric>
@@ -48,14 +49,24 @@ class DistanceEnergy : public Problem {
   int num_energy_residuals() const override { return residuals_ ? num_variables() : 0; }
   void energy_residuals(std::span<const double> x, std::span<double> r) override {
     if (!residuals_) Problem::energy_residuals(x, r);
+    note(x, last_r_, residual_calls, repeated_residual_calls);
     for (size_t i = 0; i < a_.size(); ++i) r[i] = x[i] - a_[i];
   }
   const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override { return rs_; }
-  void energy_residual_jacobian_values(std::span<const double>, std::span<double> v) override {
+  void energy_residual_jacobian_values(std::span<const double> x, std::span<double> v) override {
+    note(x, last_j_, jacobian_calls, repeated_jacobian_calls);
     std::fill(v.begin(), v.end(), 1.0);
   }
+  // Residual (Jacobian) evaluations, and how many were at the same point as the one before.
+  int residual_calls = 0, repeated_residual_calls = 0, jacobian_calls = 0, repeated_jacobian_calls = 0;
 
  protected:
+  static void note(std::span<const double> x, std::vector<double>& last, int& calls, int& repeats) {
+    ++calls;
+    if (std::equal(x.begin(), x.end(), last.begin(), last.end())) ++repeats;
+    last.assign(x.begin(), x.end());
+  }
+  std::vector<double> last_r_, last_j_;
   std::vector<double> a_, x0_;
   bool residuals_;
   std::vector<SparsityEntry> rs_;
@@ -421,4 +432,48 @@ TEST_CASE("the quadratic penalty needs more outer iterations than the augmented 
   INFO("ceres-penalty at " << al.iterations << " outer iterations: " << pen_short.message);
   CHECK(pen_short.exit == SolverExit::IterationLimit);
   CHECK(violation(pp, pen_short.x) > violation(pa, al.x));
+}
+
+TEST_CASE("the Ceres back-ends evaluate each point once for all residual rows", "[auglag]") {
+  // 8 energy rows and 4 constraint rows: a row-wise evaluation would repeat every point 12 times.
+  const std::vector<double> a{1.3, 0.4, -0.2, 0.9, 0.05, -0.8, -1.1, -0.6};
+  const std::vector<double> x0{1, 0, 0, 1, 0.5, -0.5, -1.2, 0.1};
+  for (const Backend& b : {kCeresAl, kCeresPenalty}) {
+    CirclePairs p(a, x0);
+    const SolverReport r = b.solve(p, tight_options(), nullptr);
+    INFO(b.name << ": " << r.message << "; residual calls " << p.residual_calls << ", jacobian calls "
+                << p.jacobian_calls);
+    CHECK(p.residual_calls > r.iterations);
+    CHECK(p.jacobian_calls > r.iterations);
+    // Consecutive calls at one point happen only across a new Ceres solve (one per outer iteration).
+    CHECK(p.repeated_residual_calls <= r.iterations);
+    CHECK(p.repeated_jacobian_calls <= r.iterations);
+  }
+}
+
+// Not part of the suite: prints the numbers behind the comparison (run with "[.auglag-numbers]").
+TEST_CASE("augmented Lagrangian numbers", "[.auglag-numbers]") {
+  auto row = [](const char* problem, const Backend& b, const SolverReport& r, double err, double viol) {
+    std::printf("%-14s %-14s %-15s outer %3d  err %.2e  viol %.2e  | %s\n", problem, b.name, iss::to_string(r.exit),
+                r.iterations, err, viol, r.message.c_str());
+  };
+  for (const Backend& b : kAll) {
+    for (int budget : {60, 7}) {
+      SphereProjection p(kA5, kX5, {});
+      const SolverReport r = b.solve(p, tight_options(budget), nullptr);
+      row(budget == 60 ? "sphere" : "sphere@7", b, r, max_abs_diff(r.x, p.optimum()), violation(p, r.x));
+    }
+    const std::vector<double> a{1.3, 0.4, -0.2, 0.9, 0.05, -0.8, -1.1, -0.6};
+    const std::vector<double> x0{1, 0, 0, 1, 0.5, -0.5, -1.2, 0.1};
+    CirclePairs pc(a, x0);
+    const SolverReport rc = b.solve(pc, tight_options(), nullptr);
+    row("circles", b, rc, max_abs_diff(rc.x, pc.optimum()), violation(pc, rc.x));
+    SpherePlane ps({0.8, -0.3, 0.6, 0.1}, {0.2, 0.2, 0.2, 0.2}, 0.5);
+    const SolverReport rs = b.solve(ps, tight_options(), nullptr);
+    row("sphere-plane", b, rs, max_abs_diff(rs.x, ps.optimum()), violation(ps, rs.x));
+  }
+  LinearOnCircle pl;
+  const SolverReport rl = iss::solve_with_gsl_al(pl, tight_options(), nullptr);
+  row("linear-circle", kGslAl, rl, std::max(std::abs(rl.x[0] + 1), std::abs(rl.x[1] + 1)), violation(pl, rl.x));
+  SUCCEED();
 }
