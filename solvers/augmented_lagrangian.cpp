@@ -35,8 +35,9 @@
 // Initial penalty rho_0 (extra "rho0" overrides): chosen so that at the start point the gradient of the
 // penalty term, rho J^T c~, is ten times the energy gradient in the inf-norm,
 //   rho_0 = 10 |grad f(x0)|_inf / |J(x0)^T c~(x0)|_inf,
-// which has the right units whatever the units of f, x and c. When either norm is zero (a feasible
-// start, or a stationary energy such as a straight unloaded rod) it falls back to balancing values,
+// which has the right units whatever the units of f, x and c. When either norm is zero or the start
+// is feasible to options.constraint_tolerance (its c~ is then rounding noise), or the energy is
+// stationary (a straight unloaded rod), it falls back to balancing values,
 //   rho_0 = 10 max(1, |f(x0)|) / max(1, |c~(x0)|^2 / 2).
 // rho_0 is clamped to [1e-8, 1e8]; rho never exceeds rho_max = 1e12 (extra "rho_max").
 #include "augmented_lagrangian.hpp"
@@ -651,7 +652,8 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
   if (rho <= 0) {
     jacobian_transpose_times(js, pv.jac, pv.c, jty);
     const double gn = inf_norm(pv.g), jtc = inf_norm(jty);
-    if (gn > 0 && jtc > 0) {
+    // A start feasible to tolerance says nothing about the scale of c: its J^T c is rounding noise.
+    if (gn > 0 && jtc > 0 && inf_norm(pv.c) > options.constraint_tolerance) {
       rho = 10.0 * gn / jtc;
       rho_rule = "gradient balance";
     } else {
