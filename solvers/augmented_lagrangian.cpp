@@ -32,13 +32,17 @@
 // (checked between outer iterations and inside both inner solvers); Diverged on a non-finite iterate,
 // energy, gradient, constraint, Jacobian or multiplier; Failure when the inner solver fails.
 //
-// Initial penalty rho_0 (extra "rho0" overrides): chosen so that at the start point the gradient of the
-// penalty term, rho J^T c~, is ten times the energy gradient in the inf-norm,
-//   rho_0 = 10 |grad f(x0)|_inf / |J(x0)^T c~(x0)|_inf,
-// which has the right units whatever the units of f, x and c. When either norm is zero or the start
-// is feasible to options.constraint_tolerance (its c~ is then rounding noise), or the energy is
-// stationary (a straight unloaded rod), it falls back to balancing values,
-//   rho_0 = 10 max(1, |f(x0)|) / max(1, |c~(x0)|^2 / 2).
+// Initial penalty rho_0 (extra "rho0" overrides): the larger of two balances at the start point, each
+// with the right units whatever the units of f, x and c:
+//   gradient balance:  rho J^T c~ is ten times the energy gradient in the inf-norm,
+//                      rho = 10 |grad f(x0)|_inf / |J(x0)^T c~(x0)|_inf  (only when the start is
+//                      infeasible beyond options.constraint_tolerance; otherwise J^T c~ is noise);
+//   curvature balance: rho |grad c_k|^2 (largest row) is ten times the curvature of f along the
+//                      steepest descent (the all-ones direction if grad f = 0), estimated from one
+//                      extra gradient at x0 + h d, h = 1e-6 max(1, |x0|_inf): the penalty then
+//                      dominates the energy's curvature across the constraints from the start;
+// and when neither applies (no constraint gradient), a balance of values,
+//   rho = 10 max(1, |f(x0)|) / max(1, |c~(x0)|^2 / 2).
 // rho_0 is clamped to [1e-8, 1e8]; rho never exceeds rho_max = 1e12 (extra "rho_max").
 #include "augmented_lagrangian.hpp"
 
@@ -650,13 +654,40 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
   double rho = rho0_given;
   std::string rho_rule = "given";
   if (rho <= 0) {
+    rho = 0;
+    // Gradient balance, when the start is infeasible beyond tolerance (a feasible start's J^T c is
+    // rounding noise and says nothing about the scale of c).
     jacobian_transpose_times(js, pv.jac, pv.c, jty);
     const double gn = inf_norm(pv.g), jtc = inf_norm(jty);
-    // A start feasible to tolerance says nothing about the scale of c: its J^T c is rounding noise.
     if (gn > 0 && jtc > 0 && inf_norm(pv.c) > options.constraint_tolerance) {
       rho = 10.0 * gn / jtc;
       rho_rule = "gradient balance";
-    } else {
+    }
+    // Curvature balance: rho |grad c_k|^2 ten times the curvature of f along the steepest descent
+    // (or, for a stationary start, the all-ones direction), from one gradient difference.
+    std::vector<double> rownorm2(m, 0.0);
+    for (size_t e = 0; e < js.size(); ++e) rownorm2[js[e].row] += pv.jac[e] * pv.jac[e];
+    const double jmax2 = m > 0 ? *std::max_element(rownorm2.begin(), rownorm2.end()) : 0.0;
+    if (n > 0 && jmax2 > 0) {
+      std::vector<double> d(n, 1.0), xh(n), gh(n);
+      double dn = 0;
+      for (int i = 0; i < n; ++i) dn += pv.g[i] * pv.g[i];
+      if (dn > 0)
+        for (int i = 0; i < n; ++i) d[i] = -pv.g[i] / std::sqrt(dn);
+      else
+        for (double& di : d) di /= std::sqrt(static_cast<double>(n));
+      const double h = 1e-6 * std::max(1.0, inf_norm(x));
+      for (int i = 0; i < n; ++i) xh[i] = x[i] + h * d[i];
+      p.gradient(xh, gh);
+      double kappa = 0;
+      for (int i = 0; i < n; ++i) kappa += (gh[i] - pv.g[i]) * (gh[i] - pv.g[i]);
+      kappa = std::sqrt(kappa) / h;
+      if (std::isfinite(kappa) && 10.0 * kappa / jmax2 > rho) {
+        rho = 10.0 * kappa / jmax2;
+        rho_rule = "curvature balance";
+      }
+    }
+    if (!(rho > 0) || !std::isfinite(rho)) {  // nothing to balance against: balance values
       double c2 = 0;
       for (double ck : pv.c) c2 += ck * ck;
       rho = 10.0 * std::max(1.0, std::abs(pv.f)) / std::max(1.0, 0.5 * c2);

@@ -478,13 +478,13 @@ TEST_CASE("augmented Lagrangian numbers", "[.auglag-numbers]") {
   SUCCEED();
 }
 
-TEST_CASE("a feasible start takes the value-balanced initial penalty and still converges", "[auglag]") {
+TEST_CASE("a feasible start takes the curvature-balanced initial penalty and still converges", "[auglag]") {
   const std::vector<double> feasible{0.0, 0.6, 0.0, 0.8, 0.0};  // on the unit sphere
   for (const Backend& b : {kCeresAl, kGslAl}) {
     SphereProjection p(kA5, feasible, {});
     const SolverReport r = b.solve(p, tight_options(), nullptr);
     INFO(b.name << ": " << r.message);
-    CHECK(r.message.find("value balance") != std::string::npos);
+    CHECK(r.message.find("curvature balance") != std::string::npos);
     CHECK(success_or_stall(r));
     CHECK(max_abs_diff(r.x, p.optimum()) <= 1e-7);
     CHECK(violation(p, r.x) <= 1e-9);
