@@ -37,10 +37,13 @@
 //   gradient balance:  rho J^T c~ is ten times the energy gradient in the inf-norm,
 //                      rho = 10 |grad f(x0)|_inf / |J(x0)^T c~(x0)|_inf  (only when the start is
 //                      infeasible beyond options.constraint_tolerance; otherwise J^T c~ is noise);
-//   curvature balance: rho |grad c_k|^2 (largest row) is ten times the curvature of f along the
-//                      steepest descent (the all-ones direction if grad f = 0), estimated from one
-//                      extra gradient at x0 + h d, h = 1e-6 max(1, |x0|_inf): the penalty then
-//                      dominates the energy's curvature across the constraints from the start;
+//   curvature balance: rho |grad c_k|^2 (largest row) is ten times the largest curvature of f,
+//                      estimated by 8 power iterations on gradient differences
+//                      (grad f(x0 + h d) - grad f(x0)) / h, h = 1e-6 max(1, |x0|_inf), from the
+//                      steepest descent (the all-ones direction if grad f = 0): the penalty then
+//                      dominates the energy's stiffest curvature across the constraints from the
+//                      start (with one direction only, rod stage II got rho0 ~ 2e2 from the soft
+//                      twist, and Levenberg-Marquardt collapsed an edge to release bending energy);
 // and when neither applies (no constraint gradient), a balance of values,
 //   rho = 10 max(1, |f(x0)|) / max(1, |c~(x0)|^2 / 2).
 // rho_0 is clamped to [1e-8, 1e8]; rho never exceeds rho_max = 1e12 (extra "rho_max").
@@ -72,6 +75,7 @@ constexpr double kSufficientDecrease = 0.25;
 constexpr double kDefaultRhoMax = 1e12;
 constexpr double kOmegaFirst = 1e-2;
 constexpr double kOmegaFactor = 0.1;
+constexpr int kCurvatureProbes = 8;   // gradient differences for the curvature of f at the start
 constexpr int kMaxUnmovedOuter = 3;  // outer iterations in a row without an inner step: stalled
 
 double inf_norm(std::span<const double> v) {
@@ -669,19 +673,35 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
     for (size_t e = 0; e < js.size(); ++e) rownorm2[js[e].row] += pv.jac[e] * pv.jac[e];
     const double jmax2 = m > 0 ? *std::max_element(rownorm2.begin(), rownorm2.end()) : 0.0;
     if (n > 0 && jmax2 > 0) {
+      // Largest curvature of f by a few power iterations on gradient differences, from the steepest
+      // descent (or, for a stationary start, the all-ones direction).
       std::vector<double> d(n, 1.0), xh(n), gh(n);
-      double dn = 0;
-      for (int i = 0; i < n; ++i) dn += pv.g[i] * pv.g[i];
-      if (dn > 0)
-        for (int i = 0; i < n; ++i) d[i] = -pv.g[i] / std::sqrt(dn);
-      else
-        for (double& di : d) di /= std::sqrt(static_cast<double>(n));
+      auto normalise = [](std::vector<double>& v) {
+        double s2 = 0;
+        for (double vi : v) s2 += vi * vi;
+        if (!(s2 > 0) || !std::isfinite(s2)) return false;
+        for (double& vi : v) vi /= std::sqrt(s2);
+        return true;
+      };
+      for (int i = 0; i < n; ++i) d[i] = -pv.g[i];
+      if (!normalise(d)) {
+        std::fill(d.begin(), d.end(), 1.0);
+        normalise(d);
+      }
       const double h = 1e-6 * std::max(1.0, inf_norm(x));
-      for (int i = 0; i < n; ++i) xh[i] = x[i] + h * d[i];
-      p.gradient(xh, gh);
       double kappa = 0;
-      for (int i = 0; i < n; ++i) kappa += (gh[i] - pv.g[i]) * (gh[i] - pv.g[i]);
-      kappa = std::sqrt(kappa) / h;
+      for (int it = 0; it < kCurvatureProbes; ++it) {
+        for (int i = 0; i < n; ++i) xh[i] = x[i] + h * d[i];
+        p.gradient(xh, gh);
+        double k2 = 0;
+        for (int i = 0; i < n; ++i) {
+          d[i] = (gh[i] - pv.g[i]) / h;
+          k2 += d[i] * d[i];
+        }
+        if (!std::isfinite(k2)) break;
+        kappa = std::max(kappa, std::sqrt(k2));
+        if (!normalise(d)) break;
+      }
       if (std::isfinite(kappa) && 10.0 * kappa / jmax2 > rho) {
         rho = 10.0 * kappa / jmax2;
         rho_rule = "curvature balance";
