@@ -98,6 +98,9 @@ struct IterationRecord {
   double max_violation = 0;
   double time_s = 0;
   long evaluations = 0;  // cumulative, all kinds
+  // The back-end's own stationarity measure at this iterate when it has one (NaN otherwise); the
+  // workbench's verdict is computed separately, on the returned point only.
+  double kkt_residual = std::numeric_limits<double>::quiet_NaN();
 };
 using IterationObserver = std::function<void(const IterationRecord&)>;
 

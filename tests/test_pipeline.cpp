@@ -125,3 +125,71 @@ TEST_CASE("iss check catches a tampered energy, a moved vertex and a false statu
   c.stages[1].geometry[1].vertices[1].x() += 1e-6;
   CHECK_FALSE(check_result(sc, c).ok());
 }
+
+TEST_CASE("stage I of the accurate back-ends equals the independent planar elastica to 1e-8", "[pipeline][exact]") {
+  const Scene sc = case_study_scene();
+  for (const std::string solver : {"newton", "ipopt-exact"}) {
+    PipelineOptions po;
+    po.last_stage = StageKind::Elastica;
+    po.frame = Frame::Reference;
+    const auto r = run_pipeline(sc, solver, find_solver(solver)->solve, po);
+    REQUIRE(r.stages.size() == 1);
+    CHECK(r.stages[0].status == "converged");
+    for (size_t s = 0; s < 3; ++s) {
+      const auto& spec = sc.strands[s];
+      const auto ref = planar_elastica(spec.edges, rectangular_section(spec.material).B2, spec.length, spec.span());
+      INFO(solver << " strand " << spec.id);
+      CHECK(std::abs(r.stages[0].strands[s].energy.total() - ref.energy) <= 1e-8 * ref.energy);
+    }
+  }
+}
+
+TEST_CASE("stage I energies of the pipeline converge to the continuum elastica at second order", "[pipeline][exact]") {
+  // The solved discrete elastica (not the planar reference) at 20, 40, 80, 160 edges: the error
+  // against GSL's elliptic-integral value falls by 4 +- 0.3 per doubling. The verdict's relative KKT
+  // residual has a rounding floor of about eps * (B1 / e-bar^3) * |x| / |g|, which grows like n^3
+  // (measured 5e-12, 8e-11, 2e-9, 2e-7 at 20 ... 160 edges): above 40 edges no back-end can certify
+  // 1e-8 in double precision, so the status is required only up to 40; feasibility always.
+  for (size_t s = 0; s < 3; ++s) {
+    double prev = 0;
+    for (int n : {20, 40, 80, 160}) {
+      const Scene sc = case_study_scene("1>2>3", Vec3(0.10, 0.05, 2.00), n);
+      const auto& spec = sc.strands[s];
+      Scene one = sc;
+      one.strands = {spec};
+      one.crossings.clear();
+      PipelineOptions po;
+      po.last_stage = StageKind::Elastica;
+      po.frame = Frame::Reference;
+      const auto r = run_pipeline(one, "ipopt-exact", find_solver("ipopt-exact")->solve, po);
+      const auto& st = r.stages[0];
+      const double err = st.energy.total() - continuum_elastica_energy(rectangular_section(spec.material).B2, spec.length, spec.span());
+      INFO("strand " << spec.id << " edges " << n << " error " << err << " status " << st.status << " kkt " << st.kkt_residual);
+      if (n <= 40) CHECK(st.status == "converged");
+      CHECK(st.max_violation <= 1e-10);
+      CHECK(st.kkt_residual <= 1e-6);
+      CHECK(err > 0);
+      if (prev != 0) CHECK(prev / err == Approx(4.0).margin(0.3));
+      prev = err;
+    }
+  }
+}
+
+TEST_CASE("newton and ipopt-exact converge on every stage of variant 1 in both parametrisations of the overlaps",
+          "[pipeline]") {
+  const Scene sc = case_study_scene();
+  for (const std::string solver : {"newton", "ipopt-exact"}) {
+    PipelineOptions po;
+    po.frame = Frame::Reference;
+    const auto r = run_pipeline(sc, solver, find_solver(solver)->solve, po);
+    for (const auto& st : r.stages) {
+      INFO(solver << " " << stage_name(st.kind) << ": " << st.solver_message);
+      CHECK(st.status == "converged");
+      CHECK(st.max_violation <= 1e-10);
+      CHECK(st.kkt_residual <= 1e-9);
+    }
+    check_clamps_and_end_directors(sc, r.stages[0], r.stages[1]);
+    check_clamps_and_end_directors(sc, r.stages[0], r.stages[2]);
+    CHECK(check_result(sc, round_trip(r)).ok());
+  }
+}

@@ -383,7 +383,7 @@ TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod
   }
 }
 
-TEST_CASE("reference-frame energy, gradient and Hessian timing", "[reference-rod][timing]") {
+TEST_CASE("reference-frame energy, gradient and Hessian timing", "[.][timing]") {
   // Report only: no assertion on speed.
   for (int n : {21, 210, 2100, 21000}) {
     const Case c = make_case(n, 9);
