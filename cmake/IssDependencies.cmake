@@ -35,12 +35,14 @@ endif()
 # SuiteSparse 5 on Debian 12 ships no CMake config; CHOLMOD is found by hand.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
 find_library(CHOLMOD_LIBRARY cholmod)
-if(NOT CHOLMOD_INCLUDE_DIR OR NOT CHOLMOD_LIBRARY)
-  message(FATAL_ERROR "iss: SuiteSparse CHOLMOD not found. Install the Debian package 'libsuitesparse-dev'.")
+find_library(SPQR_LIBRARY spqr)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig)
+if(NOT CHOLMOD_INCLUDE_DIR OR NOT CHOLMOD_LIBRARY OR NOT SPQR_LIBRARY OR NOT SUITESPARSECONFIG_LIBRARY)
+  message(FATAL_ERROR "iss: SuiteSparse CHOLMOD or SPQR not found. Install the Debian package 'libsuitesparse-dev'.")
 endif()
 add_library(iss_cholmod INTERFACE)
 target_include_directories(iss_cholmod INTERFACE ${CHOLMOD_INCLUDE_DIR})
-target_link_libraries(iss_cholmod INTERFACE ${CHOLMOD_LIBRARY})
+target_link_libraries(iss_cholmod INTERFACE ${SPQR_LIBRARY} ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 
 # NLopt's Debian package installs two configs (C and C++ builds); either provides nlopt.hpp.
 if(TARGET NLopt::nlopt_cxx)

@@ -17,4 +17,4 @@ add_library(iss_core STATIC
   reference_stage_problem.cpp
 )
 target_include_directories(iss_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl)
+target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl iss_cholmod)

@@ -101,17 +101,25 @@ StageProblem::StageProblem(RodSystem system, std::vector<double> q_fixed, std::v
       jac_keep_.push_back(static_cast<int>(e));
     }
   jac_full_.resize(S.size());
-  for (size_t r = 0; r < system_.rods.size(); ++r) {
-    const auto& rod = system_.rods[r];
-    for (int k = 0; k < rod_residual_count(rod); ++k) {
-      for (int c : residual_columns(rod, k)) {
-        const int red = reduced_[system_.offset[r] + c];
-        if (red >= 0) res_structure_.push_back({num_residuals_ + k, red});
-      }
-    }
-    num_residuals_ += rod_residual_count(rod);
-  }
+  for (const auto& rod : system_.rods) num_residuals_ += rod_residual_count(rod);
   q_ = q_fixed_;
+}
+
+const std::vector<SparsityEntry>& StageProblem::energy_residual_jacobian_structure() const {
+  if (!res_structure_built_) {
+    int row = 0;
+    for (size_t r = 0; r < system_.rods.size(); ++r) {
+      const auto& rod = system_.rods[r];
+      for (int k = 0; k < rod_residual_count(rod); ++k)
+        for (int c : residual_columns(rod, k)) {
+          const int red = reduced_[system_.offset[r] + c];
+          if (red >= 0) res_structure_.push_back({row + k, red});
+        }
+      row += rod_residual_count(rod);
+    }
+    res_structure_built_ = true;
+  }
+  return res_structure_;
 }
 
 std::vector<double> StageProblem::full_point(std::span<const double> x) const {

@@ -28,7 +28,9 @@ class StageProblem final : public Problem {
 
   int num_energy_residuals() const override { return num_residuals_; }
   void energy_residuals(std::span<const double> x, std::span<double> r) override;
-  const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override { return res_structure_; }
+  // Built on first use: its rows are dense over the holonomy (O(n^2) entries per strand), which only
+  // the least-squares back-ends need.
+  const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override;
   void energy_residual_jacobian_values(std::span<const double> x, std::span<double> values) override;
 
   const RodSystem& system() const { return system_; }
@@ -56,7 +58,8 @@ class StageProblem final : public Problem {
   std::vector<double> jac_full_;
   // Least-squares form of the energy (for Ceres).
   int num_residuals_ = 0;
-  std::vector<SparsityEntry> res_structure_;
+  mutable std::vector<SparsityEntry> res_structure_;
+  mutable bool res_structure_built_ = false;
   // Cache of the last evaluated point.
   std::vector<double> cached_x_;
   std::vector<double> q_;

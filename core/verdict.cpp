@@ -2,7 +2,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/SparseCore>
-#include <Eigen/SparseQR>
+#include <Eigen/SPQRSupport>
 #include <Eigen/OrderingMethods>
 #include <cmath>
 #include <vector>
@@ -53,7 +53,9 @@ Verdict assess_point(Problem& p, std::span<const double> x, const VerdictToleran
         Eigen::SparseMatrix<double> At(n, me);
         At.setFromTriplets(trip.begin(), trip.end());
         At.makeCompressed();
-        Eigen::SparseQR<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> qr(At);
+        // SuiteSparseQR: multifrontal and rank-revealing; Eigen's own SparseQR is far too slow on
+        // the 80 000 x 20 000 Jacobians of long strands.
+        Eigen::SPQR<Eigen::SparseMatrix<double>> qr(At);
         const Eigen::VectorXd lambda = qr.solve(Eigen::VectorXd(-gv));
         r = gv + At * lambda;
       }

@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
-# The README's main command: installs what it needs, builds, and solves the paper's case study
-# (seven scenes) with every back-end, writing results/case-study/.
+# The README's main command: installs what it needs, builds, runs the case-study solver comparison
+# (studies/case-study.json: seven scenes x every back-end) and the tolerance sweep on variant 1
+# (studies/work-precision.json), and draws the figures. Writes results/case-study/ and
+# results/work-precision/; re-runs everything (no resume), so the folders are this command's output.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ISS_WITH_PYTHON=1 bash scripts/install-deps.sh
 bash scripts/build.sh
-out=results/case-study
-mkdir -p "$out"
-status=0
-for scene in studies/scenes/case-study-*.json; do
-  name=$(basename "$scene" .json)
-  ./build/iss solve "$scene" --solver all --out "$out/$name.json" | tee "$out/$name.txt" || status=1
+if [[ ! -x .venv/bin/python ]] || ! .venv/bin/python -c "import matplotlib" 2>/dev/null; then
+  python3 -m venv .venv
+  .venv/bin/pip install --quiet -r studies/requirements.txt
+fi
+start=$(date +%s)
+for study in case-study work-precision; do
+  rm -rf "results/$study"
+  ./build/iss study "studies/$study.json" --out-root results --no-resume
 done
-echo "results in $out/ (exit $status: 1 means some back-end did not converge on some stage; see the tables)"
+.venv/bin/python studies/figures/make_figures.py results/case-study --work-precision results/work-precision
+echo "main job finished in $(( $(date +%s) - start )) s: results/case-study/summary.md, results/case-study/figures/"

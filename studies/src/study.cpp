@@ -129,7 +129,8 @@ StudySpec read_study_file(const std::string& path) {
     if (e.is_string()) {
       sv.name = e;
     } else if (e.is_object()) {
-      only_keys(e, {"name", "label", "options", "frame"}, path, p);
+      only_keys(e, {"name", "label", "options", "frame", "repeats"}, path, p);
+      if (e.contains("repeats")) sv.repeats = positive_int(e["repeats"], path, p + ".repeats");
       if (e.contains("frame")) {
         if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference")
           fail(path, p + ".frame", "expected \"auto\", \"bishop\" or \"reference\"");
@@ -289,7 +290,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     Stopwatch run_clock;
     PipelineResult last;
     std::vector<std::vector<double>> times;  // [stage][repeat]
-    for (int r = 0; r < spec.repeats; ++r) {
+    const int repeats = key.solver->repeats > 0 ? key.solver->repeats : spec.repeats;
+    for (int r = 0; r < repeats; ++r) {
       last = run_pipeline(sc, key.solver->label, info->solve, po);
       times.resize(last.stages.size());
       for (size_t s = 0; s < last.stages.size(); ++s) times[s].push_back(last.stages[s].wall_time_s);
@@ -304,7 +306,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"edges", key.edges == 0 ? sc.strands.front().edges : key.edges},
                  {"overlap", overlap_form_name(key.overlap)},
                  {"frame", frame_name(po.frame)},
-                 {"repeats", spec.repeats},
+                 {"repeats", repeats},
                  {"wall_times_s", times}};
     // The result first, then the meta file that marks the run as finished (resume looks for both).
     write_file_atomically(res_file.string(), result_to_json(last).dump(1) + "\n");
@@ -414,8 +416,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     m << "# Study `" << spec.name << "`\n\n"
       << "From `" << spec.file << "`: " << scenes.size() << " scene(s), " << spec.solvers.size() << " back-end(s), "
       << spec.tolerances.size() << " tolerance(s), " << spec.edges.size() << " edge count(s), "
-      << spec.overlaps.size() << " overlap form(s); " << keys.size() << " runs, each timed by the median of "
-      << spec.repeats << " repeat(s). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
+      << spec.overlaps.size() << " overlap form(s); " << keys.size() << " runs, each timed by the median of its "
+      << "repeats (column `repeats` of runs.csv; study default " << spec.repeats << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
       << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
       << "reference of each scene and stage (table at the end).\n\n";
     for (const std::string stage : {"elastica", "twisted", "interlaced"}) {

@@ -14,6 +14,7 @@ struct StudySolver {
   std::string label;  // unique label in the study (defaults to name)
   SolverOptions options;
   std::string frame = "auto";  // bishop, reference, or auto (reference when the back-end needs Hessians)
+  int repeats = 0;             // 0: the study's
 };
 
 struct StudySpec {
