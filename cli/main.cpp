@@ -94,6 +94,19 @@ int main(int argc, char** argv) {
   study->footer("Example:\n  iss study studies/case-study.json\nWrites runs.csv, histories.csv, summary.md, results/ "
                 "and runs/; an interrupted study keeps its finished runs and resumes from them.");
 
+  auto* refs = app.add_subcommand("reference-energies",
+                                   "Solve scenes with one back-end and write their stage energies: the CI regression "
+                                   "reference (tests/data/reference-energies.json).");
+  std::vector<std::string> ref_scenes;
+  std::string ref_solver = "newton", ref_out;
+  double ref_tol = 1e-10;
+  refs->add_option("SCENES", ref_scenes, "iss-scene/1 files")->required();
+  refs->add_option("--solver", ref_solver, "back-end")->capture_default_str();
+  refs->add_option("--tol", ref_tol, "back-end tolerance")->capture_default_str();
+  refs->add_option("--out", ref_out, "output file")->required();
+  refs->footer("Regenerate the committed reference when a change of energies is meant:\n"
+               "  build/iss reference-energies studies/scenes/case-study-*.json --out tests/data/reference-energies.json");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -135,6 +148,44 @@ int main(int argc, char** argv) {
       std::cerr << "iss study: " << e.what() << "\n";
       return kExitBadInput;
     }
+  }
+
+  if (refs->parsed()) {
+    const auto* s = iss::find_solver(ref_solver);
+    if (!s) {
+      std::cerr << "iss reference-energies: --solver: unknown back-end '" << ref_solver << "'\n";
+      return kExitBadInput;
+    }
+    nlohmann::json out = {{"format", "iss-reference-energies/1"}, {"solver", ref_solver}, {"tolerance", ref_tol},
+                          {"scenes", nlohmann::json::object()}};
+    bool ok = true;
+    for (const auto& path : ref_scenes) {
+      try {
+        const auto scene = iss::read_scene_file(path);
+        iss::PipelineOptions po;
+        po.solver.tolerance = po.solver.constraint_tolerance = ref_tol;
+        po.frame = s->needs_hessian ? iss::Frame::Reference : iss::Frame::Bishop;
+        const auto r = iss::run_pipeline(scene, s->name, s->solve, po);
+        nlohmann::json stages = nlohmann::json::object();
+        for (const auto& st : r.stages) {
+          stages[iss::stage_name(st.kind)] = {{"energy", st.energy.total()}, {"status", st.status}};
+          std::cout << fmt("%-28s %-10s %-12s %.15g J\n", scene.name.c_str(), iss::stage_name(st.kind),
+                           st.status.c_str(), st.energy.total());
+          ok = ok && st.status == "converged";
+        }
+        out["scenes"][scene.name] = {{"file", path}, {"stages", stages}};
+      } catch (const std::exception& e) {
+        std::cerr << "iss reference-energies: " << e.what() << "\n";
+        return kExitBadInput;
+      }
+    }
+    if (!ok) {
+      std::cerr << "iss reference-energies: a stage did not converge; the reference is not written\n";
+      return kExitNotConverged;
+    }
+    iss::write_file_atomically(ref_out, out.dump(2) + "\n");
+    std::cout << "wrote " << ref_out << "\n";
+    return 0;
   }
 
   // solve

@@ -1,0 +1,36 @@
+// CI regression on energies: re-solves the case study and compares with the committed reference
+// (tests/data/reference-energies.json, written by `iss reference-energies`; see its --help).
+#include <catch2/catch.hpp>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "pipeline.hpp"
+#include "registry.hpp"
+
+using namespace iss;
+
+TEST_CASE("case-study energies match the committed reference to 1e-7", "[regression]") {
+  std::ifstream in(std::string(ISS_SOURCE_DIR) + "/tests/data/reference-energies.json");
+  REQUIRE(in.good());
+  const auto ref = nlohmann::json::parse(in);
+  REQUIRE(ref["format"] == "iss-reference-energies/1");
+  const auto* solver = find_solver(ref["solver"].get<std::string>());
+  REQUIRE(solver != nullptr);
+  REQUIRE(ref["scenes"].size() == 7);
+  for (const auto& [name, entry] : ref["scenes"].items()) {
+    const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/" + entry["file"].get<std::string>());
+    REQUIRE(sc.name == name);
+    PipelineOptions po;
+    po.solver.tolerance = po.solver.constraint_tolerance = ref["tolerance"].get<double>();
+    po.frame = solver->needs_hessian ? Frame::Reference : Frame::Bishop;
+    const auto r = run_pipeline(sc, solver->name, solver->solve, po);
+    REQUIRE(r.stages.size() == entry["stages"].size());
+    for (const auto& st : r.stages) {
+      const double E = entry["stages"][stage_name(st.kind)]["energy"].get<double>();
+      INFO(name << " " << stage_name(st.kind) << ": " << st.energy.total() << " J against " << E << " J");
+      CHECK(st.status == "converged");
+      CHECK(std::abs(st.energy.total() - E) <= 1e-7 * std::abs(E));
+    }
+  }
+}
