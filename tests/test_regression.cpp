@@ -5,12 +5,17 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
+#include <filesystem>
+
+#include "check.hpp"
 #include "pipeline.hpp"
+#include "result_io.hpp"
 #include "registry.hpp"
 
 using namespace iss;
 
-TEST_CASE("case-study energies match the committed reference to 1e-7", "[regression]") {
+TEST_CASE("case-study energies match the committed reference to 1e-7, and iss check accepts every result", "[regression][check]") {
   std::ifstream in(std::string(ISS_SOURCE_DIR) + "/tests/data/reference-energies.json");
   REQUIRE(in.good());
   const auto ref = nlohmann::json::parse(in);
@@ -32,5 +37,11 @@ TEST_CASE("case-study energies match the committed reference to 1e-7", "[regress
       CHECK(st.status == "converged");
       CHECK(std::abs(st.energy.total() - E) <= 1e-7 * std::abs(E));
     }
+    const auto path = (std::filesystem::temp_directory_path() / ("iss-regression-" + name + ".json")).string();
+    write_file_atomically(path, result_to_json(r).dump());
+    const auto rep = check_result(sc, read_result_file(path));
+    std::remove(path.c_str());
+    for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);
+    CHECK(rep.ok());
   }
 }
