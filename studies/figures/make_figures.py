@@ -392,10 +392,103 @@ def write_meshes(study_dir, scenes):
     return count
 
 
+# --------------------------------------------------------------------------------------------------
+def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exact="ipopt-exact", target=1e-6):
+    """Ratios measured in one study run: newton's time to converge against ipopt-lbfgs's time to reach
+    a relative energy error of `target` (or its whole budget: then a lower bound) and against
+    ipopt-exact's time to converge."""
+    runs = read_csv(os.path.join(study_dir, "runs.csv"))
+    hist = read_csv(os.path.join(study_dir, "histories.csv"))
+    by_run = defaultdict(list)
+    for h in hist:
+        by_run[(h["run"], h["stage"])].append(h)
+    table = {}
+    for r in runs:
+        table[(r["scene"], r["stage"], r["label"])] = r
+    scenes = sorted({r["scene"] for r in runs})
+    lines = ["# Newton against Ipopt, measured in one run of this study", "",
+             f"Times are stage wall times (median of each back-end's repeats). `{slow}` time is the first history "
+             f"point with relative energy error <= {target:g} and violation <= {TARGET_FEASIBILITY:g}; where it never "
+             "got there, its whole stage time, and the ratio is a lower bound (marked >=).", "",
+             f"| scene | stage | {fast} status | {fast} iterations | {fast} time (s) | {exact} status | {exact} time (s) | "
+             f"{slow} to {target:g} (s) | ratio {slow}/{fast} | ratio {exact}/{fast} | E {fast} (J) | E {slow} (J) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    ratios_slow, ratios_exact, iters = [], [], []
+    for sc in scenes:
+        for st in STAGES:
+            f, e, l = (table.get((sc, st, lab)) for lab in (fast, exact, slow))
+            if not f:
+                continue
+            tf = float(f["wall_time_s"])
+            iters.append(int(f["iterations"]))
+            cell_e, rex = "n/a", "n/a"
+            if e:
+                te = float(e["wall_time_s"])
+                cell_e = f"{te:.4g}"
+                rex = f"{te / tf:.1f}" if e["status"] == "converged" else f">= {te / tf:.1f}"
+                ratios_exact.append(te / tf)
+            cell_l, rsl, el = "n/a", "n/a", "n/a"
+            if l:
+                el = f"{float(l['energy']):.10g}"
+                pts = by_run.get((l["run"], st), [])
+                hit = next((p for p in pts if fnum(p["energy_error"]) <= target
+                            and fnum(p["max_violation"]) <= TARGET_FEASIBILITY), None)
+                tl = fnum(hit["time_s"]) if hit else float(l["wall_time_s"])
+                cell_l = f"{tl:.4g}" + ("" if hit else " (never)")
+                rsl = (f"{tl / tf:.0f}" if hit else f">= {tl / tf:.0f}")
+                ratios_slow.append((tl / tf, hit is not None))
+            lines.append(f"| {sc} | {st} | {f['status']} | {f['iterations']} | {tf:.4g} | "
+                         f"{e['status'] if e else 'n/a'} | {cell_e} | {cell_l} | {rsl} | {rex} | "
+                         f"{float(f['energy']):.10g} | {el} |")
+    if ratios_slow:
+        gm = math.exp(sum(math.log(r) for r, _ in ratios_slow) / len(ratios_slow))
+        lines += ["", f"Geometric mean of {slow}/{fast}: {gm:.0f} ({sum(1 for _, h in ratios_slow if not h)} of "
+                      f"{len(ratios_slow)} stages are lower bounds)."]
+    if ratios_exact:
+        gm = math.exp(sum(math.log(r) for r in ratios_exact) / len(ratios_exact))
+        lines += [f"Geometric mean of {exact}/{fast}: {gm:.1f}."]
+    if iters:
+        lines += [f"{fast} iterations per stage (summed over the stage's subproblems): max {max(iters)}, "
+                  f"median {sorted(iters)[len(iters) // 2]}."]
+    with open(os.path.join(out_dir, "newton-benchmark.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+def scaling_figure(scaling_dir, out_dir, label="newton"):
+    runs = [r for r in read_csv(os.path.join(scaling_dir, "runs.csv")) if r["label"] == label]
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    lines = ["# Cost per Newton iteration against size", "",
+             "| stage | edges | status | iterations | time (s) | time per iteration (s) | KKT residual |",
+             "|---|---|---|---|---|---|---|"]
+    for k, st in enumerate(STAGES[:2]):
+        pts = sorted((int(r["edges"]), float(r["wall_time_s"]) / max(int(r["iterations"]), 1), r)
+                     for r in runs if r["stage"] == st)
+        if len(pts) < 2:
+            continue
+        n = np.array([p[0] for p in pts], float)
+        t = np.array([p[1] for p in pts])
+        slope = np.polyfit(np.log(n), np.log(t), 1)[0]
+        ax.loglog(n, t, "o-", color=STRAND_COLOURS[k], label=f"stage {st}: slope {slope:.2f}")
+        for e, tpi, r in pts:
+            lines.append(f"| {st} | {e} | {r['status']} | {r['iterations']} | {float(r['wall_time_s']):.4g} | "
+                         f"{tpi:.3g} | {float(r['kkt_residual']):.2g} |")
+        lines.append(f"| {st} | slope | | | | {slope:.2f} | |")
+    ax.set_xlabel("edges")
+    ax.set_ylabel("wall time per Newton iteration (s)")
+    ax.set_title("newton: one strand, stages I and II")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    save(fig, out_dir, "newton-scaling")
+    with open(os.path.join(out_dir, "newton-scaling.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return ["newton-scaling"]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("study_dir")
     ap.add_argument("--work-precision", help="results folder of a tolerance-sweep study")
+    ap.add_argument("--scaling", help="results folder of the scaling study (one strand, growing edge counts)")
     ap.add_argument("--scene", default="case-study-v1", help="scene of the convergence figures")
     ap.add_argument("--prefer", default="newton,ipopt-exact,ipopt-lbfgs",
                     help="back-ends whose shapes draw Figures 3 and 4, in order of preference")
@@ -421,8 +514,11 @@ def main():
     made += figure4(args.study_dir, out_dir, scenes, preferred)
     if args.work_precision:
         made += work_precision(args.work_precision, out_dir)
+    newton_benchmark(args.study_dir, out_dir)
+    if args.scaling:
+        made += scaling_figure(args.scaling, out_dir)
     meshes = write_meshes(args.study_dir, scenes)
-    print(f"figures in {out_dir}: {', '.join(made)}; time-to-target.md; {meshes} OBJ meshes in "
+    print(f"figures in {out_dir}: {', '.join(made)}; time-to-target.md, newton-benchmark.md; {meshes} OBJ meshes in "
           f"{os.path.join(args.study_dir, 'meshes')}")
 
 
