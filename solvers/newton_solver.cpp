@@ -299,6 +299,15 @@ class NewtonRun {
   bool newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::string& why);
   bool line_search(const Vec& dx, const Vec& dl, double dw);
   void finish(SolverExit exit, const std::string& head);
+  double rounding_floor() const;
+  std::string at_floor_message(int k, double stat) const {
+    return "stopped at the rounding floor after " + std::to_string(k) + " iterations: relative KKT residual " +
+           sci(stat) + " (best " + sci(best_stat_) + " at iteration " + std::to_string(best_k_) +
+           "), rounding floor estimated at " + sci(floor_) + " = eps |H| |x| / max(1, |g|) (tolerance " +
+           sci(o_.tolerance) + ")";
+  }
+  // A residual within this factor of the estimated floor counts as being at the floor.
+  static constexpr double kFloorFactor = 1;
 
   Problem& p_;
   const SolverOptions& o_;
@@ -320,6 +329,8 @@ class NewtonRun {
   double f_new_ = 0, alpha_ = 0;
   bool soc_used_ = false;
   std::vector<double> residuals_;
+  double floor_ = 0, best_stat_ = std::numeric_limits<double>::infinity();
+  int best_k_ = 0;
   int n_inertia_ = 0, n_soc_ = 0, n_backtracks_ = 0, n_inexact_ = 0, n_negligible_ = 0;
 };
 
@@ -392,7 +403,10 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   const double phi0 = f_ + nu_ * theta0;
   // Upper bound on the directional derivative of phi along dx (phi is convex in the constraints).
   const double slope = std::min(gdx - nu_ * pred, 0.0);
-  const double noise = 10 * kEps * std::abs(phi0);  // differences of phi below this are rounding
+  // Differences of phi below this are rounding: besides |phi| itself, f and c evaluated at x rounded to
+  // working precision are uncertain by about sum_i |g_i| eps |x_i| (and nu sum |A| eps |x|), which for
+  // stiff rods with large internal forces is many ulps of phi.
+  const double noise = 10 * kEps * (std::abs(phi0) + (g_.lpNorm<1>() + nu_ * aval_.lpNorm<1>()) * inf_norm(x_));
 
   const double x_norm = std::max(1.0, inf_norm(x_)), dx_norm = inf_norm(dx);
   double alpha = 1.0;
@@ -437,6 +451,19 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   return false;
 }
 
+// The stationarity residual that rounding x to working precision leaves on its own: the gradient of
+// the Lagrangian moves by about |H| eps |x| (|H| the largest absolute row sum of the Hessian of the
+// Lagrangian), relative to max(1, |g|).
+double NewtonRun::rounding_floor() const {
+  Vec rows = Vec::Zero(n_);
+  for (size_t e = 0; e < hs_.size(); ++e) {
+    const int r = hs_[e].row, c = hs_[e].col;
+    rows[r] += std::abs(hval_[e]);
+    if (r != c) rows[c] += std::abs(hval_[e]);
+  }
+  return kEps * inf_norm(rows) * std::max(1.0, inf_norm(x_)) / std::max(1.0, inf_norm(g_));
+}
+
 void NewtonRun::finish(SolverExit exit, const std::string& head) {
   rep_.exit = exit;
   rep_.x.assign(x_.data(), x_.data() + n_);
@@ -465,7 +492,7 @@ void NewtonRun::run() {
   }
   hval_.resize(static_cast<Eigen::Index>(hs_.size()));
   least_squares_multipliers();
-  double dc_rel = extra_option(o_, "newton_delta_c", 1e-8);
+  double dc_rel = extra_option(o_, "newton_delta_c", 1e-4);
   if (!(dc_rel > 0)) dc_rel = 1e-8;  // the elimination order relies on dc > 0
   bool dc_set = false;
 
@@ -475,12 +502,22 @@ void NewtonRun::run() {
     const double viol = inf_norm(c_);
     const double stat = inf_norm(grad_l) / std::max(1.0, inf_norm(g_));
     residuals_.push_back(std::max(viol, stat));
-    const IterationRecord rec{k, f_, viol, clock_.seconds(), 0};
+    IterationRecord rec{k, f_, viol, clock_.seconds(), 0};
+    rec.kkt_residual = stat;
     rep_.history.push_back(rec);
     if (obs_) obs_(rec);
 
     if (viol <= o_.constraint_tolerance && stat <= o_.tolerance)
       return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
+    // The rounding floor: a feasible iterate whose stationarity residual is within a small factor of
+    // what rounding x alone leaves (floor_, from the last Hessian) and that has not halved the best
+    // residual for three iterations will not get any better: say so instead of spinning.
+    if (stat < 0.5 * best_stat_) {
+      best_stat_ = stat;
+      best_k_ = k;
+    }
+    if (viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_ && k - best_k_ >= 3)
+      return finish(SolverExit::Failure, at_floor_message(k, stat));
     if (k >= o_.max_iterations)
       return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");
     if (clock_.seconds() >= o_.time_limit_s)
@@ -491,6 +528,7 @@ void NewtonRun::run() {
     if (!all_finite(hval_)) return finish(SolverExit::Diverged, "non-finite Hessian at iteration " + std::to_string(k));
     const double h_max = hval_.size() ? hval_.lpNorm<Eigen::Infinity>() : 0.0;
     h_scale_ = h_max > 0 ? h_max : 1.0;
+    floor_ = rounding_floor();
     if (!dc_set) {
       // dc has the units of c^2 / f: scale it by max|A|^2 / max|H|.
       const double a_max = aval_.size() ? aval_.lpNorm<Eigen::Infinity>() : 0.0;
@@ -510,6 +548,8 @@ void NewtonRun::run() {
       if (!accepted) dw_floor = std::max(10 * dw, 1e-4 * h_scale_);
     }
     if (shifted) ++n_inertia_;
+    if (!accepted && viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_)
+      return finish(SolverExit::Failure, at_floor_message(k, stat) + "; the line search found no acceptable step");
     if (!accepted)
       return finish(SolverExit::Failure,
                     "line search failed at iteration " + std::to_string(k) +
@@ -520,8 +560,8 @@ void NewtonRun::run() {
                              : ", far from converged: are the derivatives consistent with the energy and constraints?)"));
     if (soc_used_) ++n_soc_;
     if (o_.verbose)
-      std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  stat %.2e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",
-                   k, f_, viol, stat, dw, alpha_, soc_used_ ? " soc" : "", inf_norm(dx), inf_norm(dl), nu_);
+      std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  stat %.2e  floor %.1e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",
+                   k, f_, viol, stat, floor_, dw, alpha_, soc_used_ ? " soc" : "", inf_norm(dx), inf_norm(dl), nu_);
 
     // Steps below the rounding of x and l change nothing: the residual is at its floor for this
     // scaling of the problem. Three in a row end the run instead of spinning to the iteration limit.

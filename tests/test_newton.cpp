@@ -14,8 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "case_study.hpp"
 #include "newton_solver.hpp"
+#include "reference_stage_problem.hpp"
 #include "registry.hpp"
+#include "stages.hpp"
+#include "verdict.hpp"
 
 using namespace iss;
 
@@ -204,6 +208,12 @@ std::vector<double> normalised(std::vector<double> v) {
   for (double a : v) s += a * a;
   for (double& a : v) a /= std::sqrt(s);
   return v;
+}
+
+std::string sci_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2e", v);
+  return buf;
 }
 
 // The per-iteration KKT residuals the solver lists at the end of its message.
@@ -550,12 +560,51 @@ TEST_CASE("newton stops when its steps fall below the rounding of x", "[newton]"
   const auto r = solve_with_newton(chain, SolverOptions{}, {});
   INFO(r.message);
   CHECK(r.exit == SolverExit::Failure);
-  CHECK(r.message.find("stalled") != std::string::npos);
+  CHECK(r.message.find("stopped at the rounding floor") != std::string::npos);
   CHECK(r.iterations <= 20);
   CHECK(max_abs_constraint(chain, r.x) <= 1e-10);
   const auto res = kkt_residuals(r.message);
   REQUIRE(!res.empty());
   CHECK(res.back() <= 1e-8);
+}
+
+// Stage I of the case study's strand 2 (B1 / e-bar^3 ~ 1e7 .. 1e9): with 80 and 160 edges the relative
+// KKT residual cannot get below ~1e-8 .. 1e-7 in double precision, far above the default tolerance
+// 1e-10. Newton must get there at second order, as Ipopt does, and then stop within a few iterations
+// saying it is at the rounding floor, instead of failing its line search or running to the limit.
+TEST_CASE("newton reaches the rounding floor of a stiff rod stage quickly and says so", "[newton]") {
+  const int edges = GENERATE(80, 160);
+  const Scene sc = iss::test::case_study_scene("1>2>3", Vec3(0.10, 0.05, 2.00), edges);
+  const int s = 1;
+  std::vector<std::vector<double>> q;
+  for (const auto& st : sc.strands) q.push_back(elastica_start(st, make_rod(st)));
+  const StageProblem bishop = make_stage(StageKind::Elastica, sc, {s}, q, {q[s]});
+  ReferenceStageProblem p(bishop);
+  std::vector<IterationRecord> seen;
+  const auto r = solve_with_newton(p, SolverOptions{}, [&](const IterationRecord& rec) { seen.push_back(rec); });
+  INFO(r.message);
+  CHECK(r.iterations <= 20);
+  CHECK(r.message.find("line search failed") == std::string::npos);
+  REQUIRE(!seen.empty());
+  // The record carries newton's own stationarity measure.
+  for (const auto& rec : seen) CHECK(std::isfinite(rec.kkt_residual));
+  const double last = seen.back().kkt_residual;
+  CHECK(last <= 1e-6);
+  if (last > 1e-10) {
+    CHECK(r.message.find("stopped at the rounding floor") != std::string::npos);
+    CHECK(r.message.find(sci_text(last)) != std::string::npos);  // the measured residual is in the message
+  }
+  CHECK(max_abs_constraint(p, r.x) <= 1e-10);
+  // Second order on the way down: from the first residual below 1e-2 to within 10x of the final one
+  // in at most 4 iterations (a linear rate of 0.1 would need 6 or more to cover 1e-2 .. 1e-8).
+  const auto res = kkt_residuals(r.message);
+  REQUIRE(!res.empty());
+  size_t from = 0, to = 0;
+  while (from < res.size() && res[from] > 1e-2) ++from;
+  to = from;
+  while (to < res.size() && res[to] > 10 * res.back()) ++to;
+  CHECK(from < res.size());
+  CHECK(to - from <= 4);
 }
 
 // Not part of the default run: solves the chain with 2 000 and 20 000 links and prints the time per
