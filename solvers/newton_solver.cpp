@@ -399,7 +399,10 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   const double quad = hess_quadratic(dx) + dw * dx.squaredNorm();
   double nu_needed = m_ > 0 ? inf_norm(lam_ + dl) : 0.0;
   if (pred > 0) nu_needed = std::max(nu_needed, (gdx + 0.5 * std::max(quad, 0.0)) / ((1 - rho) * pred));
-  if (nu_ < nu_needed) nu_ = 1.1 * nu_needed;
+  // The penalty follows the multipliers both ways: one kept at the peak of a transient (multipliers of
+  // 1e4 at a poor early iterate) turns the line search into a crawl along the constraints, tiny steps
+  // that hardly change |c| (a Maratos-like stall of hundreds of iterations on interlaced stages).
+  if (nu_ < nu_needed || nu_ > 10 * nu_needed) nu_ = 1.1 * nu_needed;
   const double phi0 = f_ + nu_ * theta0;
   // Upper bound on the directional derivative of phi along dx (phi is convex in the constraints).
   const double slope = std::min(gdx - nu_ * pred, 0.0);
