@@ -629,6 +629,32 @@ TEST_CASE("newton timing on long hanging chains", "[.newton-timing]") {
   }
 }
 
+// Not part of the default run (the workbench's verdict is dense and cannot assess 20 000 edges):
+// stages I and II of one strand through newton at 20 .. 20 000 edges, printing iterations, time per
+// iteration and how each stopped. Run with ./iss_tests "[.newton-rod-timing]".
+TEST_CASE("newton timing on long rods through stages I and II", "[.newton-rod-timing]") {
+  for (int edges : {20, 200, 2000, 20000}) {
+    std::printf("%d edges:\n", edges);
+    std::fflush(stdout);
+    const Scene sc = iss::test::case_study_scene("1>2>3", Vec3(0.10, 0.05, 2.00), edges);
+    const int s = 1;
+    std::vector<std::vector<double>> q;
+    for (const auto& st : sc.strands) q.push_back(elastica_start(st, make_rod(st)));
+    const StageProblem p1 = make_stage(StageKind::Elastica, sc, {s}, q, {q[s]});
+    ReferenceStageProblem r1(p1);
+    const auto a = solve_with_newton(r1, SolverOptions{}, {});
+    const std::vector<double> q1 = r1.bishop_full_point(a.x);
+    const StageProblem p2 = make_stage(StageKind::Twisted, sc, {s}, {q1}, {q1});
+    ReferenceStageProblem r2(p2);
+    const auto b = solve_with_newton(r2, SolverOptions{}, {});
+    for (const auto* r : {&a, &b})
+      std::printf("%6d edges, stage %s: %s, %d iterations, %.3f s, %.2e s/iteration, newton's last residual %.2e\n  %.300s\n",
+                  edges, r == &a ? "I " : "II", to_string(r->exit), r->iterations, r->wall_time_s,
+                  r->wall_time_s / std::max(1, r->iterations), r->history.back().kkt_residual, r->message.c_str());
+    CHECK(max_abs_constraint(r2, b.x) <= 1e-9);
+  }
+}
+
 TEST_CASE("newton stops at the iteration and time limits", "[newton]") {
   auto p = hs6();
   SolverOptions o;
