@@ -16,6 +16,7 @@
 
 #include "case_study.hpp"
 #include "newton_solver.hpp"
+#include "pipeline.hpp"
 #include "reference_stage_problem.hpp"
 #include "registry.hpp"
 #include "stages.hpp"
@@ -627,6 +628,38 @@ TEST_CASE("newton timing on long hanging chains", "[.newton-timing]") {
                   max_abs_constraint(again, ri.x));
     }
   }
+}
+
+// The case study's three stages through newton alone, in code (stage I and II per strand, stage III
+// on the three strands tied at the crossing). From the stage II result the overlap equations start
+// ~0.6 .. 0.9 m infeasible and the multipliers pass through ~1e4 on the way: an l1 penalty that only
+// ever grows then stays ~100x above what the multipliers need, and the line search crawls along the
+// constraints with steps of 1e-2 (hundreds of iterations for the orders 2>1>3 and 2>3>1).
+TEST_CASE("newton solves the case study's interlaced stage without crawling", "[newton]") {
+  const std::string order = GENERATE(std::string("1>2>3"), std::string("2>1>3"), std::string("2>3>1"));
+  INFO("order " << order);
+  const Scene sc = iss::test::case_study_scene(order);
+  std::vector<std::vector<double>> q;
+  for (const auto& st : sc.strands) q.push_back(elastica_start(st, make_rod(st)));
+  for (StageKind k : {StageKind::Elastica, StageKind::Twisted}) {
+    const auto fixed = q;
+    for (int s = 0; s < 3; ++s) {
+      const StageProblem bp = make_stage(k, sc, {s}, {fixed[s]}, {q[s]});
+      ReferenceStageProblem rp(bp);
+      const auto r = solve_with_newton(rp, SolverOptions{}, {});
+      INFO(r.message);
+      REQUIRE(r.exit == SolverExit::Success);
+      q[s] = rp.bishop_full_point(r.x);
+    }
+  }
+  const auto ov = select_overlaps(sc, q);
+  const StageProblem bp = make_stage(StageKind::Interlaced, sc, {0, 1, 2}, q, q, ov, OverlapForm::Vector);
+  ReferenceStageProblem rp(bp);
+  const auto r = solve_with_newton(rp, SolverOptions{}, {});
+  INFO(r.message);
+  CHECK(r.exit == SolverExit::Success);
+  CHECK(r.iterations <= 30);
+  CHECK(max_abs_constraint(rp, r.x) <= 1e-10);
 }
 
 // Not part of the default run (the workbench's verdict is dense and cannot assess 20 000 edges):
