@@ -17,10 +17,19 @@
 // Stops with Success when max |c - cl| <= constraint_tolerance and |g + A^T l|_inf / max(1, |g|_inf)
 // <= tolerance at the current multipliers l. The message ends with the per-iteration KKT residual
 // max of those two numbers ("...; KKT residuals: 4.4e+00 ... 3.0e-11"), the last 25 at most.
+// It stops with Failure and a message "stopped at the rounding floor ..." (the measured residual, the
+// best one and the estimated floor) when the iterate is feasible, its stationarity residual is below
+// the floor estimate eps |H| |x| / max(1, |g|) (|H| the largest absolute row sum of the Hessian of the
+// Lagrangian) and the best residual has not halved for three iterations, or the line search fails
+// there: stiff rods with many edges cannot reach 1e-10 in double precision. Each IterationRecord
+// carries the stationarity residual in kkt_residual. The l1 penalty follows the multipliers both up
+// and down (reset to 1.1x what the step needs once it is 10x above it).
 // SolverOptions::verbose prints one line per iteration to stderr.
 //
 // Options read from SolverOptions::extra (all optional):
-//   newton_delta_c        regularisation of the constraint block, relative to max|A|^2 / max|H| (1e-8)
+//   newton_delta_c        regularisation of the constraint block, relative to max|A|^2 / max|H| (1e-4:
+//                         smaller values make A^T A / dc swamp H in the LDL^T, whose rounding then
+//                         wrecks the soft directions of stiff rods; refinement removes dc's effect)
 //   newton_max_delta_w    largest Hessian shift before giving up, relative to max|H| (1e20)
 #include "problem.hpp"
 
