@@ -1,5 +1,6 @@
 #include "result_io.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -11,8 +12,13 @@ namespace iss {
 using nlohmann::json;
 
 namespace {
-json vec(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
-json energy_json(const RodEnergy& e) { return {{"bending", e.bending}, {"twisting", e.twisting}, {"total", e.total()}}; }
+// JSON has no NaN or infinity: a non-finite number is written as null (formats.md's numbers are
+// finite otherwise), and readers take null as "not a finite number".
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json vec(const Vec3& v) { return json::array({num(v[0]), num(v[1]), num(v[2])}); }
+json energy_json(const RodEnergy& e) {
+  return {{"bending", num(e.bending)}, {"twisting", num(e.twisting)}, {"total", num(e.total())}};
+}
 }  // namespace
 
 json result_to_json(const PipelineResult& r) {
@@ -30,9 +36,9 @@ json result_to_json(const PipelineResult& r) {
       for (const auto& v : st.vertices) V.push_back(vec(v));
       for (const auto& d : st.directors) D.push_back(vec(d));
       strands.push_back({{"id", st.id},
-                         {"rest_edge_length", st.rest_edge_length},
-                         {"bending_stiffness", {st.stiffness.B1, st.stiffness.B2}},
-                         {"twisting_stiffness", st.stiffness.beta},
+                         {"rest_edge_length", num(st.rest_edge_length)},
+                         {"bending_stiffness", {num(st.stiffness.B1), num(st.stiffness.B2)}},
+                         {"twisting_stiffness", num(st.stiffness.beta)},
                          {"energy", energy_json(st.energy)},
                          {"vertices", V},
                          {"directors", D}});
@@ -43,7 +49,7 @@ json result_to_json(const PipelineResult& r) {
                           {"bottom_vertex", o.bottom_vertex}, {"offset", o.offset}});
     json hist = json::array();
     for (const auto& h : s.history)
-      hist.push_back({{"iteration", h.iteration}, {"energy", h.energy}, {"max_constraint_violation", h.max_violation},
+      hist.push_back({{"iteration", h.iteration}, {"energy", num(h.energy)}, {"max_constraint_violation", num(h.max_violation)},
                       {"time_s", h.time_s}, {"evaluations", h.evaluations}});
     const auto& e = s.evaluations;
     stages.push_back({{"stage", stage_name(s.kind)},
@@ -54,8 +60,8 @@ json result_to_json(const PipelineResult& r) {
                                        {"jacobian", e.jacobian}, {"hessian", e.hessian}}},
                       {"wall_time_s", s.wall_time_s},
                       {"energy", energy_json(s.energy)},
-                      {"max_constraint_violation", s.max_violation},
-                      {"kkt_residual", s.kkt_residual},
+                      {"max_constraint_violation", num(s.max_violation)},
+                      {"kkt_residual", num(s.kkt_residual)},
                       {"solver_exit", s.solver_exit},
                       {"solver_message", s.solver_message},
                       {"strands", strands},
@@ -99,6 +105,7 @@ struct Reader {
     return j.at(key);
   }
   double num(const json& j, const std::string& path) const {
+    if (j.is_null()) return std::numeric_limits<double>::quiet_NaN();  // written for a non-finite number
     if (!j.is_number()) fail(path, "expected a number");
     return j.get<double>();
   }

@@ -42,6 +42,9 @@ int positive_int(const json& j, const std::string& file, const std::string& path
   return j.get<int>();
 }
 
+// Numbers of result files; null stands for a non-finite value (result_io.cpp).
+double jnum(const json& j) { return j.is_null() ? std::numeric_limits<double>::quiet_NaN() : j.get<double>(); }
+
 std::string fmt_g(double v, int prec = 6) {
   std::ostringstream o;
   o << std::setprecision(prec) << v;
@@ -348,9 +351,9 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.time_median = median(t);
       r.time_min = *std::min_element(t.begin(), t.end());
       r.time_max = *std::max_element(t.begin(), t.end());
-      r.energy = st["energy"]["total"];
-      r.violation = st["max_constraint_violation"];
-      r.kkt = st["kkt_residual"];
+      r.energy = jnum(st["energy"]["total"]);
+      r.violation = jnum(st["max_constraint_violation"]);
+      r.kkt = jnum(st["kkt_residual"]);
       r.history = st["history"];
       run_ok = run_ok && r.status == "converged";
       rows.push_back(std::move(r));
@@ -401,11 +404,11 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     for (const auto& r : rows) {
       auto it = ref.find(group(r));
       for (const auto& h : r.history) {
-        const double e = h["energy"];
+        const double e = jnum(h["energy"]);
         c << r.run << "," << r.scene << "," << r.label << "," << r.tolerance << "," << r.edges << "," << r.overlap
           << "," << r.stage << "," << h["iteration"].get<int>() << "," << e << ","
           << (it == ref.end() ? std::string("") : fmt_g(std::abs(e - it->second.first) / std::abs(it->second.first), 17))
-          << "," << h["max_constraint_violation"].get<double>() << "," << h["time_s"].get<double>() << ","
+          << "," << jnum(h["max_constraint_violation"]) << "," << h["time_s"].get<double>() << ","
           << h["evaluations"].get<long>() << "\n";
       }
     }
