@@ -1,0 +1,201 @@
+// Invariants every run must keep, whatever the back-end and however the run ends (issue 7):
+// finite result files, `converged` only when the recomputed point deserves it, bit-for-bit
+// repeatable results, honest results from runs stopped by an iteration or a time limit, and exact
+// unit scaling between the same scene in metres and in millimetres. Scenes come from
+// studies/stress/scenes/ (scripts/make-stress-scenes.py).
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "check.hpp"
+#include "registry.hpp"
+#include "result_io.hpp"
+#include "scene.hpp"
+
+using namespace iss;
+using nlohmann::json;
+
+namespace {
+
+std::string stress_scene(const std::string& stem) {
+  return std::string(ISS_SOURCE_DIR) + "/studies/stress/scenes/" + stem + ".json";
+}
+
+PipelineResult run(const Scene& sc, const std::string& solver, int max_iter, double time_limit_s) {
+  const auto* s = find_solver(solver);
+  REQUIRE(s != nullptr);
+  PipelineOptions po;
+  po.solver.max_iterations = max_iter;
+  po.solver.time_limit_s = time_limit_s;
+  po.frame = s->needs_hessian ? Frame::Reference : Frame::Bishop;  // what `iss solve --frame auto` does
+  return run_pipeline(sc, solver, s->solve, po);
+}
+
+// Every number in the file is finite, and nothing is null (nlohmann writes NaN and Inf as null).
+void require_finite(const json& j, const std::string& where, std::vector<std::string>& bad) {
+  if (j.is_number_float() && !std::isfinite(j.get<double>())) bad.push_back(where + " = " + std::to_string(j.get<double>()));
+  else if (j.is_null()) bad.push_back(where + " is null");
+  else if (j.is_object())
+    for (auto it = j.begin(); it != j.end(); ++it) require_finite(*it, where + "." + it.key(), bad);
+  else if (j.is_array())
+    for (size_t k = 0; k < j.size(); ++k) require_finite(j[k], where + "[" + std::to_string(k) + "]", bad);
+}
+
+json without_timings(json j) {
+  if (j.is_object()) {
+    j.erase("wall_time_s");
+    j.erase("time_s");
+    for (auto& v : j) v = without_timings(v);
+  } else if (j.is_array()) {
+    for (auto& v : j) v = without_timings(v);
+  }
+  return j;
+}
+
+CheckReport recheck(const Scene& sc, const PipelineResult& r) {
+  const auto path = (std::filesystem::temp_directory_path() / ("iss-invariants-" + r.solver + ".json")).string();
+  write_file_atomically(path, result_to_json(r).dump());
+  const auto loaded = read_result_file(path);
+  std::remove(path.c_str());
+  return check_result(sc, loaded);
+}
+
+// Every field formats.md asks of a stage is present, with the right shape.
+void require_complete(const Scene& sc, const json& j) {
+  for (const char* k : {"format", "scene", "solver", "formulation", "stages"}) CHECK(j.contains(k));
+  REQUIRE(j["stages"].is_array());
+  for (const auto& st : j["stages"]) {
+    INFO("stage " << st.value("stage", "?"));
+    for (const char* k : {"stage", "status", "iterations", "evaluations", "wall_time_s", "energy",
+                          "max_constraint_violation", "kkt_residual", "solver_message", "strands", "overlaps", "history"})
+      CHECK(st.contains(k));
+    for (const char* k : {"energy", "gradient", "constraints", "jacobian", "hessian"}) CHECK(st["evaluations"].contains(k));
+    for (const char* k : {"bending", "twisting", "total"}) CHECK(st["energy"].contains(k));
+    REQUIRE(st["strands"].size() == sc.strands.size());
+    for (size_t s = 0; s < sc.strands.size(); ++s) {
+      const auto& js = st["strands"][s];
+      for (const char* k : {"id", "rest_edge_length", "bending_stiffness", "twisting_stiffness", "vertices", "directors"})
+        CHECK(js.contains(k));
+      CHECK(js["vertices"].size() == size_t(sc.strands[s].edges + 1));
+      CHECK(js["directors"].size() == size_t(sc.strands[s].edges));
+    }
+  }
+}
+
+// The fast subset: one strand each, small, with twist; and the case study in metres (three strands,
+// a crossing, stage III).
+const std::vector<std::string> kScenes = {"compression-0p9", "twist-m135", "edges-8", "aspect-0p1", "units-m"};
+
+struct Backend {
+  std::string name;
+  int max_iter;
+  double time_limit_s;
+};
+// The two exact-Hessian back-ends with their normal budget, and one cheap budgeted one.
+const std::vector<Backend> kBackends = {{"newton", 200, 30}, {"ipopt-exact", 500, 30}, {"ipopt-lbfgs", 60, 30}};
+
+}  // namespace
+
+TEST_CASE("every run of the stress subset: finite, honest, repeatable", "[stress]") {
+  for (const auto& stem : kScenes) {
+    const Scene sc = read_scene_file(stress_scene(stem));
+    for (const auto& b : kBackends) {
+      DYNAMIC_SECTION(stem << " with " << b.name) {
+        const auto r = run(sc, b.name, b.max_iter, b.time_limit_s);
+        REQUIRE(r.stages.size() == 3);
+        const json j = result_to_json(r);
+        std::vector<std::string> bad;
+        require_finite(j, "$", bad);
+        for (const auto& m : bad) UNSCOPED_INFO(m);
+        CHECK(bad.empty());
+        require_complete(sc, j);
+        // The recomputed verdict agrees with the file, and a converged stage really is within tolerance.
+        const auto rep = recheck(sc, r);
+        for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);
+        CHECK(rep.ok());
+        const VerdictTolerances tol;
+        for (const auto& st : r.stages) {
+          INFO(stage_name(st.kind) << ": " << st.status << " viol " << st.max_violation << " kkt " << st.kkt_residual);
+          CHECK(std::isfinite(st.energy.total()));
+          if (st.status == "converged") {
+            CHECK(st.max_violation <= tol.feasibility);
+            CHECK(st.kkt_residual <= tol.optimality);
+          }
+        }
+        // The same input twice gives the same bits (timings aside).
+        const auto again = run(sc, b.name, b.max_iter, b.time_limit_s);
+        CHECK(without_timings(result_to_json(again)).dump() == without_timings(j).dump());
+      }
+    }
+  }
+}
+
+TEST_CASE("a run stopped after 2 iterations still gives a complete, honest result", "[stress]") {
+  const Scene sc = read_scene_file(stress_scene("units-m"));
+  for (const auto& b : kBackends) {
+    DYNAMIC_SECTION(b.name) {
+      const auto r = run(sc, b.name, 2, 30);
+      REQUIRE(r.stages.size() == 3);
+      // Two iterations cannot solve stage I of the case study from the flat strand.
+      CHECK(r.stages[0].status != "converged");
+      CHECK(!r.all_converged());
+      for (const auto& st : r.stages) CHECK(st.iterations <= 2 * std::max(1, st.subproblems));
+      const json j = result_to_json(r);
+      std::vector<std::string> bad;
+      require_finite(j, "$", bad);
+      for (const auto& m : bad) UNSCOPED_INFO(m);
+      CHECK(bad.empty());
+      require_complete(sc, j);
+      const auto rep = recheck(sc, r);
+      for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);
+      CHECK(rep.ok());
+    }
+  }
+}
+
+TEST_CASE("a run with a tiny time limit stops on it (or is already converged)", "[stress]") {
+  const Scene sc = read_scene_file(stress_scene("units-m"));
+  for (const auto& b : kBackends) {
+    DYNAMIC_SECTION(b.name) {
+      const auto r = run(sc, b.name, 3000, 1e-6);
+      REQUIRE(r.stages.size() == 3);
+      for (const auto& st : r.stages) {
+        INFO(stage_name(st.kind) << ": " << st.status << " after " << st.iterations << " iterations: " << st.solver_message);
+        CHECK((st.status == "time_limit" || st.status == "converged"));
+        // One iteration's worth at most past a limit that is already spent when the stage starts.
+        if (st.status == "time_limit") CHECK(st.iterations <= std::max(1, st.subproblems));
+      }
+      const auto rep = recheck(sc, r);
+      for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);
+      CHECK(rep.ok());
+    }
+  }
+}
+
+TEST_CASE("unit scaling: the case study in millimetres and MPa has 1e3 times the energies in J", "[stress]") {
+  // Lengths x 1000 and E x 1e-6 (N/mm^2): stiffnesses scale by 1e-6 * 1e12 = 1e6, the energy sums by
+  // 1e6 / 1e3 = 1e3, so N*mm = 1e3 J (scripts/make-stress-scenes.py).
+  const Scene m = read_scene_file(stress_scene("units-m"));
+  const Scene mm = read_scene_file(stress_scene("units-mm"));
+  const auto rm = run(m, "newton", 200, 30);
+  const auto rmm = run(mm, "newton", 200, 30);
+  REQUIRE(rm.stages.size() == 3);
+  REQUIRE(rmm.stages.size() == 3);
+  for (size_t k = 0; k < 3; ++k) {
+    const auto& a = rm.stages[k];
+    const auto& b = rmm.stages[k];
+    INFO(stage_name(a.kind) << ": m " << a.status << " " << a.iterations << " it, E " << a.energy.total()
+                            << " J; mm " << b.status << " " << b.iterations << " it, E " << b.energy.total() << " N mm");
+    CHECK(a.status == "converged");
+    CHECK(b.status == "converged");
+    CHECK(std::abs(b.energy.total() / a.energy.total() - 1e3) <= 1e-9 * 1e3);
+    CHECK(std::abs(b.energy.bending - 1e3 * a.energy.bending) <= 1e-9 * 1e3 * a.energy.bending);
+    CHECK(std::abs(b.energy.twisting - 1e3 * a.energy.twisting) <= 1e-9 * 1e3 * std::abs(a.energy.twisting) + 1e-300);
+    CHECK(a.iterations == b.iterations);
+  }
+}

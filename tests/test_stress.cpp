@@ -1,0 +1,148 @@
+// Hostile input (issue 7): every file of tests/data/hostile/, and a few inputs too large to commit,
+// must be refused with a SceneError naming the file and a JSON path, never a crash or another
+// exception; `iss solve BAD.json --out X` must exit with 2, say why, and leave no X behind.
+// The generated stress scenes themselves must all be valid.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "scene.hpp"
+
+using namespace iss;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string src(const std::string& rel) { return std::string(ISS_SOURCE_DIR) + "/" + rel; }
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// The error of a file; FAILs when it was accepted or when anything but a SceneError escaped.
+void require_scene_error(const std::string& path) {
+  INFO(path);
+  bool refused = false;
+  try {
+    (void)read_scene_file(path);
+  } catch (const SceneError& e) {
+    refused = true;
+    INFO("message: " << e.what());
+    CHECK(e.file() == path);
+    CHECK(!e.json_path().empty());
+    CHECK(!e.reason().empty());
+    CHECK(std::string(e.what()) == path + ": " + e.json_path() + ": " + e.reason());
+  }  // anything else propagates: Catch2 reports the test as failed with the exception's message
+  CHECK(refused);
+}
+
+// The `iss` binary sits beside iss_tests at the top of the build tree (CMAKE_RUNTIME_OUTPUT_DIRECTORY).
+std::string iss_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "iss").string(); }
+
+std::string quoted(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+fs::path scratch_dir() {
+  const fs::path d = fs::temp_directory_path() / ("iss-stress-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+// Runs `iss solve FILE --out X`; requires exit code 2, a message naming the file, and no X.
+void require_cli_refuses(const std::string& scene_path) {
+  INFO(scene_path);
+  const fs::path dir = scratch_dir();
+  const fs::path out = dir / "out.json", err = dir / "stderr.txt";
+  fs::remove(out);
+  const std::string cmd = quoted(iss_binary()) + " solve " + quoted(scene_path) + " --solver newton --out " +
+                          quoted(out.string()) + " >/dev/null 2>" + quoted(err.string());
+  const int rc = std::system(cmd.c_str());
+  REQUIRE(rc != -1);
+  REQUIRE(WIFEXITED(rc));  // not killed by a signal (a crash)
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK(!fs::exists(out));
+  const std::string message = slurp(err.string());
+  INFO("stderr: " << message);
+  CHECK(message.find(scene_path) != std::string::npos);
+  for (const auto& e : fs::directory_iterator(dir))  // no temporary result file left behind either
+    CHECK((e.path().filename() == "stderr.txt"));
+}
+
+std::vector<std::string> hostile_files() {
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(src("tests/data/hostile"))) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+TEST_CASE("every hostile file is refused with a SceneError naming file and path", "[stress]") {
+  const auto files = hostile_files();
+  REQUIRE(files.size() >= 40);  // the corpus is there (scripts/stress/make-hostile.py)
+  for (const auto& f : files) DYNAMIC_SECTION(fs::path(f).filename().string()) { require_scene_error(f); }
+}
+
+TEST_CASE("hostile inputs too large to commit are refused, not crashed on", "[stress]") {
+  const fs::path dir = scratch_dir();
+  auto write = [&](const std::string& name, const std::string& text) {
+    const std::string p = (dir / name).string();
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  };
+  const std::string scene =
+      R"({"format": "iss-scene/1", "name": "x", "strands": [{"id": "a", "start": [-1, 0, 0], "end": [1, 0, 0], "length": 3}]})";
+  SECTION("10 MB of whitespace") { require_scene_error(write("whitespace.json", std::string(10 << 20, ' '))); }
+  SECTION("10 MB of whitespace, then a scene with an error") {
+    std::string t(10 << 20, '\n');
+    t += R"({"format": "iss-scene/1", "name": "x", "strands": []})";
+    require_scene_error(write("whitespace-then-scene.json", t));
+  }
+  SECTION("a million unclosed arrays") { require_scene_error(write("open-arrays.json", std::string(1000000, '['))); }
+  SECTION("a hundred thousand nested arrays as the name") {
+    std::string t = R"({"format": "iss-scene/1", "name": )" + std::string(100000, '[') + std::string(100000, ']') + "}";
+    require_scene_error(write("nested-name.json", t));
+  }
+  SECTION("a valid scene followed by 1 MB of garbage") {
+    std::string t = scene + std::string(1 << 20, 'x');
+    require_scene_error(write("scene-then-garbage.json", t));
+  }
+  SECTION("a strand array of a million nulls") {
+    std::string t = R"({"format": "iss-scene/1", "name": "x", "strands": [null)";
+    for (int k = 0; k < 1000000; ++k) t += ",null";
+    require_scene_error(write("many-nulls.json", t + "]}"));
+  }
+  fs::remove_all(dir);
+}
+
+TEST_CASE("iss solve refuses every hostile file with exit code 2 and writes nothing", "[stress]") {
+  REQUIRE(fs::is_regular_file(iss_binary()));
+  for (const auto& f : hostile_files()) DYNAMIC_SECTION(fs::path(f).filename().string()) { require_cli_refuses(f); }
+  fs::remove_all(scratch_dir());
+}
+
+TEST_CASE("the generated stress scenes are all valid", "[stress]") {
+  std::set<std::string> names;
+  int count = 0;
+  for (const auto& e : fs::directory_iterator(src("studies/stress/scenes"))) {
+    INFO(e.path().string());
+    Scene sc;
+    REQUIRE_NOTHROW(sc = read_scene_file(e.path().string()));
+    CHECK(names.insert(sc.name).second);  // each scene has its own name (the study names results by it)
+    ++count;
+  }
+  CHECK(count >= 40);
+}
