@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -46,10 +47,16 @@ void require_finite(const json& j, const std::string& where, std::vector<std::st
     for (size_t k = 0; k < j.size(); ++k) require_finite(j[k], where + "[" + std::to_string(k) + "]", bad);
 }
 
+// Timings are not bits of the result: the fields wall_time_s and time_s, and the durations that
+// newton's solver_message quotes ("... 7 factorisations in 9.92e-05 s ...").
 json without_timings(json j) {
   if (j.is_object()) {
     j.erase("wall_time_s");
     j.erase("time_s");
+    if (j.contains("solver_message") && j["solver_message"].is_string()) {
+      static const std::regex seconds(R"([0-9][0-9.]*(e[-+]?[0-9]+)? s\b)");
+      j["solver_message"] = std::regex_replace(j["solver_message"].get<std::string>(), seconds, "<t> s");
+    }
     for (auto& v : j) v = without_timings(v);
   } else if (j.is_array()) {
     for (auto& v : j) v = without_timings(v);
@@ -197,5 +204,28 @@ TEST_CASE("unit scaling: the case study in millimetres and MPa has 1e3 times the
     CHECK(std::abs(b.energy.bending - 1e3 * a.energy.bending) <= 1e-9 * 1e3 * a.energy.bending);
     CHECK(std::abs(b.energy.twisting - 1e3 * a.energy.twisting) <= 1e-9 * 1e3 * std::abs(a.energy.twisting) + 1e-300);
     CHECK(a.iterations == b.iterations);
+  }
+}
+
+TEST_CASE("stage II ends on the director the scene asks for, not on its opposite", "[stress]") {
+  // The end-frame constraint (t x d) . m1 = 0 is also satisfied by m1 = -d, so a twist of a + 180
+  // degrees can be "converged" on the director of a: the end director must be checked as a vector.
+  for (const char* stem : {"twist-180", "twist-135", "twist-m90", "twist-270"}) {
+    const Scene sc = read_scene_file(stress_scene(stem));
+    const auto& spec = sc.strands[0];
+    for (const char* solver : {"newton", "ipopt-exact"}) {
+      DYNAMIC_SECTION(stem << " with " << solver) {
+        const auto r = run(sc, solver, 200, 30);
+        const auto& st = r.stages[1];
+        const int n = spec.edges;
+        const auto& v = st.strands[0].vertices;
+        const Vec3 tn = (v[n] - v[n - 1]).normalized();
+        const Vec3 want = target_director(spec, tn, spec.twist_end_deg);
+        const double off = std::abs(signed_angle(want, st.strands[0].directors[n - 1], tn));
+        INFO(st.status << " after " << st.iterations << " iterations, E " << st.energy.total() << " J; end director "
+                       << off * 180 / 3.141592653589793 << " degrees from the one asked for");
+        if (st.status == "converged") CHECK(off <= 1e-6);
+      }
+    }
   }
 }

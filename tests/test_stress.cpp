@@ -67,7 +67,8 @@ void require_cli_refuses(const std::string& scene_path) {
   const fs::path dir = scratch_dir();
   const fs::path out = dir / "out.json", err = dir / "stderr.txt";
   fs::remove(out);
-  const std::string cmd = quoted(iss_binary()) + " solve " + quoted(scene_path) + " --solver newton --out " +
+  // Bounded: a refused file takes milliseconds; `timeout` turns a hang into exit code 124, a finding.
+  const std::string cmd = "timeout 60 " + quoted(iss_binary()) + " solve " + quoted(scene_path) + " --solver newton --out " +
                           quoted(out.string()) + " >/dev/null 2>" + quoted(err.string());
   const int rc = std::system(cmd.c_str());
   REQUIRE(rc != -1);

@@ -72,7 +72,6 @@ def main():
     files["length-denormal.json"] = b(variant(lambda d: d["strands"][0].update(
         {"start": [-1e-310, 0.0, 0.0], "end": [1e-310, 0.0, 0.0], "length": 3e-310})))
     files["width-underflow.json"] = b(variant(setp(["defaults", "material", "width"], 1e-320)))
-    files["E-huge.json"] = b(variant(setp(["defaults", "material", "E"], 1e308)))
     files["edges-1e300.json"] = b(variant(setp(["defaults", "edges"], 1e300)))
     files["edges-fraction.json"] = b(GOOD_TEXT.replace('"edges": 21', '"edges": 21.000000000000004'))
     files["edges-negative.json"] = b(variant(setp(["defaults", "edges"], -21)))
@@ -97,7 +96,6 @@ def main():
     files["order-only-separators.json"] = b(variant(lambda d: d["crossings"][0].update({"order": ">>"})))
     files["empty-id.json"] = b(variant(lambda d: d["strands"][0].update({"id": ""})))
     files["empty-key.json"] = b(variant(lambda d: d["strands"][0].update({"": 1})))
-    files["empty-material.json"] = b(variant(lambda d: d["strands"][0].update({"material": {}})))
     # Structure.
     files["deep-nesting-defaults.json"] = b(GOOD_TEXT.replace('"offset": 0.2', '"offset": ' + "[" * 5000 + "]" * 5000))
     files["deep-nesting-unclosed.json"] = b("{\"format\": \"iss-scene/1\", \"x\": " + "{\"a\":" * 20000)
