@@ -147,3 +147,29 @@ TEST_CASE("the generated stress scenes are all valid", "[stress]") {
   }
   CHECK(count >= 40);
 }
+
+TEST_CASE("an absurd but valid scene (E = 1e308) ends within its budgets, honestly", "[stress]") {
+  // The reader accepts E = 1e308 (finite and positive, formats.md); the stiffnesses are ~1e302 and
+  // the energies ~1e299. Five iterations and 2 s per stage must end the run in a few seconds with
+  // exit code 0 or 1; `timeout` turns a hang into 124.
+  const fs::path dir = scratch_dir();
+  std::string text = slurp(src("studies/stress/scenes/units-m.json"));
+  const std::string e = "\"E\": 8000000000.0";
+  REQUIRE(text.find(e) != std::string::npos);
+  text.replace(text.find(e), e.size(), "\"E\": 1e308");
+  const std::string scene = (dir / "E-1e308.json").string();
+  std::ofstream(scene) << text;
+  for (const char* solver : {"newton", "ipopt-exact"}) {
+    DYNAMIC_SECTION(solver) {
+      const fs::path out = dir / (std::string(solver) + ".json");
+      const std::string cmd = "timeout 20 " + quoted(iss_binary()) + " solve " + quoted(scene) + " --solver " + solver +
+                              " --max-iter 5 --time-limit 2 --out " + quoted(out.string()) + " >/dev/null 2>&1";
+      const int rc = std::system(cmd.c_str());
+      REQUIRE(WIFEXITED(rc));
+      INFO("exit code " << WEXITSTATUS(rc) << " (124: still running after 20 s)");
+      CHECK((WEXITSTATUS(rc) == 0 || WEXITSTATUS(rc) == 1));
+      if (WEXITSTATUS(rc) == 1) CHECK(fs::exists(out));
+    }
+  }
+  fs::remove_all(dir);
+}
