@@ -7,9 +7,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
-#include <regex>
 #include <string>
 #include <vector>
 
@@ -47,16 +48,33 @@ void require_finite(const json& j, const std::string& where, std::vector<std::st
     for (size_t k = 0; k < j.size(); ++k) require_finite(j[k], where + "[" + std::to_string(k) + "]", bad);
 }
 
+// "... in 9.92e-05 s ..." -> "... in <t> s ...": every number directly followed by " s".
+std::string without_durations(const std::string& m) {
+  std::string out;
+  size_t k = 0;
+  while (k < m.size()) {
+    if (std::isdigit(static_cast<unsigned char>(m[k])) && (k == 0 || m[k - 1] == ' ')) {
+      size_t e = k;
+      while (e < m.size() && (std::isdigit(static_cast<unsigned char>(m[e])) || std::strchr(".e+-", m[e]))) ++e;
+      if (m.compare(e, 2, " s") == 0 && (e + 2 == m.size() || !std::isalpha(static_cast<unsigned char>(m[e + 2])))) {
+        out += "<t>";
+        k = e;
+        continue;
+      }
+    }
+    out += m[k++];
+  }
+  return out;
+}
+
 // Timings are not bits of the result: the fields wall_time_s and time_s, and the durations that
 // newton's solver_message quotes ("... 7 factorisations in 9.92e-05 s ...").
 json without_timings(json j) {
   if (j.is_object()) {
     j.erase("wall_time_s");
     j.erase("time_s");
-    if (j.contains("solver_message") && j["solver_message"].is_string()) {
-      static const std::regex seconds(R"([0-9][0-9.]*(e[-+]?[0-9]+)? s\b)");
-      j["solver_message"] = std::regex_replace(j["solver_message"].get<std::string>(), seconds, "<t> s");
-    }
+    if (j.contains("solver_message") && j["solver_message"].is_string())
+      j["solver_message"] = without_durations(j["solver_message"].get<std::string>());
     for (auto& v : j) v = without_timings(v);
   } else if (j.is_array()) {
     for (auto& v : j) v = without_timings(v);
