@@ -32,6 +32,11 @@ add_subdirectory(solvers)
 add_subdirectory(studies)
 add_subdirectory(cli)
 
+option(ISS_BUILD_FUZZERS "Build the libFuzzer targets (needs clang; scripts/run-fuzzer.sh)" OFF)
+if(ISS_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
+
 if(ISS_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

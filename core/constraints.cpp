@@ -107,13 +107,16 @@ class EndFrameAlignment final : public ConstraintBlock {
   }
   void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
     const auto& s = st.rods[rod_];
-    c[0] = s.t[j_].cross(d_).dot(s.m1[j_]);
+    c[0] = 2.0 * s.t[j_].cross(d_).dot(s.m1[j_]) / (1.0 + d_.dot(s.m1[j_]));
   }
   void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> v) const override {
     const auto& rod = sys.rods[rod_];
     const auto& s = st.rods[rod_];
     std::vector<double> g(rod.num_dofs(), 0.0);
-    add_frame_functional_gradient(rod, s, j_, s.t[j_].cross(d_), Vec3::Zero(), d_.cross(s.m1[j_]), 1.0, g);
+    const double sn = s.t[j_].cross(d_).dot(s.m1[j_]), den = 1.0 + d_.dot(s.m1[j_]);
+    const Vec3 dm1 = 2.0 * s.t[j_].cross(d_) / den - 2.0 * sn / (den * den) * d_;  // dc/dm1
+    const Vec3 dt = 2.0 * d_.cross(s.m1[j_]) / den;  // dc/dt, m1 held
+    add_frame_functional_gradient(rod, s, j_, dm1, Vec3::Zero(), dt, 1.0, g);
     int k = 0;
     for (int c : frame_columns(sys, rod_, j_)) v[k++] = g[c - sys.offset[rod_]];
   }

@@ -62,7 +62,9 @@ std::unique_ptr<ConstraintBlock> fixed_vertex_constraint(int rod, int vertex, co
 // n . (x_{j+1} - x_j) = 0: edge j stays in the plane with normal n.
 std::unique_ptr<ConstraintBlock> plane_constraint(int rod, int edge, const Vec3& normal);
 // The physical director m1 of edge j equals the unit target d (perpendicular to the edge):
-// (t^j x d) . m1^j = sin(angle from d to m1^j) = 0. Radians to first order. In the Bishop
+// 2 (t^j x d) . m1^j / (1 + d . m1^j) = 2 tan(phi / 2) = 0, phi the angle from d to m1^j. Radians to
+// first order. The sine alone would also vanish at m1 = -d, so a twist of 180 degrees would be
+// indistinguishable from none. In the Bishop
 // parametrisation m1^j depends on theta^j and, through the holonomy, on every vertex up to x_{j+1}.
 std::unique_ptr<ConstraintBlock> end_frame_alignment_constraint(int rod, int edge, const Vec3& target);
 

@@ -186,7 +186,12 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     std::vector<double> e_now, v_now;
     for (const auto& grp : groups) {
       std::vector<std::vector<double>> fs, st;
-      for (int s : grp) fs.push_back(fixed_src[s]), st.push_back(q_prev[s]);
+      for (int s : grp) {
+        fs.push_back(fixed_src[s]);
+        st.push_back(kind == StageKind::Twisted
+                         ? twisted_start(scene.strands[s], make_rod(scene.strands[s]), q_prev[s])
+                         : q_prev[s]);
+      }
       std::vector<SceneOverlap> gov;
       for (const auto& o : overlaps)
         if (std::find(grp.begin(), grp.end(), o.top) != grp.end()) gov.push_back(o);

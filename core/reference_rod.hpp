@@ -147,7 +147,8 @@ struct LocalConstraint {
 LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int edge, double rest_length);
 // n . (x_{j+1} - x_j); dofs x_j, x_{j+1}. Linear.
 LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int edge, const Vec3& normal);
-// (t^j x d) . m1^j for a unit target d: zero when m1^j = d (radians to first order); dofs x_j,
+// 2 tan(phi/2), phi the angle from the unit target d to m1^j: zero only when m1^j = d (radians to first
+// order; the sine alone would also vanish at m1^j = -d); dofs x_j,
 // x_{j+1}, theta^j. Local in this parametrisation.
 LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<const double> q, int edge,
                                           const Vec3& target);
@@ -286,7 +287,8 @@ template <class T>
 T alignment_value(const V3<T>& x0, const V3<T>& x1, const T& theta, const Vec3& t_ref, const Vec3& a_ref,
                   const Vec3& d) {
   const EdgeFrame<T> f = edge_frame(x1 - x0, theta, t_ref, a_ref);
-  return dot(cross(f.t, v3(d)), f.m1);
+  // 2 tan(phi / 2) of the angle phi from d to m1: zero only at phi = 0, not at phi = pi.
+  return dot(cross(f.t, v3(d)), f.m1) * 2.0 / (1.0 + dot(v3(d), f.m1));
 }
 
 }  // namespace refrod

@@ -56,6 +56,14 @@ std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod) {
   return q;  // theta = 0: the width stays horizontal, m1 = n0
 }
 
+std::vector<double> twisted_start(const StrandSpec& s, const BishopRod& rod, std::vector<double> q) {
+  const int n = rod.edges();
+  const double deg = std::numbers::pi / 180.0;
+  const double spread = 180.0 * std::floor((s.twist_end_deg - s.twist_start_deg) / 180.0 + 0.5);
+  for (int j = 0; j < n; ++j) q[rod.theta_dof(j)] += spread * deg * j / (n - 1);
+  return q;
+}
+
 int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& h) {
   int best = 0;
   double bd = std::numeric_limits<double>::infinity();

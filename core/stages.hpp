@@ -23,6 +23,15 @@ BishopRod make_rod(const StrandSpec& s);
 // vertical plane). Feasible for every stage I constraint.
 std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod);
 
+// Stage II start from the stage I shape q. The end twist T = twist_end - twist_start is split into the
+// multiple of 180 degrees nearest to it, S, spread linearly over the angles (theta^j += S j / (n - 1)),
+// and a remainder of at most 90 degrees that the solver closes. Without the spread a twist of 180
+// degrees would start on the far side of its own constraint, and 360 degrees would not be applied at
+// all (an end director alone cannot tell 0 from 360 degrees; the path from the flat strand can). The
+// remainder is not spread because a start with the whole twist spread is slower to converge (about
+// 110 against 40 Newton iterations on the case study's 45 degrees).
+std::vector<double> twisted_start(const StrandSpec& s, const BishopRod& rod, std::vector<double> q);
+
 // Vertex of strand q nearest to point h (ties: lower index).
 int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& h);
 

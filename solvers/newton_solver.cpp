@@ -364,7 +364,13 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       dw = dw_last_ == 0 ? dw0 : std::max(dw_min, dw_last_ / 3);
     else
       dw *= dw_last_ == 0 ? 100 : 8;
-    if (!(dw <= dw_max)) {
+    // A non-finite shift (a Hessian scale near the overflow limit makes dw_max infinite) must end the
+    // search too, and so must the time limit: this loop runs inside one iteration.
+    if (clock_.seconds() >= o_.time_limit_s) {
+      why = "time limit " + sci(o_.time_limit_s) + " s reached during the inertia correction";
+      return false;
+    }
+    if (!(dw <= dw_max) || !std::isfinite(dw)) {
       why = "inertia correction failed: the KKT matrix has the wrong inertia even with a Hessian shift of " +
             sci(dw) + " (" + (ok ? std::to_string(pos) + " positive, " + std::to_string(neg) + " negative pivots"
                                  : std::string("zero pivot")) + ")";
@@ -545,7 +551,8 @@ void NewtonRun::run() {
     std::string why;
     Vec dx, dl;
     for (int attempt = 0; attempt < 4 && !accepted; ++attempt) {
-      if (!newton_step(dw_floor, dx, dl, dw, why)) return finish(SolverExit::Failure, why);
+      if (!newton_step(dw_floor, dx, dl, dw, why))
+        return finish(clock_.seconds() >= o_.time_limit_s ? SolverExit::TimeLimit : SolverExit::Failure, why);
       shifted = shifted || dw > 0;
       accepted = line_search(dx, dl, dw);
       if (!accepted) dw_floor = std::max(10 * dw, 1e-4 * h_scale_);

@@ -644,12 +644,15 @@ TEST_CASE("newton solves the case study's interlaced stage without crawling", "[
   for (StageKind k : {StageKind::Elastica, StageKind::Twisted}) {
     const auto fixed = q;
     for (int s = 0; s < 3; ++s) {
-      const StageProblem bp = make_stage(k, sc, {s}, {fixed[s]}, {q[s]});
+      const auto start = k == StageKind::Twisted ? twisted_start(sc.strands[s], make_rod(sc.strands[s]), q[s]) : q[s];
+      StageProblem bp = make_stage(k, sc, {s}, {fixed[s]}, {start});
       ReferenceStageProblem rp(bp);
       const auto r = solve_with_newton(rp, SolverOptions{}, {});
       INFO(r.message);
-      REQUIRE(r.exit == SolverExit::Success);
       q[s] = rp.bishop_full_point(r.x);
+      // Stages I and II must be solved by the workbench's verdict (the solver's own 1e-10 may sit
+      // below the rounding floor, where it stops with a floor message instead of Success).
+      REQUIRE(assess_point(bp, bp.reduced_point(q[s])).converged());
     }
   }
   const auto ov = select_overlaps(sc, q);
