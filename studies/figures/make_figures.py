@@ -486,13 +486,19 @@ def scaling_figure(scaling_dir, out_dir, label="newton"):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("study_dir")
+    ap.add_argument("study_dir", nargs="?", help="results folder of a study (case-study)")
     ap.add_argument("--work-precision", help="results folder of a tolerance-sweep study")
     ap.add_argument("--scaling", help="results folder of the scaling study (one strand, growing edge counts)")
     ap.add_argument("--scene", default="case-study-v1", help="scene of the convergence figures")
     ap.add_argument("--prefer", default="newton,ipopt-exact,ipopt-lbfgs",
                     help="back-ends whose shapes draw Figures 3 and 4, in order of preference")
     args = ap.parse_args()
+    if args.scaling and not args.study_dir:  # the scaling study alone: its figure in its own folder
+        made = scaling_figure(args.scaling, os.path.join(args.scaling, "figures"))
+        print(f"figures in {os.path.join(args.scaling, 'figures')}: {', '.join(made)}; newton-scaling.md")
+        return
+    if not args.study_dir:
+        ap.error("a study folder is needed")
     out_dir = os.path.join(args.study_dir, "figures")
     os.makedirs(out_dir, exist_ok=True)
     scenes = {}
@@ -516,7 +522,7 @@ def main():
         made += work_precision(args.work_precision, out_dir)
     newton_benchmark(args.study_dir, out_dir)
     if args.scaling:
-        made += scaling_figure(args.scaling, out_dir)
+        made += scaling_figure(args.scaling, os.path.join(args.scaling, "figures"))
     meshes = write_meshes(args.study_dir, scenes)
     print(f"figures in {out_dir}: {', '.join(made)}; time-to-target.md, newton-benchmark.md; {meshes} OBJ meshes in "
           f"{os.path.join(args.study_dir, 'meshes')}")

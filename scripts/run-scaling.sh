@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The scaling benchmark of the Newton back-end (after scripts/run-case-study.sh has built and set up
+# .venv): one strand through stages I and II at 20, 200, 2000 and 20000 edges, into results/scaling/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+rm -rf results/scaling
+./build/iss study studies/scaling.json --out-root results --no-resume
+.venv/bin/python studies/figures/make_figures.py --scaling results/scaling
