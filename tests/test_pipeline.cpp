@@ -35,12 +35,6 @@ LoadedResult round_trip(const PipelineResult& r) {
   return loaded;
 }
 
-std::vector<StrandGeometry> geometry_of(const StageResult& st) {
-  std::vector<StrandGeometry> g;
-  for (const auto& s : st.strands) g.push_back({s.vertices, s.directors, s.rest_edge_length, s.stiffness});
-  return g;
-}
-
 // Stage II/III properties that hold whether or not the stage converged.
 void check_clamps_and_end_directors(const Scene& sc, const StageResult& first, const StageResult& st) {
   for (size_t s = 0; s < sc.strands.size(); ++s) {
