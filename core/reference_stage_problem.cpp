@@ -46,7 +46,6 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bisho
     offset_.push_back(sys.offset[r]);
   }
   // Free DOFs: the same as the Bishop stage's.
-  const auto xr = bishop.reduced_point(std::vector<double>(N, 0.0));
   std::vector<double> probe(N);
   for (int k = 0; k < N; ++k) probe[k] = k;
   const auto free_vals = bishop.reduced_point(probe);
@@ -55,7 +54,6 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bisho
     reduced_[static_cast<int>(v)] = static_cast<int>(free_.size());
     free_.push_back(static_cast<int>(v));
   }
-  (void)xr;
   for (const auto& b : bishop.constraint_set().blocks()) desc_.push_back(b->describe());
 
   // Structures.
