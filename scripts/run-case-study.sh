@@ -5,12 +5,7 @@
 # results/work-precision/; re-runs everything (no resume), so the folders are this command's output.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ISS_WITH_PYTHON=1 bash scripts/install-deps.sh
-bash scripts/build.sh
-if [[ ! -x .venv/bin/python ]] || ! .venv/bin/python -c "import matplotlib" 2>/dev/null; then
-  python3 -m venv .venv
-  .venv/bin/pip install --quiet -r studies/requirements.txt
-fi
+bash scripts/setup-studies.sh
 start=$(date +%s)
 for study in case-study work-precision; do
   rm -rf "results/$study"

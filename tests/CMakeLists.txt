@@ -6,3 +6,11 @@ add_executable(iss_tests main.cpp ${ISS_TEST_SOURCES})
 target_link_libraries(iss_tests PRIVATE iss_core iss_solvers Catch2::Catch2 GSL::gsl)
 target_compile_definitions(iss_tests PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+# The study scripts' own numerics (Richardson extrapolation, elliptic integrals), with the system
+# Python and its standard library only, so the suite needs no virtual environment.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME "accuracy.py: elliptic integrals, case-study elasticas and Richardson extrapolation"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/figures/test_accuracy.py)
+endif()
