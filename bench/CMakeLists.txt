@@ -1,3 +1,7 @@
-# Google Benchmark programs (build/bench_rod). Never run by the tests: timings are reported, not asserted.
+# Google Benchmark programs (build/bench_rod, build/bench_pipeline). Never run by the tests: timings
+# are reported, not asserted.
 add_executable(bench_rod bench_rod.cpp)
 target_link_libraries(bench_rod PRIVATE iss_core benchmark::benchmark)
+add_executable(bench_pipeline bench_pipeline.cpp)
+target_link_libraries(bench_pipeline PRIVATE iss_core iss_solvers benchmark::benchmark)
+target_compile_definitions(bench_pipeline PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
