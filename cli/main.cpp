@@ -74,6 +74,16 @@ int main(int argc, char** argv) {
   solve->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
   solve->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
                                   "FILE.<solver>.json)");
+  double perturb = 0.0;
+  std::uint64_t perturb_seed = 1;
+  solve->add_option("--perturb", perturb, "perturb every stage's start: interior vertices by up to AMP rest edge "
+                                          "lengths per coordinate, interior angles by up to AMP radians (stress tests; "
+                                          "clamps stay)")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  solve->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
+      ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
+      ->capture_default_str();
   solve->add_flag("--verbose", so.verbose, "let the back-end print its own log");
   solve->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
 
@@ -193,6 +203,8 @@ int main(int argc, char** argv) {
   po.solver = so;
   po.verdict = vt;
   po.overlap = overlap == "paper" ? iss::OverlapForm::Paper : iss::OverlapForm::Vector;
+  po.start_perturbation = perturb;
+  po.perturbation_seed = perturb_seed;
   if (stages == "elastica") po.last_stage = iss::StageKind::Elastica;
   else if (stages == "elastica,twisted") po.last_stage = iss::StageKind::Twisted;
   else if (stages == "elastica,twisted,interlaced") po.last_stage = iss::StageKind::Interlaced;

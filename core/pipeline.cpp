@@ -161,6 +161,8 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
   result.options = opt.solver;
   result.overlap = opt.overlap;
   result.frame = opt.frame;
+  result.start_perturbation = opt.start_perturbation;
+  result.perturbation_seed = opt.perturbation_seed;
   const size_t ns = scene.strands.size();
 
   // Stage I's clamps come from the scene; its fixed source is the start itself.
@@ -188,9 +190,9 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       std::vector<std::vector<double>> fs, st;
       for (int s : grp) {
         fs.push_back(fixed_src[s]);
-        st.push_back(kind == StageKind::Twisted
-                         ? twisted_start(scene.strands[s], make_rod(scene.strands[s]), q_prev[s])
-                         : q_prev[s]);
+        const BishopRod rod = make_rod(scene.strands[s]);
+        st.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
+        perturb_start(kind, rod, st.back(), opt.start_perturbation, opt.perturbation_seed, s);
       }
       std::vector<SceneOverlap> gov;
       for (const auto& o : overlaps)

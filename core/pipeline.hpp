@@ -2,6 +2,7 @@
 // The form-finding pipeline: stage I strand by strand, stage II strand by strand, stage III per
 // connected component of the overlap graph (strands without overlaps carried from stage II).
 // Any back-end plugs in as a SolveFunction; every stage's status is the workbench's verdict.
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -22,6 +23,11 @@ struct PipelineOptions {
   OverlapForm overlap = OverlapForm::Vector;
   VerdictTolerances verdict;
   SolverOptions solver;  // time_limit_s is the budget of one stage
+  // Perturbed starting points (stress tests): every stage's start is moved by perturb_start
+  // (stages.hpp) with this amplitude (x e-bar for vertices, radians for angles) and seed. 0: the
+  // unperturbed starts, bit for bit.
+  double start_perturbation = 0.0;
+  std::uint64_t perturbation_seed = 1;
   std::function<void(const std::string&)> log;  // progress lines, optional
 };
 
@@ -61,6 +67,8 @@ struct PipelineResult {
   SolverOptions options;
   OverlapForm overlap = OverlapForm::Vector;
   Frame frame = Frame::Bishop;
+  double start_perturbation = 0.0;
+  std::uint64_t perturbation_seed = 1;
   std::vector<StageResult> stages;
   bool all_converged() const;
 };

@@ -28,6 +28,11 @@ json result_to_json(const PipelineResult& r) {
                {"time_limit_s", r.options.time_limit_s},
                {"lbfgs_history", r.options.lbfgs_history}};
   for (const auto& [k, v] : r.options.extra) opts[k] = v;
+  // Only perturbed runs say so: unperturbed result files stay exactly as they were.
+  if (r.start_perturbation != 0.0) {
+    opts["start_perturbation"] = r.start_perturbation;
+    opts["perturbation_seed"] = r.perturbation_seed;
+  }
   json stages = json::array();
   for (const auto& s : r.stages) {
     json strands = json::array();

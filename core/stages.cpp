@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 
 namespace iss {
@@ -62,6 +63,37 @@ std::vector<double> twisted_start(const StrandSpec& s, const BishopRod& rod, std
   const double spread = 180.0 * std::floor((s.twist_end_deg - s.twist_start_deg) / 180.0 + 0.5);
   for (int j = 0; j < n; ++j) q[rod.theta_dof(j)] += spread * deg * j / (n - 1);
   return q;
+}
+
+void perturb_start(StageKind kind, const BishopRod& rod, std::vector<double>& q, double amplitude,
+                   std::uint64_t seed, int strand) {
+  if (!std::isfinite(amplitude) || amplitude < 0)
+    throw std::invalid_argument("perturb_start: the amplitude must be finite and non-negative");
+  if (amplitude == 0.0) return;
+  if (static_cast<int>(q.size()) != rod.num_dofs()) throw std::invalid_argument("perturb_start: wrong size of q");
+  std::seed_seq seq{static_cast<std::uint32_t>(seed & 0xffffffffu), static_cast<std::uint32_t>(seed >> 32),
+                    static_cast<std::uint32_t>(kind), static_cast<std::uint32_t>(strand)};
+  std::mt19937_64 gen(seq);
+  auto symmetric = [&] {  // uniform in [-1, 1): 53 random bits, exact in double
+    return 2.0 * (static_cast<double>(gen() >> 11) * 0x1.0p-53) - 1.0;
+  };
+  const int n = rod.edges();
+  const int first = kind == StageKind::Elastica ? 1 : 2, last = kind == StageKind::Elastica ? n - 1 : n - 2;
+  const double dx = amplitude * rod.parameters().rest_edge_length;
+  // Stage I clamps the director of edge 0 (theta^0 = 0, i.e. m1^0 = n0) on the understanding that edge
+  // 0 stays in the vertical plane of the strand (normal n0), as does edge n-1 (plane constraints).
+  // Vertices 1 and n-1 therefore move only within that plane: out of it, the clamp of edge 0 means
+  // another director in the reference frame (frames transported in time from the start, which is then
+  // off the plane) than in the Bishop one, and the exact-Hessian back-ends would solve another problem
+  // than the verdict checks (README of studies/stress).
+  const Vec3 n0 = rod.parameters().reference_director;
+  for (int i = first; i <= last; ++i) {
+    Vec3 d;
+    for (int c = 0; c < 3; ++c) d[c] = dx * symmetric();
+    if (kind == StageKind::Elastica && (i == 1 || i == n - 1)) d -= d.dot(n0) * n0;
+    for (int c = 0; c < 3; ++c) q[BishopRod::vertex_dof(i) + c] += d[c];
+  }
+  for (int j = 1; j <= n - 2; ++j) q[rod.theta_dof(j)] += amplitude * symmetric();
 }
 
 int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& h) {

@@ -1,6 +1,7 @@
 #pragma once
 // The paper's three stages (model.md, "The three stages"), each built as a StageProblem over a set
 // of strands of a scene: ElasticaStage (I), TwistedElasticaStage (II), InterlacedStage (III).
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,22 @@ std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod);
 // remainder is not spread because a start with the whole twist spread is slower to converge (about
 // 110 against 40 Newton iterations on the case study's 45 degrees).
 std::vector<double> twisted_start(const StrandSpec& s, const BishopRod& rod, std::vector<double> q);
+
+// Perturbed start (issue 7, stress tests): displaces the start q of strand `strand` (its index in the
+// scene) for stage `kind` by a deterministic pseudo-random amount. Every coordinate of every interior
+// vertex moves by a uniform amount in [-a e-bar, a e-bar) (e-bar: the rest edge length), every
+// interior angle theta^1 ... theta^{n-2} by a uniform amount in [-a, a) radians. The stage's clamped
+// vertices (stage I: 0 and n; stages II and III: 0, 1, n-1 and n) and the end-edge angles theta^0
+// and theta^{n-1} are left alone, so the start keeps the stage's supports; the constraints (edge
+// lengths, planes, end alignment, overlaps) may be violated, which is the point. In stage I, vertices 1
+// and n-1 move only within the strand's vertical plane, which edges 0 and n-1 must keep (the clamp of
+// the director of edge 0 presumes it; see stages.cpp). a = 0 leaves q
+// untouched, bit for bit. The numbers come from std::mt19937_64 seeded through std::seed_seq with
+// (seed, stage, strand), mapped to [0, 1) as (x >> 11) 2^-53: both are specified exactly by the
+// standard, so the same seed gives the same bits with every conforming library (unlike
+// std::uniform_real_distribution). Throws std::invalid_argument for a negative or non-finite a.
+void perturb_start(StageKind kind, const BishopRod& rod, std::vector<double>& q, double amplitude,
+                   std::uint64_t seed, int strand);
 
 // Vertex of strand q nearest to point h (ties: lower index).
 int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& h);
