@@ -71,10 +71,15 @@ struct RunKey {
   OverlapForm overlap;
   double tolerance;
   const StudySolver* solver;
+  double perturbation = 0.0;
+  std::uint64_t seed = 1;
+  // Unperturbed runs keep the names they had before perturbations existed, so earlier results
+  // still resume and compare.
   std::string id() const {
     std::ostringstream o;
     o << scene_name << "__" << solver->label << "__tol" << std::setprecision(3) << tolerance << "__n"
       << (edges == 0 ? std::string("scene") : std::to_string(edges)) << "__" << overlap_form_name(overlap);
+    if (perturbation != 0.0) o << "__p" << perturbation << "__s" << seed;
     return o.str();
   }
 };
@@ -105,8 +110,8 @@ StudySpec read_study_file(const std::string& path) {
     fail(path, "$", std::string("malformed JSON: ") + e.what());
   }
   if (!j.is_object()) fail(path, "$", "expected an object");
-  only_keys(j, {"format", "name", "description", "scenes", "solvers", "tolerances", "edges", "overlaps", "repeats",
-                "stages", "verdict", "reference_solvers"},
+  only_keys(j, {"format", "name", "description", "scenes", "solvers", "tolerances", "edges", "overlaps", "perturbations",
+                "seeds", "repeats", "stages", "verdict", "reference_solvers"},
             path, "$");
   StudySpec s;
   s.file = path;
@@ -200,6 +205,34 @@ StudySpec read_study_file(const std::string& path) {
   } else {
     s.overlaps = {OverlapForm::Vector};
   }
+  if (j.contains("perturbations")) {
+    const auto& a = j["perturbations"];
+    if (!a.is_array() || a.empty()) fail(path, "perturbations", "expected a non-empty array");
+    for (size_t k = 0; k < a.size(); ++k) {
+      const std::string p = "perturbations[" + std::to_string(k) + "]";
+      if (!a[k].is_number() || !std::isfinite(a[k].get<double>()) || a[k].get<double>() < 0 || a[k].get<double>() > 10)
+        fail(path, p, "expected a start perturbation amplitude in [0, 10] (edge lengths and radians)");
+      if (std::find(s.perturbations.begin(), s.perturbations.end(), a[k].get<double>()) != s.perturbations.end())
+        fail(path, p, "amplitude listed twice");
+      s.perturbations.push_back(a[k].get<double>());
+    }
+  } else {
+    s.perturbations = {0.0};
+  }
+  if (j.contains("seeds")) {
+    const auto& a = j["seeds"];
+    if (!a.is_array() || a.empty()) fail(path, "seeds", "expected a non-empty array");
+    for (size_t k = 0; k < a.size(); ++k) {
+      const std::string p = "seeds[" + std::to_string(k) + "]";
+      if (!a[k].is_number_integer() || a[k].get<long long>() < 0 || a[k].get<long long>() > 2'000'000'000)
+        fail(path, p, "expected a seed, an integer in [0, 2000000000]");
+      const auto v = static_cast<std::uint64_t>(a[k].get<long long>());
+      if (std::find(s.seeds.begin(), s.seeds.end(), v) != s.seeds.end()) fail(path, p, "seed listed twice");
+      s.seeds.push_back(v);
+    }
+  } else {
+    s.seeds = {1};
+  }
   if (j.contains("repeats")) s.repeats = positive_int(j["repeats"], path, "repeats");
   if (j.contains("stages")) {
     const auto& e = j["stages"];
@@ -231,7 +264,8 @@ namespace {
 
 struct Row {
   std::string run, scene, label, solver, options, overlap, stage, status, solver_exit, message;
-  double tolerance = 0;
+  double tolerance = 0, perturbation = 0;
+  std::uint64_t seed = 1;
   int edges = 0, iterations = 0, repeats = 0;
   long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
   double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
@@ -255,7 +289,11 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     for (int n : spec.edges)
       for (OverlapForm f : spec.overlaps)
         for (double tol : spec.tolerances)
-          for (const auto& sv : spec.solvers) keys.push_back({spec.scenes[s], scenes[s].name, n, f, tol, &sv});
+          for (double amp : spec.perturbations)
+            // A perturbation of 0 ignores the seed: it runs once (as seed 1), not once per seed.
+            for (size_t k = 0; k < (amp == 0.0 ? size_t{1} : spec.seeds.size()); ++k)
+              for (const auto& sv : spec.solvers)
+                keys.push_back({spec.scenes[s], scenes[s].name, n, f, tol, &sv, amp, amp == 0.0 ? 1 : spec.seeds[k]});
 
   Stopwatch clock;
   int done = 0, fresh = 0;
@@ -287,6 +325,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     po.verdict = spec.verdict;
     po.solver = key.solver->options;
     po.solver.tolerance = po.solver.constraint_tolerance = key.tolerance;
+    po.start_perturbation = key.perturbation;
+    po.perturbation_seed = key.seed;
     const SolverInfo* info = find_solver(key.solver->name);
     po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && info->needs_hessian) ? Frame::Reference
                                                                                                        : Frame::Bishop;
@@ -308,6 +348,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"tolerance", key.tolerance},
                  {"edges", key.edges == 0 ? sc.strands.front().edges : key.edges},
                  {"overlap", overlap_form_name(key.overlap)},
+                 {"perturbation", key.perturbation},
+                 {"seed", key.seed},
                  {"frame", frame_name(po.frame)},
                  {"repeats", repeats},
                  {"wall_times_s", times}};
@@ -338,6 +380,9 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.tolerance = meta["tolerance"];
       r.edges = meta["edges"];
       r.overlap = meta["overlap"];
+      // Runs finished before perturbations existed have neither key: unperturbed, seed 1.
+      r.perturbation = meta.value("perturbation", 0.0);
+      r.seed = meta.value("seed", std::uint64_t{1});
       r.repeats = meta["repeats"];
       r.stage = st["stage"];
       r.status = st["status"];
@@ -385,12 +430,13 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   {
     std::ostringstream c;
     c << std::setprecision(17);
-    c << "run,scene,solver,label,options,tolerance,edges,overlap,stage,status,solver_exit,iterations,"
+    c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
          "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
          "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message\n";
     for (const auto& r : rows)
       c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
-        << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.stage << "," << r.status << ","
+        << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.perturbation << "," << r.seed << ","
+        << r.stage << "," << r.status << ","
         << r.solver_exit << "," << r.iterations << "," << r.ev_f << "," << r.ev_g << "," << r.ev_c << "," << r.ev_j
         << "," << r.ev_h << "," << r.repeats << "," << r.time_median << "," << r.time_min << "," << r.time_max << ","
         << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
@@ -400,13 +446,14 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   {
     std::ostringstream c;
     c << std::setprecision(17);
-    c << "run,scene,label,tolerance,edges,overlap,stage,iteration,energy,energy_error,max_violation,time_s,evaluations\n";
+    c << "run,scene,label,tolerance,edges,overlap,perturbation,seed,stage,iteration,energy,energy_error,max_violation,"
+         "time_s,evaluations\n";
     for (const auto& r : rows) {
       auto it = ref.find(group(r));
       for (const auto& h : r.history) {
         const double e = jnum(h["energy"]);
         c << r.run << "," << r.scene << "," << r.label << "," << r.tolerance << "," << r.edges << "," << r.overlap
-          << "," << r.stage << "," << h["iteration"].get<int>() << "," << e << ","
+          << "," << r.perturbation << "," << r.seed << "," << r.stage << "," << h["iteration"].get<int>() << "," << e << ","
           << (it == ref.end() ? std::string("") : fmt_g(std::abs(e - it->second.first) / std::abs(it->second.first), 17))
           << "," << jnum(h["max_constraint_violation"]) << "," << h["time_s"].get<double>() << ","
           << h["evaluations"].get<long>() << "\n";
@@ -416,10 +463,16 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   }
   {
     std::ostringstream m;
+    // Studies without perturbations keep their tables as they were.
+    const bool perturbed = std::any_of(spec.perturbations.begin(), spec.perturbations.end(), [](double a) { return a != 0; });
     m << "# Study `" << spec.name << "`\n\n"
       << "From `" << spec.file << "`: " << scenes.size() << " scene(s), " << spec.solvers.size() << " back-end(s), "
       << spec.tolerances.size() << " tolerance(s), " << spec.edges.size() << " edge count(s), "
-      << spec.overlaps.size() << " overlap form(s); " << keys.size() << " runs, each timed by the median of its "
+      << spec.overlaps.size() << " overlap form(s)"
+      << (perturbed ? ", " + std::to_string(spec.perturbations.size()) + " start perturbation(s) x " +
+                          std::to_string(spec.seeds.size()) + " seed(s)"
+                    : std::string())
+      << "; " << keys.size() << " runs, each timed by the median of its "
       << "repeats (column `repeats` of runs.csv; study default " << spec.repeats << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
       << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
       << "reference of each scene and stage (table at the end).\n\n";
@@ -427,13 +480,16 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       bool any = std::any_of(rows.begin(), rows.end(), [&](const Row& r) { return r.stage == stage; });
       if (!any) continue;
       m << "## Stage " << stage << "\n\n"
-        << "| scene | back-end | tol | edges | overlap | status | energy (J) | energy error | violation | KKT | "
-           "iterations | evaluations | time (s) |\n"
-        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        << "| scene | back-end | tol | edges | overlap | " << (perturbed ? "perturbation | seed | " : "")
+        << "status | energy (J) | energy error | violation | KKT | iterations | evaluations | time (s) |\n"
+        << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|\n";
       for (const auto& r : rows) {
         if (r.stage != stage) continue;
         m << "| " << r.scene << " | " << r.label << " | " << fmt_g(r.tolerance, 2) << " | " << r.edges << " | "
-          << r.overlap << " | " << r.status << " | " << fmt_g(r.energy, 12) << " | "
+          << r.overlap << " | "
+          << (perturbed ? fmt_g(r.perturbation, 3) + " | " + (r.perturbation == 0 ? std::string("-") : std::to_string(r.seed)) + " | "
+                        : std::string())
+          << r.status << " | " << fmt_g(r.energy, 12) << " | "
           << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
           << fmt_g(r.violation, 2) << " | " << fmt_g(r.kkt, 2) << " | " << r.iterations << " | "
           << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";

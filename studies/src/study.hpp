@@ -1,6 +1,7 @@
 #pragma once
 // Solver studies: every combination of scenes x back-ends (with options) x tolerances x edge counts
-// x overlap forms, each run repeated and timed by its median, written to results/<study>/.
+// x overlap forms x start perturbations x seeds, each run repeated and timed by its median, written to results/<study>/.
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -25,6 +26,8 @@ struct StudySpec {
   std::vector<double> tolerances;   // swept solver tolerance (tol = constraint_tol)
   std::vector<int> edges;           // 0: the scene's own
   std::vector<OverlapForm> overlaps;
+  std::vector<double> perturbations;  // start perturbation amplitudes (PipelineOptions::start_perturbation)
+  std::vector<std::uint64_t> seeds;   // perturbation seeds; a perturbation of 0 runs once, seedless
   int repeats = 1;
   StageKind last_stage = StageKind::Interlaced;
   VerdictTolerances verdict;
