@@ -3,6 +3,6 @@ include(Catch)
 # Every tests/test_*.cpp is part of the suite.
 file(GLOB ISS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(iss_tests main.cpp ${ISS_TEST_SOURCES})
-target_link_libraries(iss_tests PRIVATE iss_core iss_solvers Catch2::Catch2 GSL::gsl)
+target_link_libraries(iss_tests PRIVATE iss_core iss_solvers iss_studies Catch2::Catch2 GSL::gsl)
 target_compile_definitions(iss_tests PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
