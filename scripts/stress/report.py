@@ -198,18 +198,22 @@ def write_report(rows, inputs, out):
             continue
         labs = [l for l in labels if any(l in c for c in cells.values())]
         w("### %s (%s)\n" % (sweep, what))
-        w("| %s | edges | %s |" % (what, " | ".join(labs)))
-        w("|---|---|%s" % ("---|" * len(labs)))
+        show_edges = sweep != "edges"
+        w("| %s |%s %s |" % (what, " edges |" if show_edges else "", " | ".join(labs)))
+        w("|---|%s%s" % ("---|" if show_edges else "", "---|" * len(labs)))
         for key in sorted(cells, key=lambda k: (str(type(k[0])), k[0], k[1])):
             v = "%g" % key[0] if isinstance(key[0], float) else str(key[0])
-            w("| %s | %d | %s |" % (v, key[1], " | ".join(cells[key].get(l, "") for l in labs)))
+            w("| %s |%s %s |" % (v, " %d |" % key[1] if show_edges else "",
+                                  " | ".join(cells[key].get(l, "") for l in labs)))
         w("")
 
     # Perturbation sweep.
     pert = [(k, st) for k, st in runs.items() if k[0] == "stress-perturbed" or first(st)["perturbation"] != 0]
     if pert:
         w("### perturbation (start perturbation amplitude: × ē for vertices, radians for angles)\n")
-        w("Runs fully converged of the seeds run (amplitude 0 runs once), and the stages that failed (I, II, III).\n")
+        w("Runs fully converged of the seeds run (amplitude 0 runs once), and the stages that failed (I, II, III). "
+          "Stage I of the three case-study scenes (v1, v2, order 2>1>3) is the same problem (same strands, same "
+          "seed, same start), so their stage I outcomes are one observation, not three.\n")
         tab = defaultdict(lambda: defaultdict(list))
         for (study, run), st in pert:
             r0 = first(st)
@@ -235,24 +239,25 @@ def write_report(rows, inputs, out):
                                          if bad else ""))
             w("| %s | %g | %s |" % (key[0], key[1], " | ".join(cs)))
         w("")
-        w("Energy spread: largest relative difference between the interlaced-stage energy of a converged "
-          "perturbed run and that of the converged unperturbed run of the same scene and back-end "
-          "(another equilibrium shows as a large value).\n")
-        w("| scene | back-end | amplitude | converged runs | max relative energy difference |\n|---|---|---|---|---|")
+        w("Energy spread: relative difference (E − E₀) / |E₀| between the last-stage energy E of each "
+          "converged perturbed run and E₀ of the converged unperturbed run of the same scene and back-end, "
+          "smallest and largest over the seeds (another equilibrium shows as a value far from 0; negative: "
+          "a lower one).\n")
+        w("| scene | back-end | amplitude | converged runs | min | max |\n|---|---|---|---|---|---|")
         base = {}
         for (study, run), st in pert:
             r0 = first(st)
-            if r0["perturbation"] == 0 and run_ok(st) and "interlaced" in st:
-                base[(r0["scene"], r0["label"])] = st["interlaced"]["energy"]
+            if r0["perturbation"] == 0 and run_ok(st):
+                base[(r0["scene"], r0["label"])] = list(st.values())[-1]["energy"]
         spread = defaultdict(list)
         for (study, run), st in pert:
             r0 = first(st)
             b = base.get((r0["scene"], r0["label"]))
-            if r0["perturbation"] != 0 and run_ok(st) and b is not None and "interlaced" in st:
+            if r0["perturbation"] != 0 and run_ok(st) and b is not None:
                 spread[(r0["scene"], r0["label"], r0["perturbation"])].append(
-                    abs(st["interlaced"]["energy"] - b) / max(abs(b), 1e-300))
+                    (list(st.values())[-1]["energy"] - b) / max(abs(b), 1e-300))
         for key in sorted(spread):
-            w("| %s | %s | %g | %d | %.2g |" % (*key, len(spread[key]), max(spread[key])))
+            w("| %s | %s | %g | %d | %.2g | %.2g |" % (*key, len(spread[key]), min(spread[key]), max(spread[key])))
         w("")
 
     # Worst cases.
