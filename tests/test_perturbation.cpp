@@ -67,7 +67,7 @@ TEST_CASE("perturb_start: the same seed gives the same bits, another seed anothe
   }
 }
 
-TEST_CASE("perturb_start: pinned bits of the generator (mt19937_64, seed_seq, own [0, 1) mapping)", "[perturbation]") {
+TEST_CASE("perturb_start: pinned bits of the generator (mt19937_64, seed_seq, own mapping to the unit interval)", "[perturbation]") {
   // The mapping is specified by the standard, so these numbers are the same on every conforming
   // library; a change here changes every perturbed study result.
   const Scene sc = case_study_scene();
@@ -215,7 +215,7 @@ TEST_CASE("newton converges on stage III of case-study v1 from the start perturb
   CHECK(r.stages[2].status == "converged");
 }
 
-TEST_CASE("study files sweep perturbations x seeds; unperturbed runs keep their names", "[perturbation][study]") {
+TEST_CASE("study files sweep perturbations x seeds, and unperturbed runs keep their names", "[perturbation][study]") {
   const fs::path dir = fs::temp_directory_path() / ("iss-perturbation-" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const fs::path study = dir / "p.json";
