@@ -7,16 +7,7 @@
 # this command's output. Prints the wall time of each study and of the whole.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ISS_WITH_PYTHON=1 bash scripts/install-deps.sh
-if [[ -f build/build.ninja ]]; then
-  cmake --build build -j "$(nproc)" --target iss  # the configured tree, whatever its options
-else
-  bash scripts/build.sh
-fi
-if [[ ! -x .venv/bin/python ]] || ! .venv/bin/python -c "import matplotlib, numpy" 2>/dev/null; then
-  python3 -m venv .venv
-  .venv/bin/pip install --quiet -r studies/requirements.txt
-fi
+bash scripts/setup-studies.sh
 start=$(date +%s)
 # The report goes into results/stress/, so that study runs first and the report last.
 for pair in stress:studies/stress.json stress-large:studies/stress/large.json \
