@@ -7,7 +7,18 @@ set -euo pipefail
 seconds=${1:-120}
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=$root/build-fuzz
-command -v clang++ >/dev/null || { echo "run-fuzzer: clang++ not found (apt-get install clang)" >&2; exit 2; }
+# clang 14 with its libFuzzer/sanitizer runtime (libclang-rt-14-dev: clang does not pull it in, and
+# without it the link fails), besides the packages of the main build.
+for p in clang libclang-rt-14-dev; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    echo "run-fuzzer: installing $p"
+    SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "$p" >/dev/null ||
+      { DEBIAN_FRONTEND=noninteractive $SUDO apt-get update -qq && $SUDO apt-get install -y -qq --no-install-recommends "$p" >/dev/null; }
+  fi
+done
+bash "$root/scripts/install-deps.sh"
+command -v clang++ >/dev/null || { echo "run-fuzzer: clang++ not found after installing clang" >&2; exit 2; }
 cmake -S "$root/fuzz" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$build" -j2 --target fuzz_scene_reader
 corpus=$build/corpus
