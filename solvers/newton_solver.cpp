@@ -355,11 +355,44 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
   const double dw0 = 1e-4 * h_scale_, dw_min = 1e-20 * h_scale_;
   const double dw_max = extra_option(o_, "newton_max_delta_w", 1e20) * h_scale_;
   dw = dw_floor;
+  const auto admissible = [&](double w) {
+    kkt_.assemble(hval_.data(), aval_.data(), w, dc_);
+    int pos = 0, neg = 0;
+    return kkt_.factorize(pos, neg) && pos == n_ && neg == m_;
+  };
+  double dw_failed = -1;  // the largest shift seen to fail in this search
   for (;;) {
     kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
     int pos = 0, neg = 0;
     const bool ok = kkt_.factorize(pos, neg);
-    if (ok && pos == n_ && neg == m_) break;
+    if (ok && pos == n_ && neg == m_) {
+      // The growth by 100x (8x with history) overshoots the smallest admissible shift by up to that
+      // factor, and an overshooting shift costs twice: the step shrinks towards a scaled gradient step,
+      // and its multipliers are inflated by the shift (lam + dl ~ dw (A A^T)^-1 c when dw I dominates),
+      // which makes the next Hessian of the Lagrangian more indefinite still (stage III of the case
+      // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
+      // to a factor 4 by geometric bisection and take twice its upper end: a few extra factorisations
+      // (~15 us each on stage III) against a Hessian evaluation of ~300 us. Measured on the seven case
+      // study scenes together with the penalty rule in line_search: iterations per stage I 19 -> 15,
+      // II 34 -> 31, III 160 -> 144 in total, same equilibria.
+      if (dw > 0 && dw_failed >= 0) {
+        double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
+        while (hi > 4 * lo) {
+          const double mid = std::sqrt(lo * hi);
+          (admissible(mid) ? hi : lo) = mid;
+        }
+        dw = 2 * hi;
+        if (!admissible(dw)) {
+          dw = hi;
+          if (!admissible(dw)) {
+            why = "inertia correction failed: a shift of " + sci(dw) + " admissible once is no longer";
+            return false;
+          }
+        }
+      }
+      break;
+    }
+    dw_failed = dw;
     if (dw == 0)
       dw = dw_last_ == 0 ? dw0 : std::max(dw_min, dw_last_ / 3);
     else
@@ -403,7 +436,11 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   const double pred = theta0 - one_norm(c_ + adx);  // decrease of |c|_1 predicted by the linearisation
   const double gdx = g_.dot(dx);
   const double quad = hess_quadratic(dx) + dw * dx.squaredNorm();
-  double nu_needed = m_ > 0 ? inf_norm(lam_ + dl) : 0.0;
+  // Multipliers of a step with a Hessian shift are inflated by the shift (see newton_step): there the
+  // penalty follows only what the descent condition below needs, so that it does not license large
+  // increases of f for small decreases of |c| far from the solution. Near it dw = 0 and the penalty
+  // exceeds the multipliers again, as exactness of the l1 merit wants.
+  double nu_needed = m_ > 0 ? (dw > 0 ? 1e-3 : 1.0) * inf_norm(lam_ + dl) : 0.0;
   if (pred > 0) nu_needed = std::max(nu_needed, (gdx + 0.5 * std::max(quad, 0.0)) / ((1 - rho) * pred));
   // The penalty follows the multipliers both ways: one kept at the peak of a transient (multipliers of
   // 1e4 at a poor early iterate) turns the line search into a crawl along the constraints, tiny steps
