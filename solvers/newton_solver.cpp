@@ -249,6 +249,16 @@ class KktSystem {
   double dw_ = 0, norm_ = 0;
 };
 
+// Adds the lifetime of the object to a time account.
+struct Timed {
+  explicit Timed(double& to) : to_(to) {}
+  ~Timed() { to_ += t_.seconds(); }
+  Timed(const Timed&) = delete;
+  Timed& operator=(const Timed&) = delete;
+  double& to_;
+  Stopwatch t_;
+};
+
 class NewtonRun {
  public:
   NewtonRun(Problem& p, const SolverOptions& o, const IterationObserver& obs, const Stopwatch& clock,
@@ -262,6 +272,7 @@ class NewtonRun {
  private:
   // Objective and shifted constraints c - cl at x; false when either is not finite.
   bool eval_fc(const Vec& x, double& f, Vec& c) {
+    const Timed timed(fc_s_);
     f = p_.energy(cspan(x));
     c.resize(m_);
     if (m_ > 0) {
@@ -271,6 +282,7 @@ class NewtonRun {
     return std::isfinite(f) && all_finite(c);
   }
   bool eval_derivatives(const Vec& x) {
+    const Timed timed(gj_s_);
     g_.resize(n_);
     p_.gradient(cspan(x), mspan(g_));
     aval_.resize(static_cast<Eigen::Index>(js_.size()));
@@ -331,6 +343,7 @@ class NewtonRun {
   std::vector<double> residuals_;
   double floor_ = 0, best_stat_ = std::numeric_limits<double>::infinity();
   int best_k_ = 0;
+  double fc_s_ = 0, gj_s_ = 0, h_s_ = 0;  // time in the problem's evaluations, for the message
   int n_inertia_ = 0, n_soc_ = 0, n_backtracks_ = 0, n_inexact_ = 0, n_negligible_ = 0;
 };
 
@@ -519,7 +532,8 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
                     " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
                     "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
                     " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
-                    sci(kkt_.solve_s) + " s); KKT residuals";
+                    sci(kkt_.solve_s) + " s; evaluations: f and c " + sci(fc_s_) + " s, g and J " + sci(gj_s_) +
+                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all); KKT residuals";
   const size_t shown = 25;
   const size_t from = residuals_.size() > shown ? residuals_.size() - shown : 0;
   if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(residuals_.size()) + ")";
@@ -570,7 +584,10 @@ void NewtonRun::run() {
       return finish(SolverExit::TimeLimit, "time limit " + sci(o_.time_limit_s) + " s reached after " +
                                                std::to_string(k) + " iterations");
 
-    if (!hs_.empty()) p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
+    if (!hs_.empty()) {
+      const Timed timed(h_s_);
+      p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
+    }
     if (!all_finite(hval_)) return finish(SolverExit::Diverged, "non-finite Hessian at iteration " + std::to_string(k));
     const double h_max = hval_.size() ? hval_.lpNorm<Eigen::Infinity>() : 0.0;
     h_scale_ = h_max > 0 ? h_max : 1.0;
