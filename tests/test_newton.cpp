@@ -661,8 +661,43 @@ TEST_CASE("newton solves the case study's interlaced stage without crawling", "[
   const auto r = solve_with_newton(rp, SolverOptions{}, {});
   INFO(r.message);
   CHECK(r.exit == SolverExit::Success);
-  CHECK(r.iterations <= 30);
+  // Today 22, 24, 24 (with the bracketed inertia correction): those plus 2 for platform rounding.
+  CHECK(r.iterations <= (order == "1>2>3" ? 22 : 24) + 2);
   CHECK(max_abs_constraint(rp, r.x) <= 1e-10);
+}
+
+// The seven case-study scenes through the pipeline, as `iss solve --solver newton` runs them: every
+// stage converged by the workbench's verdict, and newton's iterations bounded per stage (stages I and
+// II summed over their three strands, stage III one subproblem of three strands). The bounds are what
+// newton takes today plus a margin of 2 for rounding differences between platforms; issue #6 asks for
+// at most 20 per subproblem, which stage III of 2>1>3, 2>3>1, v1 and v2 does not reach yet.
+TEST_CASE("newton's iteration counts on the seven case-study scenes stay bounded", "[newton]") {
+  struct Bound {
+    const char* file;
+    int elastica, twisted, interlaced;
+  };
+  const Bound bounds[] = {
+      {"case-study-order-1-3-2", 15 + 2, 31 + 2, 17 + 2}, {"case-study-order-2-1-3", 15 + 2, 31 + 2, 24 + 2},
+      {"case-study-order-2-3-1", 15 + 2, 31 + 2, 24 + 2}, {"case-study-order-3-1-2", 15 + 2, 31 + 2, 13 + 2},
+      {"case-study-order-3-2-1", 15 + 2, 31 + 2, 16 + 2}, {"case-study-v1", 15 + 2, 31 + 2, 22 + 2},
+      {"case-study-v2", 15 + 2, 31 + 2, 28 + 2},
+  };
+  const SolverInfo* newton = find_solver("newton");
+  REQUIRE(newton != nullptr);
+  for (const auto& b : bounds) {
+    const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + b.file + ".json");
+    PipelineOptions po;
+    po.frame = Frame::Reference;
+    const auto r = run_pipeline(sc, newton->name, newton->solve, po);
+    REQUIRE(r.stages.size() == 3);
+    const int bound[3] = {b.elastica, b.twisted, b.interlaced};
+    for (int k = 0; k < 3; ++k) {
+      const auto& st = r.stages[k];
+      INFO(b.file << " " << stage_name(st.kind) << ": " << st.iterations << " iterations; " << st.solver_message);
+      CHECK(st.status == "converged");
+      CHECK(st.iterations <= bound[k]);
+    }
+  }
 }
 
 // Not part of the default run (the workbench's verdict is dense and cannot assess 20 000 edges):
