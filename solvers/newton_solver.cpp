@@ -119,8 +119,14 @@ class KktSystem {
     for (int i = 0; i < n_; ++i) v[d_slot_[i]] += dw;
     for (size_t e = 0; e < a_slot_.size(); ++e) v[a_slot_[e]] += a[e];
     for (int k = 0; k < m_; ++k) v[d_slot_[n_ + k]] -= dc;
-    // Infinity norm of the symmetric matrix, for the relative residual of the refinement.
+    norm_ = -1;  // computed by the first solve: most assemblies of the inertia search are never solved
+  }
+
+  // Infinity norm of the assembled symmetric matrix, for the relative residual of the refinement.
+  double norm() {
+    if (norm_ >= 0) return norm_;
     Vec rows = Vec::Zero(n_ + m_);
+    const double* v = K_.valuePtr();
     const int* outer = K_.outerIndexPtr();
     const int* inner = K_.innerIndexPtr();
     for (int col = 0; col < n_ + m_; ++col)
@@ -128,7 +134,7 @@ class KktSystem {
         rows[inner[q]] += std::abs(v[q]);
         if (inner[q] != col) rows[col] += std::abs(v[q]);
       }
-    norm_ = inf_norm(rows);
+    return norm_ = inf_norm(rows);
   }
 
   // Numeric LDL^T; false on a zero or non-finite pivot. Counts the signs of the pivots: by
@@ -186,9 +192,9 @@ class KktSystem {
     apply(s, y);
     Vec r = rhs - y;
     double rn = inf_norm(r);
-    const double rhs_norm = inf_norm(rhs);
+    const double rhs_norm = inf_norm(rhs), k_norm = norm();
     for (int it = 0; it < 12; ++it) {
-      if (!(rn > std::max(4 * kEps * (norm_ * inf_norm(s) + rhs_norm), eta * rhs_norm))) break;
+      if (!(rn > std::max(4 * kEps * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm))) break;
       Vec s2 = s + ldl_solve(r);
       ++solves;
       apply(s2, y);
@@ -205,7 +211,7 @@ class KktSystem {
       }
       rn = rn2;
     }
-    exact = rn <= std::max(1e-10 * (norm_ * inf_norm(s) + rhs_norm), eta * rhs_norm);
+    exact = rn <= std::max(1e-10 * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm);
     solve_s += t.seconds();
     return s;
   }
@@ -452,8 +458,9 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   // Multipliers of a step with a Hessian shift are inflated by the shift (see newton_step): there the
   // penalty follows only what the descent condition below needs, so that it does not license large
   // increases of f for small decreases of |c| far from the solution. Near it dw = 0 and the penalty
-  // exceeds the multipliers again, as exactness of the l1 merit wants.
-  double nu_needed = m_ > 0 ? (dw > 0 ? 1e-3 : 1.0) * inf_norm(lam_ + dl) : 0.0;
+  // exceeds the multipliers again, as exactness of the l1 merit wants. (Any fraction of |lam + dl|
+  // up to 0.1 instead of none gives the same iterations on the case study.)
+  double nu_needed = m_ > 0 && dw == 0 ? inf_norm(lam_ + dl) : 0.0;
   if (pred > 0) nu_needed = std::max(nu_needed, (gdx + 0.5 * std::max(quad, 0.0)) / ((1 - rho) * pred));
   // The penalty follows the multipliers both ways: one kept at the peak of a transient (multipliers of
   // 1e4 at a poor early iterate) turns the line search into a crawl along the constraints, tiny steps
