@@ -9,7 +9,9 @@
 // constraint nodes first, then an AMD order of the variables on the pattern of H + A^T A, so the
 // pivots are -dc and then those of H + dw I + A^T A / dc, positive definite exactly when K has the
 // right inertia), checks the inertia (n positive, m negative pivots) and raises dw until it is right
-// (IPOPT-style). dc > 0 is small and fixed; iterative refinement against the unregularised matrix
+// (IPOPT-style growth), then brackets the smallest admissible dw to a factor 4 by geometric bisection
+// and takes twice its upper end (an overshooting shift shortens the step and inflates the step's
+// multipliers, which makes the next Hessian of the Lagrangian more indefinite). dc > 0 is small and fixed; iterative refinement against the unregularised matrix
 // (dc = 0) removes its effect on the step whenever A has full row rank (up to an inexact-Newton
 // forcing term min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
 // penalty merit f + nu |c - cl|_1 with a second-order correction against the Maratos effect.
@@ -23,7 +25,9 @@
 // Lagrangian) and the best residual has not halved for three iterations, or the line search fails
 // there: stiff rods with many edges cannot reach 1e-10 in double precision. Each IterationRecord
 // carries the stationarity residual in kkt_residual. The l1 penalty follows the multipliers both up
-// and down (reset to 1.1x what the step needs once it is 10x above it).
+// and down (reset to 1.1x what the step needs once it is 10x above it); on steps with a Hessian
+// shift only the descent condition sets it, not the (shift-inflated) multipliers. The message also
+// gives the time spent in the problem's evaluations (f and c, g and J, Hessian) and in all.
 // SolverOptions::verbose prints one line per iteration to stderr.
 //
 // Options read from SolverOptions::extra (all optional):
