@@ -119,8 +119,14 @@ class KktSystem {
     for (int i = 0; i < n_; ++i) v[d_slot_[i]] += dw;
     for (size_t e = 0; e < a_slot_.size(); ++e) v[a_slot_[e]] += a[e];
     for (int k = 0; k < m_; ++k) v[d_slot_[n_ + k]] -= dc;
-    // Infinity norm of the symmetric matrix, for the relative residual of the refinement.
+    norm_ = -1;  // computed by the first solve: most assemblies of the inertia search are never solved
+  }
+
+  // Infinity norm of the assembled symmetric matrix, for the relative residual of the refinement.
+  double norm() {
+    if (norm_ >= 0) return norm_;
     Vec rows = Vec::Zero(n_ + m_);
+    const double* v = K_.valuePtr();
     const int* outer = K_.outerIndexPtr();
     const int* inner = K_.innerIndexPtr();
     for (int col = 0; col < n_ + m_; ++col)
@@ -128,7 +134,7 @@ class KktSystem {
         rows[inner[q]] += std::abs(v[q]);
         if (inner[q] != col) rows[col] += std::abs(v[q]);
       }
-    norm_ = inf_norm(rows);
+    return norm_ = inf_norm(rows);
   }
 
   // Numeric LDL^T; false on a zero or non-finite pivot. Counts the signs of the pivots: by
@@ -186,9 +192,9 @@ class KktSystem {
     apply(s, y);
     Vec r = rhs - y;
     double rn = inf_norm(r);
-    const double rhs_norm = inf_norm(rhs);
+    const double rhs_norm = inf_norm(rhs), k_norm = norm();
     for (int it = 0; it < 12; ++it) {
-      if (!(rn > std::max(4 * kEps * (norm_ * inf_norm(s) + rhs_norm), eta * rhs_norm))) break;
+      if (!(rn > std::max(4 * kEps * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm))) break;
       Vec s2 = s + ldl_solve(r);
       ++solves;
       apply(s2, y);
@@ -205,7 +211,7 @@ class KktSystem {
       }
       rn = rn2;
     }
-    exact = rn <= std::max(1e-10 * (norm_ * inf_norm(s) + rhs_norm), eta * rhs_norm);
+    exact = rn <= std::max(1e-10 * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm);
     solve_s += t.seconds();
     return s;
   }
@@ -249,6 +255,16 @@ class KktSystem {
   double dw_ = 0, norm_ = 0;
 };
 
+// Adds the lifetime of the object to a time account.
+struct Timed {
+  explicit Timed(double& to) : to_(to) {}
+  ~Timed() { to_ += t_.seconds(); }
+  Timed(const Timed&) = delete;
+  Timed& operator=(const Timed&) = delete;
+  double& to_;
+  Stopwatch t_;
+};
+
 class NewtonRun {
  public:
   NewtonRun(Problem& p, const SolverOptions& o, const IterationObserver& obs, const Stopwatch& clock,
@@ -262,6 +278,7 @@ class NewtonRun {
  private:
   // Objective and shifted constraints c - cl at x; false when either is not finite.
   bool eval_fc(const Vec& x, double& f, Vec& c) {
+    const Timed timed(fc_s_);
     f = p_.energy(cspan(x));
     c.resize(m_);
     if (m_ > 0) {
@@ -271,6 +288,7 @@ class NewtonRun {
     return std::isfinite(f) && all_finite(c);
   }
   bool eval_derivatives(const Vec& x) {
+    const Timed timed(gj_s_);
     g_.resize(n_);
     p_.gradient(cspan(x), mspan(g_));
     aval_.resize(static_cast<Eigen::Index>(js_.size()));
@@ -331,6 +349,7 @@ class NewtonRun {
   std::vector<double> residuals_;
   double floor_ = 0, best_stat_ = std::numeric_limits<double>::infinity();
   int best_k_ = 0;
+  double fc_s_ = 0, gj_s_ = 0, h_s_ = 0;  // time in the problem's evaluations, for the message
   int n_inertia_ = 0, n_soc_ = 0, n_backtracks_ = 0, n_inexact_ = 0, n_negligible_ = 0;
 };
 
@@ -355,11 +374,44 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
   const double dw0 = 1e-4 * h_scale_, dw_min = 1e-20 * h_scale_;
   const double dw_max = extra_option(o_, "newton_max_delta_w", 1e20) * h_scale_;
   dw = dw_floor;
+  const auto admissible = [&](double w) {
+    kkt_.assemble(hval_.data(), aval_.data(), w, dc_);
+    int pos = 0, neg = 0;
+    return kkt_.factorize(pos, neg) && pos == n_ && neg == m_;
+  };
+  double dw_failed = -1;  // the largest shift seen to fail in this search
   for (;;) {
     kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
     int pos = 0, neg = 0;
     const bool ok = kkt_.factorize(pos, neg);
-    if (ok && pos == n_ && neg == m_) break;
+    if (ok && pos == n_ && neg == m_) {
+      // The growth by 100x (8x with history) overshoots the smallest admissible shift by up to that
+      // factor, and an overshooting shift costs twice: the step shrinks towards a scaled gradient step,
+      // and its multipliers are inflated by the shift (lam + dl ~ dw (A A^T)^-1 c when dw I dominates),
+      // which makes the next Hessian of the Lagrangian more indefinite still (stage III of the case
+      // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
+      // to a factor 4 by geometric bisection and take twice its upper end: a few extra factorisations
+      // (~15 us each on stage III) against a Hessian evaluation of ~300 us. Measured on the seven case
+      // study scenes together with the penalty rule in line_search: iterations per stage I 19 -> 15,
+      // II 34 -> 31, III 160 -> 144 in total, same equilibria.
+      if (dw > 0 && dw_failed >= 0) {
+        double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
+        while (hi > 4 * lo) {
+          const double mid = std::sqrt(lo * hi);
+          (admissible(mid) ? hi : lo) = mid;
+        }
+        dw = 2 * hi;
+        if (!admissible(dw)) {
+          dw = hi;
+          if (!admissible(dw)) {
+            why = "inertia correction failed: a shift of " + sci(dw) + " admissible once is no longer";
+            return false;
+          }
+        }
+      }
+      break;
+    }
+    dw_failed = dw;
     if (dw == 0)
       dw = dw_last_ == 0 ? dw0 : std::max(dw_min, dw_last_ / 3);
     else
@@ -403,7 +455,12 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   const double pred = theta0 - one_norm(c_ + adx);  // decrease of |c|_1 predicted by the linearisation
   const double gdx = g_.dot(dx);
   const double quad = hess_quadratic(dx) + dw * dx.squaredNorm();
-  double nu_needed = m_ > 0 ? inf_norm(lam_ + dl) : 0.0;
+  // Multipliers of a step with a Hessian shift are inflated by the shift (see newton_step): there the
+  // penalty follows only what the descent condition below needs, so that it does not license large
+  // increases of f for small decreases of |c| far from the solution. Near it dw = 0 and the penalty
+  // exceeds the multipliers again, as exactness of the l1 merit wants. (Any fraction of |lam + dl|
+  // up to 0.1 instead of none gives the same iterations on the case study.)
+  double nu_needed = m_ > 0 && dw == 0 ? inf_norm(lam_ + dl) : 0.0;
   if (pred > 0) nu_needed = std::max(nu_needed, (gdx + 0.5 * std::max(quad, 0.0)) / ((1 - rho) * pred));
   // The penalty follows the multipliers both ways: one kept at the peak of a transient (multipliers of
   // 1e4 at a poor early iterate) turns the line search into a crawl along the constraints, tiny steps
@@ -482,7 +539,8 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
                     " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
                     "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
                     " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
-                    sci(kkt_.solve_s) + " s); KKT residuals";
+                    sci(kkt_.solve_s) + " s; evaluations: f and c " + sci(fc_s_) + " s, g and J " + sci(gj_s_) +
+                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all); KKT residuals";
   const size_t shown = 25;
   const size_t from = residuals_.size() > shown ? residuals_.size() - shown : 0;
   if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(residuals_.size()) + ")";
@@ -533,7 +591,10 @@ void NewtonRun::run() {
       return finish(SolverExit::TimeLimit, "time limit " + sci(o_.time_limit_s) + " s reached after " +
                                                std::to_string(k) + " iterations");
 
-    if (!hs_.empty()) p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
+    if (!hs_.empty()) {
+      const Timed timed(h_s_);
+      p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
+    }
     if (!all_finite(hval_)) return finish(SolverExit::Diverged, "non-finite Hessian at iteration " + std::to_string(k));
     const double h_max = hval_.size() ? hval_.lpNorm<Eigen::Infinity>() : 0.0;
     h_scale_ = h_max > 0 ? h_max : 1.0;
