@@ -199,20 +199,23 @@ TEST_CASE("newton (stages I, II) and ipopt-exact (all stages) converge on case-s
   }
 }
 
-// A finding of the perturbed stress study (studies/stress/README.md): newton's stage III fails from
-// the start of seed 1 at 0.02 (its l1-merit line search stalls far from feasibility, energies of
-// 1e7 J), where ipopt-exact converges. Marked [!shouldfail]: when newton is made robust to it, this
-// test reports a failure and the tag comes off.
-TEST_CASE("newton converges on stage III of case-study v1 from the start perturbed by 0.02 with seed 1",
-          "[perturbation][!shouldfail]") {
+// Newton's stage III used to fail from these starts (its l1-merit line search stalled far from
+// feasibility, at energies of 1e7 J) where ipopt-exact converged; since the Hessian-shift bracketing
+// of the newton-fast branch it converges from every seed of the stress study at 0.02.
+TEST_CASE("newton converges on stage III of case-study v1 from starts perturbed by 0.02, seeds 1 to 3",
+          "[perturbation]") {
   const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v1.json");
   PipelineOptions po = newton_options();
   po.start_perturbation = 0.02;
-  po.perturbation_seed = 1;
-  const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
-  REQUIRE(r.stages.size() == 3);
-  INFO(r.stages[2].solver_message);
-  CHECK(r.stages[2].status == "converged");
+  for (std::uint64_t seed : {1, 2, 3}) {
+    po.perturbation_seed = seed;
+    const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
+    REQUIRE(r.stages.size() == 3);
+    INFO("seed " << seed << ": " << r.stages[2].solver_message);
+    CHECK(r.stages[2].status == "converged");
+    // The equilibrium of the unperturbed start (tests/data/reference-energies.json).
+    CHECK(r.stages[2].energy.total() == Approx(110.5740815244).epsilon(1e-9));
+  }
 }
 
 TEST_CASE("study files sweep perturbations x seeds, and unperturbed runs keep their names", "[perturbation][study]") {
