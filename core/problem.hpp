@@ -40,6 +40,14 @@ class Problem {
   virtual void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                               std::span<double> values);
 
+  // Optional scale factors (Ipopt's convention): a back-end may solve the equivalent problem in
+  // f~ = objective * f, x~_i = variables[i] * x_i, c~_k = constraints[k] * c_k, whose numbers are
+  // free of the units the problem happens to be written in. False (the default) suggests none.
+  virtual bool scaling(double& objective, std::span<double> variables, std::span<double> constraints) const {
+    (void)objective, (void)variables, (void)constraints;
+    return false;
+  }
+
   // Optional least-squares form of the energy, f(x) = 1/2 |r(x)|^2, for Gauss-Newton back-ends
   // (Ceres). num_energy_residuals() == 0 means the problem does not offer it.
   virtual int num_energy_residuals() const { return 0; }
@@ -68,6 +76,7 @@ class CountingProblem final : public Problem {
   const std::vector<SparsityEntry>& jacobian_structure() const override { return p_.jacobian_structure(); }
   void jacobian_values(std::span<const double> x, std::span<double> v) override { ++n_.jacobian; p_.jacobian_values(x, v); }
   bool has_hessian() const override { return p_.has_hessian(); }
+  bool scaling(double& o, std::span<double> v, std::span<double> c) const override { return p_.scaling(o, v, c); }
   const std::vector<SparsityEntry>& hessian_structure() const override { return p_.hessian_structure(); }
   void hessian_values(std::span<const double> x, double of, std::span<const double> l, std::span<double> v) override {
     ++n_.hessian;
@@ -88,6 +97,51 @@ class CountingProblem final : public Problem {
  private:
   Problem& p_;
   EvaluationCounts n_;
+};
+
+// The same problem in scaled numbers: f~(x~) = so f(x~ / sx), c~(x~) = sc . c(x~ / sx), with every
+// derivative transformed to match (Hessian of the Lagrangian included), so a back-end can work in
+// unit-free numbers and map its answer back with unscale(). Scales must be positive and finite.
+class ScaledProblem final : public Problem {
+ public:
+  ScaledProblem(Problem& inner, double objective_scale, std::vector<double> variable_scales,
+                std::vector<double> constraint_scales);
+  // The inner problem's own suggestion (Problem::scaling); false when it suggests none (all scales 1).
+  static bool suggested(const Problem& inner, double& objective_scale, std::vector<double>& variable_scales,
+                        std::vector<double>& constraint_scales);
+
+  int num_variables() const override { return p_.num_variables(); }
+  int num_constraints() const override { return p_.num_constraints(); }
+  void start_point(std::span<double> x) const override;
+  void variable_bounds(std::span<double> lo, std::span<double> hi) const override;
+  void constraint_bounds(std::span<double> cl, std::span<double> cu) const override;
+  double energy(std::span<const double> x) override;
+  void gradient(std::span<const double> x, std::span<double> g) override;
+  void constraints(std::span<const double> x, std::span<double> c) override;
+  const std::vector<SparsityEntry>& jacobian_structure() const override { return p_.jacobian_structure(); }
+  void jacobian_values(std::span<const double> x, std::span<double> values) override;
+  bool has_hessian() const override { return p_.has_hessian(); }
+  const std::vector<SparsityEntry>& hessian_structure() const override { return p_.hessian_structure(); }
+  void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
+                      std::span<double> values) override;
+  int num_energy_residuals() const override { return p_.num_energy_residuals(); }
+  void energy_residuals(std::span<const double> x, std::span<double> r) override;
+  const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override {
+    return p_.energy_residual_jacobian_structure();
+  }
+  void energy_residual_jacobian_values(std::span<const double> x, std::span<double> values) override;
+
+  // x = x~ / sx, in place.
+  void unscale(std::span<double> x) const;
+  double objective_scale() const { return so_; }
+  const std::vector<double>& variable_scales() const { return sx_; }
+  const std::vector<double>& constraint_scales() const { return sc_; }
+
+ private:
+  std::span<const double> inner_x(std::span<const double> x);
+  Problem& p_;
+  double so_;
+  std::vector<double> sx_, sc_, x_, lam_;
 };
 
 // ---- What every back-end takes and returns ------------------------------------------------------

@@ -178,4 +178,11 @@ std::vector<double> ReferenceStageProblem::bishop_full_point(std::span<const dou
   return out;
 }
 
+bool ReferenceStageProblem::scaling(double& objective, std::span<double> variables,
+                                    std::span<double> constraints) const {
+  // Rows and variables are the Bishop stage's, in its order (the constructor builds them from it).
+  if (bishop_->num_variables() != num_variables() || bishop_->num_constraints() != num_constraints()) return false;
+  return bishop_->scaling(objective, variables, constraints);
+}
+
 }  // namespace iss

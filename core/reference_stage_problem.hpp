@@ -23,6 +23,8 @@ class ReferenceStageProblem final : public Problem {
   const std::vector<SparsityEntry>& jacobian_structure() const override { return jac_structure_; }
   void jacobian_values(std::span<const double> x, std::span<double> values) override;
   bool has_hessian() const override { return true; }
+  // The Bishop stage's: the same variables, constraints and units.
+  bool scaling(double& objective, std::span<double> variables, std::span<double> constraints) const override;
   const std::vector<SparsityEntry>& hessian_structure() const override { return hess_structure_; }
   void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                       std::span<double> values) override;

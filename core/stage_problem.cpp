@@ -214,4 +214,29 @@ void StageProblem::energy_residual_jacobian_values(std::span<const double> x, st
   }
 }
 
+bool StageProblem::scaling(double& objective, std::span<double> variables, std::span<double> constraints) const {
+  if (system_.rods.empty()) return false;
+  double L = 0.0, B = 0.0;
+  for (const auto& rod : system_.rods) {
+    const auto& p = rod.parameters();
+    L += p.rest_edge_length * p.edges;
+    B = std::max({B, p.stiffness.B1, p.stiffness.B2, p.stiffness.beta});
+  }
+  L /= static_cast<double>(system_.rods.size());
+  if (!(L > 0) || !(B > 0) || !std::isfinite(L) || !std::isfinite(B)) return false;
+  objective = L / B;
+  size_t r = 0;
+  for (size_t i = 0; i < free_.size(); ++i) {
+    const int d = free_[i];
+    while (r + 1 < system_.rods.size() && d >= system_.offset[r + 1]) ++r;
+    const int local = d - system_.offset[r];
+    variables[i] = local < 3 * system_.rods[r].num_vertices() ? 1.0 / L : 1.0;
+  }
+  const auto& blocks = constraints_.blocks();
+  const auto& row_block = constraints_.row_block();
+  for (int k = 0; k < constraints_.rows(); ++k)
+    constraints[k] = blocks[row_block[k]]->unit() == ConstraintUnit::Metre ? 1.0 / L : 1.0;
+  return true;
+}
+
 }  // namespace iss

@@ -26,6 +26,13 @@ class StageProblem final : public Problem {
   const std::vector<SparsityEntry>& jacobian_structure() const override { return jac_structure_; }
   void jacobian_values(std::span<const double> x, std::span<double> values) override;
 
+  // Unit-free numbers: positions and length constraints in units of L, the mean strand length,
+  // energy in units of B/L (B the largest stiffness of any rod), angles as they are. A scene written
+  // in millimetres is then, to rounding, the same problem as in metres, whatever its edge count.
+  // (The mean rest edge length instead of L, which makes every Hessian block of order one, cost newton
+  // 10-40 % more iterations on the case study's interlaced stage: measured.)
+  bool scaling(double& objective, std::span<double> variables, std::span<double> constraints) const override;
+
   int num_energy_residuals() const override { return num_residuals_; }
   void energy_residuals(std::span<const double> x, std::span<double> r) override;
   // Built on first use: its rows are dense over the holonomy (O(n^2) entries per strand), which only
