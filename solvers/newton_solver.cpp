@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -274,6 +275,16 @@ class NewtonRun {
         setup_s_(clock.seconds()) {}
 
   void run();
+  // The problem is a ScaledProblem: histories report energy / objective_scale and the violation of
+  // c / constraint_scales, in the units of the problem the caller handed in.
+  // The stopping tests (and the rounding floor) are those of the caller's units too, the ones the
+  // workbench's verdict uses: only the steps are computed in the scaled numbers.
+  void report_unscaled(const ScaledProblem& sp) {
+    f_unit_ = 1.0 / sp.objective_scale();
+    c_unit_ = Eigen::Map<const Vec>(sp.constraint_scales().data(), m_).cwiseInverse();
+    x_scale_ = Eigen::Map<const Vec>(sp.variable_scales().data(), n_);
+    g_unit_ = x_scale_ * f_unit_;
+  }
 
  private:
   // Objective and shifted constraints c - cl at x; false when either is not finite.
@@ -341,6 +352,15 @@ class NewtonRun {
 
   Vec x_, lam_, g_, c_, aval_, hval_;
   double f_ = 0;
+  // Caller's units from the solved (scaled) numbers: f = f_unit f~, c_k = c_unit_k c~_k,
+  // x_i = x~_i / x_scale_i, g_i = g_unit_i g~_i. Empty vectors: the numbers are the caller's.
+  double f_unit_ = 1;
+  Vec c_unit_, x_scale_, g_unit_;
+  Vec caller_gradient(const Vec& v) const { return g_unit_.size() ? Vec(v.cwiseProduct(g_unit_)) : v; }
+  double caller_violation() const {
+    return c_unit_.size() && m_ > 0 ? c_.cwiseAbs().cwiseProduct(c_unit_).maxCoeff() : inf_norm(c_);
+  }
+  double caller_x_norm() const { return x_scale_.size() ? inf_norm(Vec(x_.cwiseQuotient(x_scale_))) : inf_norm(x_); }
   double dc_ = 0, h_scale_ = 1, nu_ = 0, dw_last_ = 0;
   // Accepted trial point of the last line search.
   Vec x_new_, c_new_;
@@ -527,7 +547,17 @@ double NewtonRun::rounding_floor() const {
     rows[r] += std::abs(hval_[e]);
     if (r != c) rows[c] += std::abs(hval_[e]);
   }
-  return kEps * inf_norm(rows) * std::max(1.0, inf_norm(x_)) / std::max(1.0, inf_norm(g_));
+  // In the caller's units: H_ij = g_unit_i H~_ij x_scale_j.
+  if (x_scale_.size()) {
+    rows.setZero();
+    for (size_t e = 0; e < hs_.size(); ++e) {
+      const int r = hs_[e].row, c = hs_[e].col;
+      rows[r] += std::abs(hval_[e]) * x_scale_[c];
+      if (r != c) rows[c] += std::abs(hval_[e]) * x_scale_[r];
+    }
+    rows = rows.cwiseProduct(g_unit_);
+  }
+  return kEps * inf_norm(rows) * std::max(1.0, caller_x_norm()) / std::max(1.0, inf_norm(caller_gradient(g_)));
 }
 
 void NewtonRun::finish(SolverExit exit, const std::string& head) {
@@ -566,10 +596,10 @@ void NewtonRun::run() {
   for (int k = 0;; ++k) {
     rep_.iterations = k;
     const Vec grad_l = g_ + jac_transpose_times(lam_);
-    const double viol = inf_norm(c_);
-    const double stat = inf_norm(grad_l) / std::max(1.0, inf_norm(g_));
+    const double viol = caller_violation();
+    const double stat = inf_norm(caller_gradient(grad_l)) / std::max(1.0, inf_norm(caller_gradient(g_)));
     residuals_.push_back(std::max(viol, stat));
-    IterationRecord rec{k, f_, viol, clock_.seconds(), 0};
+    IterationRecord rec{k, f_ * f_unit_, viol, clock_.seconds(), 0};
     rec.kkt_residual = stat;
     rep_.history.push_back(rec);
     if (obs_) obs_(rec);
@@ -577,13 +607,15 @@ void NewtonRun::run() {
     if (viol <= o_.constraint_tolerance && stat <= o_.tolerance)
       return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
     // The rounding floor: a feasible iterate whose stationarity residual is within a small factor of
-    // what rounding x alone leaves (floor_, from the last Hessian) and that has not halved the best
-    // residual for three iterations will not get any better: say so instead of spinning.
+    // what rounding x alone leaves (floor_, from the last Hessian) and whose last step did not halve
+    // the best residual will not get any better: say so instead of spinning. (Waiting three such
+    // iterations, as this did before, cost two or three iterations per strand in stage I and never
+    // changed a verdict on the seven case-study scenes.)
     if (stat < 0.5 * best_stat_) {
       best_stat_ = stat;
       best_k_ = k;
     }
-    if (viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_ && k - best_k_ >= 3)
+    if (viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_ && k - best_k_ >= 1)
       return finish(SolverExit::Failure, at_floor_message(k, stat));
     if (k >= o_.max_iterations)
       return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");
@@ -670,6 +702,7 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
     rep.wall_time_s = clock.seconds();
     return rep;
   };
+  std::unique_ptr<ScaledProblem> scaled;  // rep.x is in its numbers while this is set
   try {
     const int n = problem.num_variables(), m = problem.num_constraints();
     if (n <= 0) return refuse("the problem has no variables");
@@ -694,8 +727,21 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
     for (const auto& e : problem.hessian_structure())
       if (e.row < 0 || e.row >= n || e.col < 0 || e.col >= n) return refuse("Hessian structure entry out of range");
 
+    // Unit-free numbers when the problem suggests scales (Problem::scaling): the inertia shift, the
+    // merit's penalty, the regularisation and the stopping tests then mean the same in metres and in
+    // millimetres. The iterates are mapped back before they leave.
+    double so = 1.0;
+    std::vector<double> sx, sc;
+    if (extra_option(options, "newton_scaling", 1.0) != 0.0 && ScaledProblem::suggested(problem, so, sx, sc)) {
+      auto sp = std::make_unique<ScaledProblem>(problem, so, std::move(sx), std::move(sc));
+      sp->constraint_bounds(cl, cu);
+      sp->start_point(rep.x);
+      scaled = std::move(sp);
+    }
+    Problem& solved = scaled ? static_cast<Problem&>(*scaled) : problem;
     Vec clv = Eigen::Map<const Vec>(cl.data(), m);
-    NewtonRun run(problem, options, observer, clock, rep, std::move(clv));
+    NewtonRun run(solved, options, observer, clock, rep, std::move(clv));
+    if (scaled) run.report_unscaled(*scaled);
     run.run();
   } catch (const std::exception& e) {
     rep.exit = SolverExit::Failure;
@@ -704,6 +750,7 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
     rep.exit = SolverExit::Failure;
     rep.message = "newton: stopped by an unknown exception";
   }
+  if (scaled && static_cast<int>(rep.x.size()) == problem.num_variables()) scaled->unscale(rep.x);
   rep.wall_time_s = clock.seconds();
   return rep;
 }

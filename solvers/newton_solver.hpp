@@ -16,13 +16,19 @@
 // forcing term min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
 // penalty merit f + nu |c - cl|_1 with a second-order correction against the Maratos effect.
 //
+// When the problem suggests scale factors (Problem::scaling) the iteration runs on the ScaledProblem:
+// steps, shifts, the merit and its penalty are then the same numbers whatever units the problem is
+// written in (measured: the case study in metres and in millimetres takes the same iterates). The
+// stopping tests below stay in the caller's units, the ones the workbench's verdict uses; histories
+// report energy and violation in them too.
+//
 // Stops with Success when max |c - cl| <= constraint_tolerance and |g + A^T l|_inf / max(1, |g|_inf)
 // <= tolerance at the current multipliers l. The message ends with the per-iteration KKT residual
 // max of those two numbers ("...; KKT residuals: 4.4e+00 ... 3.0e-11"), the last 25 at most.
 // It stops with Failure and a message "stopped at the rounding floor ..." (the measured residual, the
 // best one and the estimated floor) when the iterate is feasible, its stationarity residual is below
 // the floor estimate eps |H| |x| / max(1, |g|) (|H| the largest absolute row sum of the Hessian of the
-// Lagrangian) and the best residual has not halved for three iterations, or the line search fails
+// Lagrangian) and the last iteration did not halve the best residual, or the line search fails
 // there: stiff rods with many edges cannot reach 1e-10 in double precision. Each IterationRecord
 // carries the stationarity residual in kkt_residual. The l1 penalty follows the multipliers both up
 // and down (reset to 1.1x what the step needs once it is 10x above it); on steps with a Hessian
@@ -35,6 +41,7 @@
 //                         smaller values make A^T A / dc swamp H in the LDL^T, whose rounding then
 //                         wrecks the soft directions of stiff rods; refinement removes dc's effect)
 //   newton_max_delta_w    largest Hessian shift before giving up, relative to max|H| (1e20)
+//   newton_scaling        0 to solve in the problem's own numbers, ignoring its suggested scales (1)
 #include "problem.hpp"
 
 namespace iss {
