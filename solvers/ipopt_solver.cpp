@@ -127,6 +127,19 @@ class Adapter final : public Ipopt::TNLP {
     return guarded([&] { p_.start_point(std::span<double>(x, n)); });
   }
 
+  // Asked only under nlp_scaling_method = user-scaling (set when the problem suggests scales).
+  bool get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling, Index n, Number* x_scaling,
+                              bool& use_g_scaling, Index m, Number* g_scaling) override {
+    return guarded([&] {
+      double so = 1.0;
+      std::vector<double> sx, sc;
+      use_x_scaling = use_g_scaling = ScaledProblem::suggested(p_, so, sx, sc);
+      obj_scaling = so;
+      for (Index i = 0; i < n; ++i) x_scaling[i] = sx[i];
+      for (Index k = 0; k < m; ++k) g_scaling[k] = sc[k];
+    });
+  }
+
   bool eval_f(Index n, const Number* x, bool, Number& obj_value) override {
     return guarded([&] { obj_value = p_.energy(std::span<const double>(x, n)); });
   }
@@ -341,6 +354,17 @@ SolverReport solve_with_ipopt(Problem& problem, const SolverOptions& options, co
     } else {
       str("hessian_approximation", "limited-memory");
       integer("limited_memory_max_history", options.lbfgs_history);
+    }
+    // With the exact Hessian: the problem's unit-free scales (Problem::scaling) instead of Ipopt's
+    // gradient-based ones, which depend on the units a scene is written in (measured on the case
+    // study: 19/68/26 iterations in metres, 25/83/42 in millimetres; with them 15/51/35 in both, and
+    // fewer on six of the seven interlaced stages). The limited-memory mode keeps Ipopt's default, the
+    // paper's set-up: with these scales its stage II on variant 1 ended at 483 J instead of 72 J
+    // within the same 3000 iterations. An explicit nlp_scaling_method in extra overrides either.
+    if (exact_hessian && !options.extra.count("nlp_scaling_method")) {
+      double so = 1.0;
+      std::vector<double> sx, sc;
+      if (ScaledProblem::suggested(problem, so, sx, sc)) str("nlp_scaling_method", "user-scaling");
     }
     if (!rejected.empty()) return finish(SolverExit::Failure, "Ipopt rejected the setting " + rejected);
     for (const auto& [name, value] : options.extra) {

@@ -1,7 +1,8 @@
 #pragma once
 // Ipopt 3.11 (Debian, MUMPS linear solver) on an iss::Problem.
 //   ipopt-lbfgs: hessian_approximation limited-memory, the paper's quasi-Newton method.
-//   ipopt-exact: the exact Hessian of the Lagrangian from Problem::hessian_values.
+//   ipopt-exact: the exact Hessian of the Lagrangian from Problem::hessian_values, and the problem's
+//                unit-free scales (Problem::scaling) as Ipopt's user scaling when it suggests them.
 #include "problem.hpp"
 
 namespace iss {
