@@ -186,3 +186,22 @@ TEST_CASE("newton takes the same iterates on the case study in metres and in mil
     }
   }
 }
+
+TEST_CASE("ipopt-exact, given the same scales, takes as many iterations in metres as in millimetres", "[scaling][units]") {
+  const Scene m = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/stress/scenes/units-m.json");
+  const Scene mm = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/stress/scenes/units-mm.json");
+  PipelineOptions po;
+  po.frame = Frame::Reference;
+  const auto* ipopt = find_solver("ipopt-exact");
+  const auto rm = run_pipeline(m, "ipopt-exact", ipopt->solve, po);
+  const auto rmm = run_pipeline(mm, "ipopt-exact", ipopt->solve, po);
+  REQUIRE(rm.stages.size() == 3);
+  REQUIRE(rmm.stages.size() == 3);
+  for (size_t k = 0; k < 3; ++k) {
+    INFO(stage_name(rm.stages[k].kind) << ": " << rm.stages[k].iterations << " against " << rmm.stages[k].iterations);
+    CHECK(rm.stages[k].status == "converged");
+    CHECK(rmm.stages[k].status == "converged");
+    CHECK(rmm.stages[k].energy.total() == Approx(1e3 * rm.stages[k].energy.total()).epsilon(1e-9));
+    CHECK(std::abs(rm.stages[k].iterations - rmm.stages[k].iterations) <= rm.stages[k].subproblems);
+  }
+}
