@@ -31,6 +31,23 @@ STATUSES = {"converged", "max_iterations", "time_limit", "infeasible", "diverged
 FEASIBILITY, OPTIMALITY = 1e-9, 1e-8  # the verdict's defaults (core/verdict.hpp)
 
 
+def plot_points(ax, np, pts, colour, label, jitter=None, open_size=6):
+    """(x, y, converged) points of one back-end: filled when converged, open when not, joined by a
+    line unless jittered (a jitter shifts every x by that much instead)."""
+    if not pts:
+        return
+    pts = sorted(pts)
+    xs = np.array([p[0] for p in pts], float)
+    ys = np.array([p[1] for p in pts], float)
+    ok = np.array([p[2] for p in pts])
+    if jitter is not None:
+        xs = xs + jitter
+    else:
+        ax.plot(xs, ys, "-", color=colour, lw=0.8, alpha=0.6)
+    ax.plot(xs[ok], ys[ok], "o", color=colour, ms=4, label=label)
+    ax.plot(xs[~ok], ys[~ok], "o", mfc="none", color=colour, ms=open_size)
+
+
 class InputError(Exception):
     pass
 
@@ -363,18 +380,9 @@ def draw(rows, runs, labels, figdir):
                         continue
                     x = sw[1]
                 pts.append((x, sum(r["iterations"] for r in st.values()), run_ok(st)))
-            if not pts:
-                continue
-            pts.sort()
-            xs = np.array([p[0] for p in pts], float)
-            ys = np.array([p[1] for p in pts], float)
-            ok = np.array([p[2] for p in pts])
-            if sweep == "perturbation":  # seeds: jitter a little
-                xs = xs + (labels.index(l) - len(labels) / 2) * 0.004
-            else:
-                ax.plot(xs, ys, "-", color=colours[l], lw=0.8, alpha=0.6)
-            ax.plot(xs[ok], ys[ok], "o", color=colours[l], ms=4, label=l)
-            ax.plot(xs[~ok], ys[~ok], "o", mfc="none", color=colours[l], ms=6)
+            # Seeds of one amplitude: jittered apart, not joined.
+            jitter = (labels.index(l) - len(labels) / 2) * 0.004 if sweep == "perturbation" else None
+            plot_points(ax, np, pts, colours[l], l, jitter=jitter, open_size=6)
         ax.set_title(sweep)
         ax.set_xlabel({"compression": "l_tar / l_init", "twist": "end twist (deg)", "edges": "edges",
                        "aspect": "thickness / width", "perturbation": "amplitude"}[sweep])
@@ -404,15 +412,7 @@ def draw(rows, runs, labels, figdir):
                 # Stages I and II only: the large strands stop there, and one strand's stage III is a carry.
                 t = sum(r["wall_time_s"] for s, r in st.items() if s != "interlaced")
                 pts.append((r0["edges"], t, run_ok(st)))
-        if not pts:
-            continue
-        pts.sort()
-        xs = np.array([p[0] for p in pts], float)
-        ys = np.array([p[1] for p in pts], float)
-        ok = np.array([p[2] for p in pts])
-        ax.plot(xs, ys, "-", color=colours[l], lw=0.8)
-        ax.plot(xs[ok], ys[ok], "o", color=colours[l], ms=4, label=l)
-        ax.plot(xs[~ok], ys[~ok], "o", mfc="none", color=colours[l], ms=7)
+        plot_points(ax, np, pts, colours[l], l, open_size=7)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("edges (one strand, 45° end twist)")
