@@ -349,6 +349,110 @@ void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i
                                         p.stiffness, bend, tw);
 }
 
+// ---- The fast path of the Hessian (energy_gradient_hessian, add_energy_hessian). ----
+// The same first two layers as vertex_energy_jet, in the same operations, but
+//  * the edge layer is evaluated once per edge and shared by the edge's two stencils;
+//  * the angle layer is written out by hand instead of with 8-variable jets: with
+//    w_1 = c Q - s P, w_2 = c P + s Q of an edge (c, s of its angle), d w_1 / d theta = -w_2 and
+//    d w_2 / d theta = w_1, so its bending term (B1 w_1^2 + B2 w_2^2) / (2 l) has
+//      d / d theta = (B2 - B1) w_1 w_2 / l,  d2 / d theta2 = (B2 - B1) (w_1^2 - w_2^2) / l,
+//      d2 / d theta dx = (B2 - B1) (w_2 grad w_1 + w_1 grad w_2) / l,
+//    and grad, Hessian in the 6 edge components follow from those of P, Q by the chain rule; the
+//    twist term beta tau^2 / l with tau = theta^i - theta^{i-1} + m is quadratic in (m, angles).
+// Checked against the layered-AD path (vertex_stencil) to rounding by the tests.
+
+// Edge layer: e seeded in its own 3 variables, its frame and the cross products the invariants need.
+struct EdgeJets {
+  V3<Jet2<3>> x, t, a, b, axe, bxe;  // axe = a x e, bxe = b x e
+};
+
+[[gnu::flatten]] void edge_jets(const Vec3& e, const Vec3& t_ref, const Vec3& a_ref, EdgeJets& out) {
+  using refrod::ad::seed;
+  out.x = {{seed<Jet2, 3>(e[0], 0), seed<Jet2, 3>(e[1], 1), seed<Jet2, 3>(e[2], 2)}};
+  const auto f = refrod::edge_reference(out.x, t_ref, a_ref);
+  out.t = f.t, out.a = f.a, out.b = f.b;
+  out.axe = cross(f.a, out.x);
+  out.bxe = cross(f.b, out.x);
+}
+
+// Energy, gradient and the full symmetric Hessian of vertex i in (e^{i-1}, e^i, theta^{i-1}, theta^i).
+struct Stencil8 {
+  RodEnergy energy;
+  Eigen::Matrix<double, 8, 1> g;
+  Eigen::Matrix<double, 8, 8> H;
+};
+
+[[gnu::flatten]] void vertex_stencil8(const EdgeJets& E0, const EdgeJets& E1, double th0, double th1, double branch,
+                     const RodParameters& p, Stencil8& out) {
+  using refrod::ad::split_dot;
+  using J6 = Jet2<6>;
+  const J6 kk = split_dot(E0.a, E1.t) / (1.0 + split_dot(E0.t, E1.t));
+  const J6 x = split_dot(E0.a, E1.a) - kk * split_dot(E0.t, E1.a);
+  const J6 y = kk * split_dot(E0.t, E1.b) - split_dot(E0.a, E1.b);
+  using std::atan2;
+  const J6 raw = atan2(y, x);
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  const double m = raw.v + two_pi * std::round((branch - raw.v) / two_pi);  // derivatives: raw's
+  const J6 s = 2.0 / (p.rest_edge_length * p.rest_edge_length + split_dot(E0.x, E1.x));
+  // kb . a1 = 2 e0 . (e1 x a1) / D = -2 e0 . (a1 x e1) / D (likewise b1).
+  const J6 P0 = split_dot(E0.axe, E1.x) * s, Q0 = split_dot(E0.bxe, E1.x) * s;
+  const J6 P1 = split_dot(E0.x, E1.axe) * s * -1.0, Q1 = split_dot(E0.x, E1.bxe) * s * -1.0;
+
+  const auto& k = p.stiffness;
+  const double lbar = 2.0 * p.rest_edge_length, cb = 1.0 / lbar, kt = k.beta / lbar;
+  const double c0 = std::cos(th0), s0 = std::sin(th0), c1 = std::cos(th1), s1 = std::sin(th1);
+  const double w01 = c0 * Q0.v - s0 * P0.v, w02 = c0 * P0.v + s0 * Q0.v;
+  const double w11 = c1 * Q1.v - s1 * P1.v, w12 = c1 * P1.v + s1 * Q1.v;
+  const double tau = th1 - th0 + m;
+  out.energy.bending = (w01 * w01 * k.B1 + w02 * w02 * k.B2 + w11 * w11 * k.B1 + w12 * w12 * k.B2) * (1.0 / (2.0 * lbar));
+  out.energy.twisting = tau * tau * kt;
+
+  using V6 = Eigen::Matrix<double, 6, 1>;
+  const V6 g01 = c0 * Q0.g - s0 * P0.g, g02 = c0 * P0.g + s0 * Q0.g;
+  const V6 g11 = c1 * Q1.g - s1 * P1.g, g12 = c1 * P1.g + s1 * Q1.g;
+  const V6& gm = raw.g;
+  const double B1 = cb * k.B1, B2 = cb * k.B2, dB = cb * (k.B2 - k.B1), t2 = 2.0 * kt;
+  out.g.head<6>() = (B1 * w01) * g01 + (B2 * w02) * g02 + (B1 * w11) * g11 + (B2 * w12) * g12 + (t2 * tau) * gm;
+  out.g[6] = dB * w01 * w02 - t2 * tau;
+  out.g[7] = dB * w11 * w12 + t2 * tau;
+
+  // Second derivatives of w in the edge components enter only through sum_w (dE/dw) H_w, a
+  // combination of the packed Hessians of P0, Q0, P1, Q1 and m.
+  const double aw01 = B1 * w01, aw02 = B2 * w02, aw11 = B1 * w11, aw12 = B2 * w12;
+  const J6::Packed hp = (aw01 * c0 + aw02 * s0) * Q0.h + (aw02 * c0 - aw01 * s0) * P0.h +
+                        (aw11 * c1 + aw12 * s1) * Q1.h + (aw12 * c1 - aw11 * s1) * P1.h + (t2 * tau) * raw.h;
+  auto& H = out.H;
+  for (int j = 0, l = 0; j < 6; ++j)
+    for (int i = j; i < 6; ++i, ++l)
+      H(i, j) = hp[l] + B1 * (g01[i] * g01[j] + g11[i] * g11[j]) + B2 * (g02[i] * g02[j] + g12[i] * g12[j]) +
+                t2 * gm[i] * gm[j];
+  const V6 h6 = dB * (w02 * g01 + w01 * g02) - t2 * gm;
+  const V6 h7 = dB * (w12 * g11 + w11 * g12) + t2 * gm;
+  for (int i = 0; i < 6; ++i) H(6, i) = h6[i], H(7, i) = h7[i];
+  H(6, 6) = dB * (w01 * w01 - w02 * w02) + t2;
+  H(7, 7) = dB * (w11 * w11 - w12 * w12) + t2;
+  H(7, 6) = -t2;
+  for (int j = 0; j < 8; ++j)
+    for (int i = j + 1; i < 8; ++i) H(j, i) = H(i, j);
+}
+
+// Visits every interior vertex with its Stencil8, edge layers shared between neighbours.
+template <class F>
+void for_each_stencil8(const ReferenceRod& rod, std::span<const double> q, F&& visit) {
+  const auto& f = rod.frames();
+  const auto& p = rod.parameters();
+  EdgeJets buf[2];
+  edge_jets(vertex(q, 1) - vertex(q, 0), f.tangent[0], f.director[0], buf[0]);
+  Stencil8 s;
+  for (int i = 1; i < rod.edges(); ++i) {
+    const EdgeJets& E0 = buf[(i - 1) & 1];
+    EdgeJets& E1 = buf[i & 1];
+    edge_jets(vertex(q, i + 1) - vertex(q, i), f.tangent[i], f.director[i], E1);
+    vertex_stencil8(E0, E1, q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)], f.twist[i], p, s);
+    visit(i, s);
+  }
+}
+
 // d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs): the constant 8 x 11 map.
 const Eigen::Matrix<double, 8, 11>& edge_map() {
   static const Eigen::Matrix<double, 8, 11> A = [] {
@@ -461,19 +565,18 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
   return E;
 }
 
-StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const double> q, int i) {
-  if (i < 1 || i >= rod.edges()) throw std::out_of_range("vertex_stencil: interior vertices only");
-  Jet2<8> b, t;
-  vertex_energy_jet(rod, q, i, b, t);
-  StencilDerivatives s;
-  s.energy.bending = b.v;
-  s.energy.twisting = t.v;
-  const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
-  const Eigen::Matrix<double, 8, 8> H8 = b.hessian() + t.hessian();
-  // Through the constant map A = d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs):
-  // g = A^T g8, H = A^T H8 A, written out (A has entries -1, +1 on the vertex blocks).
-  const auto& A = edge_map();
-  s.gradient.noalias() = A.transpose() * g8;
+namespace {
+// Through the constant map A = d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs):
+// g = A^T g8, H = A^T H8 A, written out (A has entries -1, +1 on the vertex blocks).
+void map_to_stencil(const Eigen::Matrix<double, 8, 1>& g8, const Eigen::Matrix<double, 8, 8>& H8,
+                    Eigen::Matrix<double, 11, 1>& g, Eigen::Matrix<double, 11, 11>& H) {
+  for (int r = 0; r < 3; ++r) {
+    g[r] = -g8[r];
+    g[3 + r] = g8[r] - g8[3 + r];
+    g[6 + r] = g8[3 + r];
+  }
+  g[9] = g8[6];
+  g[10] = g8[7];
   Eigen::Matrix<double, 8, 11> HA;  // H8 A
   for (int r = 0; r < 8; ++r) {
     for (int c = 0; c < 3; ++c) {
@@ -486,13 +589,24 @@ StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const doubl
   }
   for (int c = 0; c < 11; ++c) {
     for (int r = 0; r < 3; ++r) {
-      s.hessian(r, c) = -HA(r, c);
-      s.hessian(3 + r, c) = HA(r, c) - HA(3 + r, c);
-      s.hessian(6 + r, c) = HA(3 + r, c);
+      H(r, c) = -HA(r, c);
+      H(3 + r, c) = HA(r, c) - HA(3 + r, c);
+      H(6 + r, c) = HA(3 + r, c);
     }
-    s.hessian(9, c) = HA(6, c);
-    s.hessian(10, c) = HA(7, c);
+    H(9, c) = HA(6, c);
+    H(10, c) = HA(7, c);
   }
+}
+}  // namespace
+
+StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const double> q, int i) {
+  if (i < 1 || i >= rod.edges()) throw std::out_of_range("vertex_stencil: interior vertices only");
+  Jet2<8> b, t;
+  vertex_energy_jet(rod, q, i, b, t);
+  StencilDerivatives s;
+  s.energy.bending = b.v;
+  s.energy.twisting = t.v;
+  map_to_stencil(b.g + t.g, b.hessian() + t.hessian(), s.gradient, s.hessian);
   return s;
 }
 
@@ -503,17 +617,40 @@ RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const doubl
   std::fill(grad.begin(), grad.end(), 0.0);
   std::fill(hess.begin(), hess.end(), 0.0);
   RodEnergy E;
-  for (int i = 1; i < rod.edges(); ++i) {
-    const StencilDerivatives s = vertex_stencil(rod, q, i);
+  Eigen::Matrix<double, 11, 1> g;
+  Eigen::Matrix<double, 11, 11> H;
+  for_each_stencil8(rod, q, [&](int i, const Stencil8& s) {
     E.bending += s.energy.bending;
     E.twisting += s.energy.twisting;
+    map_to_stencil(s.g, s.H, g, H);
     const auto d = rod.stencil_dofs(i);
     const auto& idx = rod.stencil_structure_index(i);
     for (int a = 0; a < 11; ++a) {
-      grad[d[a]] += s.gradient[a];
-      for (int c = 0; c <= a; ++c) hess[idx[a * (a + 1) / 2 + c]] += s.hessian(a, c);
+      grad[d[a]] += g[a];
+      for (int c = 0; c <= a; ++c) hess[idx[a * (a + 1) / 2 + c]] += H(a, c);
     }
-  }
+  });
+  return E;
+}
+
+RodEnergy add_energy_hessian(const ReferenceRod& rod, std::span<const double> q, double scale,
+                             std::span<const int> slot, std::span<double> out) {
+  if (slot.size() != rod.hessian_structure().size())
+    throw std::invalid_argument("add_energy_hessian: slot must match hessian_structure()");
+  RodEnergy E;
+  Eigen::Matrix<double, 11, 1> g;
+  Eigen::Matrix<double, 11, 11> H;
+  for_each_stencil8(rod, q, [&](int i, const Stencil8& s) {
+    E.bending += s.energy.bending;
+    E.twisting += s.energy.twisting;
+    map_to_stencil(s.g, s.H, g, H);
+    const auto& idx = rod.stencil_structure_index(i);
+    for (int a = 0; a < 11; ++a)
+      for (int c = 0; c <= a; ++c) {
+        const int k = slot[idx[a * (a + 1) / 2 + c]];
+        if (k >= 0) out[k] += scale * H(a, c);
+      }
+  });
   return E;
 }
 

@@ -17,7 +17,9 @@
 // kernels below directly; the energy is differentiated in layers (an edge's frame in its own 3
 // variables, the reference twist and curvature terms in the stencil's 6 edge components, the
 // angles last), an algebraically equal rearrangement of vertex_energy, which energy() evaluates.
-// No closed-form derivative of the reference twist is assumed. The holonomy-like gradient
+// No closed-form derivative of the reference twist is assumed. energy_gradient_hessian and
+// add_energy_hessian take a faster route to the same values (edge layer shared by neighbouring
+// stencils, angle layer written out by hand); vertex_stencil keeps the all-jet path as their check. The holonomy-like gradient
 // (grad m_i = -grad psi_i, rod.cpp's psi) is exact only where the frames were set: checked against
 // finite differences it is right to 1e-10 there, off by 5e-2 (relative) after vertex moves of
 // 0.01 e-bar and by 0.8 after 0.15 e-bar, so it cannot serve a solve with frames fixed.
@@ -101,8 +103,16 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
 RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
                                   std::span<double> hess);
 
+// Adds scale times entry e of the energy Hessian (hessian_structure() order) to out[slot[e]] for
+// every e with slot[e] >= 0 (slot has hessian_structure().size() entries); returns the energy. The
+// same values as energy_gradient_hessian, for callers that need the Hessian only: no gradient, no
+// intermediate array.
+RodEnergy add_energy_hessian(const ReferenceRod& rod, std::span<const double> q, double scale,
+                             std::span<const int> slot, std::span<double> out);
+
 // The energy terms of one interior vertex i and their exact derivatives in the order of
-// stencil_dofs(i); the Hessian is the full symmetric 11 x 11 matrix.
+// stencil_dofs(i); the Hessian is the full symmetric 11 x 11 matrix. Layered AD throughout: the
+// independent reference of the fast path above, not used by it.
 struct StencilDerivatives {
   RodEnergy energy;
   Eigen::Matrix<double, 11, 1> gradient;

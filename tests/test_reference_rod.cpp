@@ -408,3 +408,77 @@ TEST_CASE("reference-frame energy, gradient and Hessian timing", "[.][timing]") 
     CHECK(std::isfinite(sink));
   }
 }
+
+namespace {
+
+// The energy Hessian assembled from the layered-AD stencils (vertex_stencil), dense, independent of
+// the fast path that energy_gradient_hessian and add_energy_hessian take.
+std::vector<double> dense_hessian_from_stencils(const ReferenceRod& rod, const std::vector<double>& q,
+                                                std::vector<double>& grad, RodEnergy& E) {
+  const int n = rod.num_dofs();
+  std::vector<double> H(static_cast<size_t>(n) * n, 0.0);
+  grad.assign(n, 0.0);
+  E = {};
+  for (int i = 1; i < rod.edges(); ++i) {
+    const auto s = vertex_stencil(rod, q, i);
+    E.bending += s.energy.bending;
+    E.twisting += s.energy.twisting;
+    const auto d = rod.stencil_dofs(i);
+    for (int a = 0; a < 11; ++a) {
+      grad[d[a]] += s.gradient[a];
+      for (int b = 0; b < 11; ++b) H[static_cast<size_t>(d[a]) * n + d[b]] += s.hessian(a, b);
+    }
+  }
+  return H;
+}
+
+double max_abs(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m = std::max(m, std::abs(x));
+  return m;
+}
+
+double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
+  double m = 0;
+  for (size_t k = 0; k < a.size(); ++k) m = std::max(m, std::abs(a[k] - b[k]));
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("fast energy Hessian equals the layered-AD stencils to rounding", "[reference-rod]") {
+  // Bent, twisted strands with frames away from the evaluation point (reference twists of all
+  // sizes), each energy term alone and the case study's stiffness ratio.
+  for (SectionStiffness k : {SectionStiffness{3.0, 1.0, 2.0}, SectionStiffness{1, 0, 0}, SectionStiffness{0, 1, 0},
+                             SectionStiffness{0, 0, 1}, SectionStiffness{13500.0, 21.6, 33.2308}}) {
+    for (int n : {2, 3, 5, 21, 200}) {
+      for (unsigned seed : {1u, 7u, 31u}) {
+        INFO("B1 " << k.B1 << " B2 " << k.B2 << " beta " << k.beta << " edges " << n << " seed " << seed);
+        const Case c = make_case(n, seed, k);
+        std::vector<double> g_ref;
+        RodEnergy E_ref;
+        const std::vector<double> H_ref = dense_hessian_from_stencils(c.rod, c.q, g_ref, E_ref);
+        const double scale = max_abs(H_ref);
+        REQUIRE(scale > 0);
+        // energy_gradient_hessian.
+        const std::vector<double> H = dense_hessian(c.rod, c.q);
+        CHECK(max_abs_diff(H, H_ref) <= 1e-12 * scale);
+        std::vector<double> g(c.rod.num_dofs()), h(c.rod.hessian_structure().size());
+        const RodEnergy E = energy_gradient_hessian(c.rod, c.q, g, h);
+        CHECK(max_abs_diff(g, g_ref) <= 1e-12 * max_abs(g_ref));
+        CHECK(std::abs(E.bending - E_ref.bending) <= 1e-12 * E_ref.total());
+        CHECK(std::abs(E.twisting - E_ref.twisting) <= 1e-12 * E_ref.total());
+        // add_energy_hessian: scaled, into reversed slots, every fifth entry dropped, on top of 1.
+        const size_t m = h.size();
+        std::vector<int> slot(m);
+        for (size_t e = 0; e < m; ++e) slot[e] = e % 5 == 3 ? -1 : static_cast<int>(m - 1 - e);
+        std::vector<double> out(m, 1.0);
+        const RodEnergy E2 = add_energy_hessian(c.rod, c.q, -0.7, slot, out);
+        double d = 0;
+        for (size_t e = 0; e < m; ++e) d = std::max(d, std::abs(out[m - 1 - e] - (slot[e] < 0 ? 1.0 : 1.0 - 0.7 * h[e])));
+        CHECK(d <= 1e-14 * scale);
+        CHECK(E2.total() == E.total());
+      }
+    }
+  }
+}
