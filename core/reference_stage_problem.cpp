@@ -143,16 +143,18 @@ void ReferenceStageProblem::jacobian_values(std::span<const double> x, std::span
 
 void ReferenceStageProblem::hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                                            std::span<double> values) {
-  const auto q = full(x);
+  // The full point in a per-thread buffer (no allocation per call once it has its size); only the
+  // energy Hessian is computed (add_energy_hessian), straight into its slots.
+  thread_local std::vector<double> q;
+  q.assign(q_fixed_.begin(), q_fixed_.end());
+  for (size_t i = 0; i < free_.size(); ++i) q[free_[i]] = x[i];
   std::fill(values.begin(), values.end(), 0.0);
-  std::vector<double> gr, hr;
   size_t s = 0;
   for (size_t r = 0; r < rods_.size(); ++r) {
-    gr.resize(rods_[r].num_dofs());
-    hr.resize(rods_[r].hessian_structure().size());
-    energy_gradient_hessian(rods_[r], rod_q(q, static_cast<int>(r)), gr, hr);
-    for (size_t e = 0; e < hr.size(); ++e, ++s)
-      if (hess_energy_slot_[s] >= 0) values[hess_energy_slot_[s]] += obj_factor * hr[e];
+    const size_t m = rods_[r].hessian_structure().size();
+    add_energy_hessian(rods_[r], rod_q(q, static_cast<int>(r)), obj_factor,
+                       std::span<const int>(hess_energy_slot_).subspan(s, m), values);
+    s += m;
   }
   size_t h = 0;
   int row = 0;
