@@ -279,6 +279,24 @@ Jet2<2 * M> split_dot(const V3<Jet2<M>>& u, const V3<Jet2<M>>& w) {
   return r;
 }
 
+// u w for u depending on the first M of 2M variables and w on the last M (cf. split_dot).
+template <int M>
+Jet2<2 * M> split_mul(const Jet2<M>& u, const Jet2<M>& w) {
+  using R = Jet2<2 * M>;
+  R r{NoInit{}};
+  r.v = u.v * w.v;
+  r.g.template head<M>() = w.v * u.g;
+  r.g.template tail<M>() = u.v * w.g;
+  for (int j = 0, l = 0; j < M; ++j) {
+    for (int i = j; i < M; ++i, ++l) {
+      r.h[R::index(i, j)] = w.v * u.h[l];
+      r.h[R::index(M + i, M + j)] = u.v * w.h[l];
+    }
+    for (int i = 0; i < M; ++i) r.h[R::index(M + i, j)] = w.g[i] * u.g[j];
+  }
+  return r;
+}
+
 }  // namespace refrod::ad
 
 using refrod::V3;
@@ -361,18 +379,19 @@ void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i
 //    twist term beta tau^2 / l with tau = theta^i - theta^{i-1} + m is quadratic in (m, angles).
 // Checked against the layered-AD path (vertex_stencil) to rounding by the tests.
 
-// Edge layer: e seeded in its own 3 variables, its frame and the cross products the invariants need.
+// Edge layer: e seeded in its own 3 variables, its length and frame (edge_reference's operations).
 struct EdgeJets {
-  V3<Jet2<3>> x, t, a, b, axe, bxe;  // axe = a x e, bxe = b x e
+  Jet2<3> len;
+  V3<Jet2<3>> t, a, b;
 };
 
 [[gnu::flatten]] void edge_jets(const Vec3& e, const Vec3& t_ref, const Vec3& a_ref, EdgeJets& out) {
   using refrod::ad::seed;
-  out.x = {{seed<Jet2, 3>(e[0], 0), seed<Jet2, 3>(e[1], 1), seed<Jet2, 3>(e[2], 2)}};
-  const auto f = refrod::edge_reference(out.x, t_ref, a_ref);
-  out.t = f.t, out.a = f.a, out.b = f.b;
-  out.axe = cross(f.a, out.x);
-  out.bxe = cross(f.b, out.x);
+  const V3<Jet2<3>> x{{seed<Jet2, 3>(e[0], 0), seed<Jet2, 3>(e[1], 1), seed<Jet2, 3>(e[2], 2)}};
+  out.len = sqrt(dot(x, x));
+  out.t = x * (1.0 / out.len);
+  out.a = refrod::transport(refrod::v3(a_ref), refrod::v3(t_ref), out.t);
+  out.b = cross(out.t, out.a);
 }
 
 // Energy, gradient and the full symmetric Hessian of vertex i in (e^{i-1}, e^i, theta^{i-1}, theta^i).
@@ -382,21 +401,29 @@ struct Stencil8 {
   Eigen::Matrix<double, 8, 8> H;
 };
 
+// With e = |e| t and the frames' identities a x t = -b, b x t = a, t x a = b, t x b = -a, the
+// curvature invariants need only dot products of frame vectors:
+//   kb . a0 = -S b0.t1,  kb . b0 = S a0.t1,  kb . a1 = S t0.b1,  kb . b1 = -S t0.a1,
+//   S = 2 |e0| |e1| / (e-bar^2 + |e0| |e1| t0.t1),
+// seven split dot products in all, shared with the reference twist.
 [[gnu::flatten]] void vertex_stencil8(const EdgeJets& E0, const EdgeJets& E1, double th0, double th1, double branch,
-                     const RodParameters& p, Stencil8& out) {
+                                      const RodParameters& p, Stencil8& out) {
   using refrod::ad::split_dot;
+  using refrod::ad::split_mul;
   using J6 = Jet2<6>;
-  const J6 kk = split_dot(E0.a, E1.t) / (1.0 + split_dot(E0.t, E1.t));
-  const J6 x = split_dot(E0.a, E1.a) - kk * split_dot(E0.t, E1.a);
-  const J6 y = kk * split_dot(E0.t, E1.b) - split_dot(E0.a, E1.b);
+  const J6 a0t1 = split_dot(E0.a, E1.t), t0t1 = split_dot(E0.t, E1.t), t0a1 = split_dot(E0.t, E1.a);
+  const J6 t0b1 = split_dot(E0.t, E1.b), a0a1 = split_dot(E0.a, E1.a), a0b1 = split_dot(E0.a, E1.b);
+  const J6 b0t1 = split_dot(E0.b, E1.t);
+  const J6 kk = a0t1 / (1.0 + t0t1);
+  const J6 x = a0a1 - kk * t0a1;
+  const J6 y = kk * t0b1 - a0b1;
   using std::atan2;
   const J6 raw = atan2(y, x);
   constexpr double two_pi = 2.0 * std::numbers::pi;
   const double m = raw.v + two_pi * std::round((branch - raw.v) / two_pi);  // derivatives: raw's
-  const J6 s = 2.0 / (p.rest_edge_length * p.rest_edge_length + split_dot(E0.x, E1.x));
-  // kb . a1 = 2 e0 . (e1 x a1) / D = -2 e0 . (a1 x e1) / D (likewise b1).
-  const J6 P0 = split_dot(E0.axe, E1.x) * s, Q0 = split_dot(E0.bxe, E1.x) * s;
-  const J6 P1 = split_dot(E0.x, E1.axe) * s * -1.0, Q1 = split_dot(E0.x, E1.bxe) * s * -1.0;
+  const J6 ll = split_mul(E0.len, E1.len);
+  const J6 S = (ll * 2.0) / (p.rest_edge_length * p.rest_edge_length + ll * t0t1);
+  const J6 P0 = -(S * b0t1), Q0 = S * a0t1, P1 = S * t0b1, Q1 = -(S * t0a1);
 
   const auto& k = p.stiffness;
   const double lbar = 2.0 * p.rest_edge_length, cb = 1.0 / lbar, kt = k.beta / lbar;
