@@ -806,10 +806,25 @@ LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const doubl
   std::array<LocalDof, 6> d{};
   std::array<double, 6> x{};
   for (int r = 0; r < 6; ++r) d[r] = {0, 3 * j + r}, x[r] = q[3 * j + r];
-  return local_constraint<1, 6>(d, x, [&](const std::array<Jet2<6>, 6>& v) {
-    const V3<Jet2<6>> e{{v[3] - v[0], v[4] - v[1], v[5] - v[2]}};
-    return std::array<Jet2<6>, 1>{sqrt(dot(e, e)) - rest_length};
-  });
+  // sqrt(e . e) with e = x_{j+1} - x_j, written out in the operations (and so the rounding) of the
+  // 6-variable jets: with G = d(e . e) = 2 (-e, e), the gradient is G / (2 |e|) and the Hessian
+  // d1 d2(e . e) + d2 G G^T, d1 = 1 / (2 |e|), d2 = -1 / (4 |e|^3), d2(e . e) = 2 [[I, -I], [-I, I]].
+  const double e[3] = {x[3] - x[0], x[4] - x[1], x[5] - x[2]};
+  const double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+  const double len = std::sqrt(ee), d1 = 0.5 / len, d2 = -0.25 / (len * ee);
+  double G[6];
+  for (int r = 0; r < 3; ++r) G[r] = -2.0 * e[r], G[3 + r] = 2.0 * e[r];
+  LocalConstraint<1, 6> out;
+  out.dofs = d;
+  out.value[0] = len - rest_length;
+  for (int a = 0; a < 6; ++a) out.gradient(0, a) = d1 * G[a];
+  auto& H = out.hessian[0];
+  for (int b = 0; b < 6; ++b)
+    for (int a = b; a < 6; ++a) {
+      const double h2 = a == b ? 2.0 : a == b + 3 ? -2.0 : 0.0;
+      H(a, b) = H(b, a) = d1 * h2 + (d2 * G[b]) * G[a];
+    }
+  return out;
 }
 
 LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int j, const Vec3& normal) {
