@@ -607,15 +607,16 @@ void NewtonRun::run() {
     if (viol <= o_.constraint_tolerance && stat <= o_.tolerance)
       return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
     // The rounding floor: a feasible iterate whose stationarity residual is within a small factor of
-    // what rounding x alone leaves (floor_, from the last Hessian) and whose last step did not halve
-    // the best residual will not get any better: say so instead of spinning. (Waiting three such
-    // iterations, as this did before, cost two or three iterations per strand in stage I and never
-    // changed a verdict on the seven case-study scenes.)
+    // what rounding x alone leaves (floor_, from the last Hessian) and that has not halved the best
+    // residual for three iterations will not get any better: say so instead of spinning. The floor
+    // estimate is an upper bound, far above the truth on long strands, so stopping after one such
+    // iteration (tried: it saves two iterations per strand in stage I) left energies 2e-7 off at
+    // 2000 edges, where the soft directions were still converging.
     if (stat < 0.5 * best_stat_) {
       best_stat_ = stat;
       best_k_ = k;
     }
-    if (viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_ && k - best_k_ >= 1)
+    if (viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_ && k - best_k_ >= 3)
       return finish(SolverExit::Failure, at_floor_message(k, stat));
     if (k >= o_.max_iterations)
       return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");

@@ -28,7 +28,7 @@
 // It stops with Failure and a message "stopped at the rounding floor ..." (the measured residual, the
 // best one and the estimated floor) when the iterate is feasible, its stationarity residual is below
 // the floor estimate eps |H| |x| / max(1, |g|) (|H| the largest absolute row sum of the Hessian of the
-// Lagrangian) and the last iteration did not halve the best residual, or the line search fails
+// Lagrangian) and the best residual has not halved for three iterations, or the line search fails
 // there: stiff rods with many edges cannot reach 1e-10 in double precision. Each IterationRecord
 // carries the stationarity residual in kkt_residual. The l1 penalty follows the multipliers both up
 // and down (reset to 1.1x what the step needs once it is 10x above it); on steps with a Hessian
