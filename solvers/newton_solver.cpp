@@ -411,9 +411,10 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // which makes the next Hessian of the Lagrangian more indefinite still (stage III of the case
       // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
       // to a factor 4 by geometric bisection and take twice its upper end: a few extra factorisations
-      // (~15 us each on stage III) against a Hessian evaluation of ~300 us. Measured on the seven case
-      // study scenes together with the penalty rule in line_search: iterations per stage I 19 -> 15,
-      // II 34 -> 31, III 160 -> 144 in total, same equilibria.
+      // (~15 us each on stage III) against a Hessian evaluation of ~300 us (~75 us since the faster
+      // Hessian of reference_rod.cpp). Measured on the seven case study scenes together with the
+      // penalty rule in line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in
+      // total, same equilibria (before the unit-free scaling).
       if (dw > 0 && dw_failed >= 0) {
         double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
         while (hi > 4 * lo) {
@@ -729,8 +730,9 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
       if (e.row < 0 || e.row >= n || e.col < 0 || e.col >= n) return refuse("Hessian structure entry out of range");
 
     // Unit-free numbers when the problem suggests scales (Problem::scaling): the inertia shift, the
-    // merit's penalty, the regularisation and the stopping tests then mean the same in metres and in
-    // millimetres. The iterates are mapped back before they leave.
+    // merit's penalty and the regularisation then mean the same in metres and in millimetres; the
+    // stopping tests stay in the caller's units (report_unscaled). The iterates are mapped back
+    // before they leave.
     double so = 1.0;
     std::vector<double> sx, sc;
     if (extra_option(options, "newton_scaling", 1.0) != 0.0 && ScaledProblem::suggested(problem, so, sx, sc)) {
