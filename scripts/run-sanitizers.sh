@@ -8,6 +8,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=$root/build-asan
 jobs=${ISS_JOBS:-2}
+bash "$root/scripts/install-deps.sh"
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DISS_SANITIZE=ON -DISS_BUILD_BENCHMARKS=OFF -DISS_BUILD_TESTS=ON >/dev/null
 cmake --build "$build" -j"$jobs" --target iss_tests iss
