@@ -637,12 +637,12 @@ StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const doubl
   return s;
 }
 
-RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
-                                  std::span<double> hess) {
-  if (hess.size() != rod.hessian_structure().size())
-    throw std::invalid_argument("energy_gradient_hessian: hess must match hessian_structure()");
-  std::fill(grad.begin(), grad.end(), 0.0);
-  std::fill(hess.begin(), hess.end(), 0.0);
+namespace {
+
+// Every stencil's energy, gradient and Hessian in the order of stencil_dofs (map_to_stencil), handed
+// to visit(i, g, H); returns the summed energies. Both assembling entry points below use it.
+template <class Visit>
+RodEnergy for_each_mapped_stencil(const ReferenceRod& rod, std::span<const double> q, Visit&& visit) {
   RodEnergy E;
   Eigen::Matrix<double, 11, 1> g;
   Eigen::Matrix<double, 11, 11> H;
@@ -650,6 +650,20 @@ RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const doubl
     E.bending += s.energy.bending;
     E.twisting += s.energy.twisting;
     map_to_stencil(s.g, s.H, g, H);
+    visit(i, g, H);
+  });
+  return E;
+}
+
+}  // namespace
+
+RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
+                                  std::span<double> hess) {
+  if (hess.size() != rod.hessian_structure().size())
+    throw std::invalid_argument("energy_gradient_hessian: hess must match hessian_structure()");
+  std::fill(grad.begin(), grad.end(), 0.0);
+  std::fill(hess.begin(), hess.end(), 0.0);
+  return for_each_mapped_stencil(rod, q, [&](int i, const auto& g, const auto& H) {
     const auto d = rod.stencil_dofs(i);
     const auto& idx = rod.stencil_structure_index(i);
     for (int a = 0; a < 11; ++a) {
@@ -657,20 +671,13 @@ RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const doubl
       for (int c = 0; c <= a; ++c) hess[idx[a * (a + 1) / 2 + c]] += H(a, c);
     }
   });
-  return E;
 }
 
 RodEnergy add_energy_hessian(const ReferenceRod& rod, std::span<const double> q, double scale,
                              std::span<const int> slot, std::span<double> out) {
   if (slot.size() != rod.hessian_structure().size())
     throw std::invalid_argument("add_energy_hessian: slot must match hessian_structure()");
-  RodEnergy E;
-  Eigen::Matrix<double, 11, 1> g;
-  Eigen::Matrix<double, 11, 11> H;
-  for_each_stencil8(rod, q, [&](int i, const Stencil8& s) {
-    E.bending += s.energy.bending;
-    E.twisting += s.energy.twisting;
-    map_to_stencil(s.g, s.H, g, H);
+  return for_each_mapped_stencil(rod, q, [&](int i, const auto&, const auto& H) {
     const auto& idx = rod.stencil_structure_index(i);
     for (int a = 0; a < 11; ++a)
       for (int c = 0; c <= a; ++c) {
@@ -678,7 +685,6 @@ RodEnergy add_energy_hessian(const ReferenceRod& rod, std::span<const double> q,
         if (k >= 0) out[k] += scale * H(a, c);
       }
   });
-  return E;
 }
 
 double reference_twist(const ReferenceRod& rod, std::span<const double> q, int i) {
