@@ -120,6 +120,7 @@ SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& sol
   stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
   stage.evaluations.hessian += c.hessian;
   stage.iterations += out.report.iterations;
+  stage.largest_subproblem_iterations = std::max(stage.largest_subproblem_iterations, out.report.iterations);
   return out;
 }
 

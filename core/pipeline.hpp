@@ -50,8 +50,9 @@ struct StageResult {
   std::string status;          // the verdict (verdict.hpp)
   std::string solver_message;  // the back-end's own words
   std::string solver_exit;     // the back-end's own claim (success, max_iterations, ...)
-  int iterations = 0;
+  int iterations = 0;  // summed over the subproblems
   int subproblems = 0;
+  int largest_subproblem_iterations = 0;  // the most any one subproblem (strand, component) took
   EvaluationCounts evaluations;
   double wall_time_s = 0;
   RodEnergy energy;

@@ -670,7 +670,7 @@ TEST_CASE("newton solves the case study's interlaced stage without crawling", "[
 // stage converged by the workbench's verdict, and newton's iterations bounded per stage (stages I and
 // II summed over their three strands, stage III one subproblem of three strands). The bounds are what
 // newton takes today plus a margin of 2 for rounding differences between platforms; issue #6 asks for
-// at most 20 per subproblem, which stage III of 2>1>3, 2>3>1, v1 and v2 does not reach yet.
+// at most 20 per subproblem, which stage III of v2 does not reach yet.
 TEST_CASE("newton's iteration counts on the seven case-study scenes stay bounded", "[newton]") {
   struct Bound {
     const char* file;
@@ -698,6 +698,12 @@ TEST_CASE("newton's iteration counts on the seven case-study scenes stay bounded
       INFO(b.file << " " << stage_name(st.kind) << ": " << st.iterations << " iterations; " << st.solver_message);
       CHECK(st.status == "converged");
       CHECK(st.iterations <= bound[k]);
+      // The largest subproblem: between the mean and the sum, the whole count for one subproblem; each
+      // strand of stages I and II within the issue's 20.
+      CHECK(st.largest_subproblem_iterations <= st.iterations);
+      CHECK(st.largest_subproblem_iterations * st.subproblems >= st.iterations);
+      if (st.subproblems == 1) CHECK(st.largest_subproblem_iterations == st.iterations);
+      if (k < 2) CHECK(st.largest_subproblem_iterations <= 20);
     }
   }
 }

@@ -410,10 +410,13 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
              f"Times are stage wall times (median of each back-end's repeats). `{slow}` time is the first history "
              f"point with relative energy error <= {target:g} and violation <= {TARGET_FEASIBILITY:g}; where it never "
              "got there, its whole stage time, and the ratio is a lower bound (marked >=).", "",
-             f"| scene | stage | {fast} status | {fast} iterations | {fast} time (s) | {exact} status | {exact} time (s) | "
-             f"{slow} to {target:g} (s) | ratio {slow}/{fast} | ratio {exact}/{fast} | E {fast} (J) | E {slow} (J) |",
+             f"`{fast}` iterations are summed over the stage's subproblems (stages I and II: one per strand; "
+             "stage III: one per connected group of strands); the largest subproblem's count follows in brackets.", "",
+             f"| scene | stage | {fast} status | {fast} iterations (largest subproblem) | {fast} time (s) | {exact} status | "
+             f"{exact} time (s) | {slow} to {target:g} (s) | ratio {slow}/{fast} | ratio {exact}/{fast} | E {fast} (J) | "
+             f"E {slow} (J) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    ratios_slow, ratios_exact, iters = [], [], []
+    ratios_slow, ratios_exact, iters, sub_iters = [], [], [], []
     for sc in scenes:
         for st in STAGES:
             f, e, l = (table.get((sc, st, lab)) for lab in (fast, exact, slow))
@@ -421,6 +424,10 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
                 continue
             tf = float(f["wall_time_s"])
             iters.append(int(f["iterations"]))
+            sub = int(f.get("largest_subproblem_iterations") or 0)  # 0: not recorded (older runs.csv)
+            if sub:
+                sub_iters.append(sub)
+            it_cell = f"{f['iterations']} ({sub})" if sub else f"{f['iterations']}"
             cell_e, rex = "n/a", "n/a"
             if e:
                 te = float(e["wall_time_s"])
@@ -437,7 +444,7 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
                 cell_l = f"{tl:.4g}" + ("" if hit else " (never)")
                 rsl = (f"{tl / tf:.0f}" if hit else f">= {tl / tf:.0f}")
                 ratios_slow.append((tl / tf, hit is not None))
-            lines.append(f"| {sc} | {st} | {f['status']} | {f['iterations']} | {tf:.4g} | "
+            lines.append(f"| {sc} | {st} | {f['status']} | {it_cell} | {tf:.4g} | "
                          f"{e['status'] if e else 'n/a'} | {cell_e} | {cell_l} | {rsl} | {rex} | "
                          f"{float(f['energy']):.10g} | {el} |")
     if ratios_slow:
@@ -450,6 +457,10 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
     if iters:
         lines += [f"{fast} iterations per stage (summed over the stage's subproblems): max {max(iters)}, "
                   f"median {sorted(iters)[len(iters) // 2]}."]
+    if sub_iters:
+        lines += [f"{fast} iterations of the largest subproblem of a stage: max {max(sub_iters)}, median "
+                  f"{sorted(sub_iters)[len(sub_iters) // 2]}; {sum(1 for i in sub_iters if i > 20)} of {len(sub_iters)} "
+                  "stages above 20."]
     with open(os.path.join(out_dir, "newton-benchmark.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
 

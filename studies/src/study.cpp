@@ -266,7 +266,7 @@ struct Row {
   std::string run, scene, label, solver, options, overlap, stage, status, solver_exit, message;
   double tolerance = 0, perturbation = 0;
   std::uint64_t seed = 1;
-  int edges = 0, iterations = 0, repeats = 0;
+  int edges = 0, iterations = 0, largest_subproblem_iterations = 0, repeats = 0;
   long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
   double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
   double energy_error = NAN;
@@ -389,6 +389,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.solver_exit = st["solver_exit"];
       r.message = st["solver_message"];
       r.iterations = st["iterations"];
+      // Results written before the field existed lack it: 0, "not recorded".
+      r.largest_subproblem_iterations = st.value("largest_subproblem_iterations", 0);
       const json& ev = st["evaluations"];
       r.ev_f = ev["energy"], r.ev_g = ev["gradient"], r.ev_c = ev["constraints"], r.ev_j = ev["jacobian"];
       r.ev_h = ev["hessian"];
@@ -432,7 +434,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     c << std::setprecision(17);
     c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
          "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
-         "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message\n";
+         "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
+         "largest_subproblem_iterations\n";
     for (const auto& r : rows)
       c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
         << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.perturbation << "," << r.seed << ","
@@ -440,7 +443,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         << r.solver_exit << "," << r.iterations << "," << r.ev_f << "," << r.ev_g << "," << r.ev_c << "," << r.ev_j
         << "," << r.ev_h << "," << r.repeats << "," << r.time_median << "," << r.time_min << "," << r.time_max << ","
         << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
-        << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << "\n";
+        << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
+        << r.largest_subproblem_iterations << "\n";
     write_file_atomically((out / "runs.csv").string(), c.str());
   }
   {
