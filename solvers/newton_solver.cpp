@@ -61,24 +61,24 @@ class KktSystem {
  public:
   KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js)
       : n_(n), m_(m), hs_(hs), js_(js), pos_(static_cast<size_t>(n + m)) {
-    // AMD order of the variables on the pattern of H + A^T A (both triangles).
+    // AMD order of the variables on the pattern of H + A^T A (both triangles). A^T A by a sparse
+    // product: listing every row's clique as triplets cost more than the ordering on stage III.
     {
       std::vector<Eigen::Triplet<double>> t;
-      std::vector<std::vector<int>> rows(static_cast<size_t>(m));
-      for (const auto& e : js) rows[e.row].push_back(e.col);
-      size_t clique = 0;
-      for (const auto& r : rows) clique += r.size() * r.size();
-      t.reserve(2 * hs.size() + static_cast<size_t>(n) + clique);
+      t.reserve(js.size());
+      for (const auto& e : js) t.emplace_back(e.row, e.col, 1.0);
+      SpMat A(m, n);
+      A.setFromTriplets(t.begin(), t.end());
+      t.clear();
+      t.reserve(2 * hs.size() + static_cast<size_t>(n));
       for (const auto& e : hs) {
         t.emplace_back(e.row, e.col, 1.0);
         t.emplace_back(e.col, e.row, 1.0);
       }
       for (int i = 0; i < n; ++i) t.emplace_back(i, i, 1.0);
-      for (const auto& r : rows)
-        for (int a : r)
-          for (int b : r) t.emplace_back(a, b, 1.0);
       SpMat S(n, n);
       S.setFromTriplets(t.begin(), t.end());
+      if (m > 0) S += SpMat(A.transpose() * A);
       Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
       Eigen::AMDOrdering<int>()(S, order);  // order.indices()[k]: the variable eliminated k-th
       for (int k = 0; k < m; ++k) pos_[n + k] = k;
