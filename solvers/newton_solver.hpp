@@ -13,7 +13,7 @@
 // and takes twice its upper end (an overshooting shift shortens the step and inflates the step's
 // multipliers, which can make the next Hessian of the Lagrangian more indefinite). On stage III of the
 // case study the shifts answer the energy itself: on variant 2 the smallest admissible shift of the
-// energy's Hessian alone equals that of the Lagrangian's at 12 of the 13 shifted iterations (the
+// energy's Hessian alone equals that of the Lagrangian's (to a factor 2) at 12 of the 15 iterations that need one (the
 // strands pass through unstable shapes on their way to the interlaced one), and no variant of the
 // bracket (factor 1.5 to 4), the overshoot (1.05 to 2), a residual-proportional extra shift,
 // least-squares or shift-free multipliers, a non-monotone merit or a curvature test instead of the
