@@ -11,14 +11,15 @@
 // right inertia), checks the inertia (n positive, m negative pivots) and raises dw until it is right
 // (IPOPT-style growth), then brackets the smallest admissible dw to a factor 4 by geometric bisection
 // and takes twice its upper end (an overshooting shift shortens the step and inflates the step's
-// multipliers, which can make the next Hessian of the Lagrangian more indefinite). On stage III of the
-// case study the shifts answer the energy itself: on variant 2 the smallest admissible shift of the
-// energy's Hessian alone equals that of the Lagrangian's (to a factor 2) at 12 of the 15 iterations that need one (the
-// strands pass through unstable shapes on their way to the interlaced one), and no variant of the
-// bracket (factor 1.5 to 4), the overshoot (1.05 to 2), a residual-proportional extra shift,
-// least-squares or shift-free multipliers, a non-monotone merit or a curvature test instead of the
-// inertia brought its 27 iterations to 20 without costing the other scenes as many (measured, see
-// the closing note of issue #6). dc > 0 is small and fixed; iterative refinement against the unregularised matrix
+// multipliers, which can make the next Hessian of the Lagrangian more indefinite). On stage III of
+// the case study the shifts answer the energy itself: on variant 2 the smallest admissible shift of
+// the energy's Hessian alone equals the Lagrangian's (to a factor 2) at 12 of the 15 iterations that
+// need one (the strands pass through unstable shapes on their way to the interlaced one). No variant
+// of the bracket (factor 1.5 to 4), the overshoot (1.05 to 2), a residual-proportional extra shift,
+// least-squares or shift-free multipliers, a non-monotone merit, or a curvature test instead of the
+// inertia, brought its 27 iterations under 20 without costing the other scenes as many (measured;
+// closing note of issue #6). dc > 0 is small and fixed; iterative refinement against the
+// unregularised matrix
 // (dc = 0) removes its effect on the step whenever A has full row rank (up to an inexact-Newton
 // forcing term min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
 // penalty merit f + nu |c - cl|_1 with a second-order correction against the Maratos effect.
