@@ -19,9 +19,8 @@
 // least-squares or shift-free multipliers, a non-monotone merit, or a curvature test instead of the
 // inertia, brought its 27 iterations under 20 without costing the other scenes as many (measured;
 // closing note of issue #6). dc > 0 is small and fixed; iterative refinement against the
-// unregularised matrix
-// (dc = 0) removes its effect on the step whenever A has full row rank (up to an inexact-Newton
-// forcing term min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
+// unregularised matrix (dc = 0) removes its effect on the step whenever A has full row rank (up to an
+// inexact-Newton forcing term min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
 // penalty merit f + nu |c - cl|_1 with a second-order correction against the Maratos effect.
 //
 // When the problem suggests scale factors (Problem::scaling) the iteration runs on the ScaledProblem:
