@@ -1,6 +1,7 @@
 // Exact-Hessian cost of the reference-frame (time-parallel) parametrisation: one strand's energy,
 // gradient and Hessian (energy_gradient_hessian) and the whole Lagrangian Hessian of the case
-// study's interlaced stage (ReferenceStageProblem::hessian_values), the Newton solver's hot spot.
+// study's interlaced stage (ReferenceStageProblem::hessian_values), the Newton solver's hot spot;
+// also that stage's set-up, gradient + Jacobian, and the verdict (assess_point) on its Bishop form.
 // Counter "per_stencil": time per interior-vertex stencil (11 DOFs).
 //   build/bench_reference --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -14,6 +15,7 @@
 #include "reference_stage_problem.hpp"
 #include "scene.hpp"
 #include "stages.hpp"
+#include "verdict.hpp"
 
 namespace {
 
@@ -65,10 +67,8 @@ void BM_EnergyGradientHessian(benchmark::State& state) {
 }
 BENCHMARK(BM_EnergyGradientHessian)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
 
-// The case study's interlaced stage (3 strands of 21 edges, vector overlaps) from its twisted start,
-// perturbed a little so that nothing sits exactly at the frames' point.
-void BM_StageHessianValues(benchmark::State& state) {
-  const int edges = static_cast<int>(state.range(0));
+// The case study's interlaced stage (3 strands of `edges` edges, vector overlaps) from its twisted start.
+iss::StageProblem case_study_stage(int edges) {
   iss::Scene sc = iss::read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v2.json");
   for (auto& st : sc.strands) st.edges = edges;
   std::vector<std::vector<double>> q;
@@ -79,13 +79,63 @@ void BM_StageHessianValues(benchmark::State& state) {
     all.push_back(static_cast<int>(k));
   }
   const auto ov = iss::select_overlaps(sc, q);
-  const iss::StageProblem bp = iss::make_stage(iss::StageKind::Interlaced, sc, all, q, q, ov);
-  iss::ReferenceStageProblem p(bp);
-  std::vector<double> x(p.num_variables()), lambda(p.num_constraints()), v(p.hessian_structure().size());
+  return iss::make_stage(iss::StageKind::Interlaced, sc, all, q, q, ov);
+}
+
+// The stage's start point perturbed a little, so that nothing sits exactly at the frames' point.
+std::vector<double> perturbed_start(const iss::Problem& p, std::mt19937& rng) {
+  std::vector<double> x(p.num_variables());
   p.start_point(x);
-  std::mt19937 rng(3);
   std::uniform_real_distribution<double> U(-0.01, 0.01);
   for (auto& xi : x) xi += U(rng);
+  return x;
+}
+
+// Set-up cost of the reference-frame stage, paid once per subproblem.
+void BM_StageConstruct(benchmark::State& state) {
+  const iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    iss::ReferenceStageProblem p(bp);
+    benchmark::DoNotOptimize(p.hessian_structure().data());
+  }
+}
+BENCHMARK(BM_StageConstruct)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
+
+// One gradient and one Jacobian of the stage: what a back-end asks for at every iterate.
+void BM_StageGradientJacobian(benchmark::State& state) {
+  const iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)));
+  iss::ReferenceStageProblem p(bp);
+  std::mt19937 rng(3);
+  const auto x = perturbed_start(p, rng);
+  std::vector<double> g(p.num_variables()), v(p.jacobian_structure().size());
+  for (auto _ : state) {
+    p.gradient(x, g);
+    p.jacobian_values(x, v);
+    benchmark::DoNotOptimize(g.data());
+    benchmark::DoNotOptimize(v.data());
+  }
+}
+BENCHMARK(BM_StageGradientJacobian)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
+
+// The workbench's verdict on the (Bishop) stage, as assess_stage computes it once per stage.
+void BM_AssessPoint(benchmark::State& state) {
+  iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)));
+  std::mt19937 rng(3);
+  const auto x = perturbed_start(bp, rng);
+  for (auto _ : state) {
+    const auto v = iss::assess_point(bp, x);
+    benchmark::DoNotOptimize(v.kkt_residual);
+  }
+}
+BENCHMARK(BM_AssessPoint)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
+
+void BM_StageHessianValues(benchmark::State& state) {
+  const iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)));
+  iss::ReferenceStageProblem p(bp);
+  std::mt19937 rng(3);
+  const auto x = perturbed_start(p, rng);
+  std::vector<double> lambda(p.num_constraints()), v(p.hessian_structure().size());
+  std::uniform_real_distribution<double> U(-0.01, 0.01);
   for (auto& l : lambda) l = 100 * U(rng);
   for (auto _ : state) {
     p.hessian_values(x, 0.7, lambda, v);
