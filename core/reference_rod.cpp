@@ -525,26 +525,44 @@ ReferenceRod::ReferenceRod(const RodParameters& p, ReferenceFrames frames) : p_(
   if (!(p.rest_edge_length > 0)) throw std::invalid_argument("ReferenceRod: rest edge length must be positive");
   check_frames(p_, f_);
   const int n = p.edges;
-  // Union of the stencils' lower triangles, sorted by (row, col), then each stencil's entry indices.
-  std::vector<std::pair<int, int>> all;
-  all.reserve(static_cast<size_t>(66) * (n - 1));
-  for (int i = 1; i < n; ++i) {
-    const auto d = stencil_dofs(i);
-    for (int a = 0; a < 11; ++a)
-      for (int b = 0; b <= a; ++b) all.emplace_back(d[a], d[b]);
+  // Union of the stencils' lower triangles, sorted by (row, col), written down row by row instead
+  // of sorting the stencils' 66 (n - 1) entries (a stage builds one rod per strand per subproblem).
+  // A stencil i holds x_{i-1}, x_i, x_{i+1}, theta^{i-1}, theta^i (1 <= i <= n - 1), so the columns
+  // c <= r of row r are:
+  //  * vertex v's rows: the vertex columns from x_{max(v-2, 0)} on, contiguous up to r;
+  //  * theta^j's rows (stencils max(j, 1) .. min(j + 1, n - 1)): the contiguous vertex columns of
+  //    those stencils, then theta^{j-1} (if j >= 1) and theta^j.
+  // The tests compare this with the sorted union.
+  const int nd = num_dofs(), nvd = 3 * (n + 1);
+  std::vector<int> row_start(nd + 1), first_col(nd), vertex_cols(nd), first_theta(nd);
+  for (int r = 0; r < nd; ++r) {
+    if (r < nvd) {
+      first_col[r] = 3 * std::max(r / 3 - 2, 0);
+      vertex_cols[r] = r - first_col[r] + 1;
+      first_theta[r] = nd;
+      row_start[r + 1] = row_start[r] + vertex_cols[r];
+    } else {
+      const int j = r - nvd, lo = std::max(j, 1), hi = std::min(j + 1, n - 1);
+      first_col[r] = 3 * (lo - 1);
+      vertex_cols[r] = 3 * (hi + 2) - first_col[r];
+      first_theta[r] = theta_dof(std::max(j - 1, 0));
+      row_start[r + 1] = row_start[r] + vertex_cols[r] + (r - first_theta[r] + 1);
+    }
   }
-  std::sort(all.begin(), all.end());
-  all.erase(std::unique(all.begin(), all.end()), all.end());
-  structure_.reserve(all.size());
-  for (const auto& [r, c] : all) structure_.push_back({r, c});
+  structure_.resize(row_start[nd]);
+  for (int r = 0; r < nd; ++r) {
+    int k = row_start[r];
+    for (int c = first_col[r]; c < first_col[r] + vertex_cols[r]; ++c) structure_[k++] = {r, c};
+    for (int c = first_theta[r]; c <= r; ++c) structure_[k++] = {r, c};
+  }
+  auto position = [&](int r, int c) {
+    return c < nvd ? row_start[r] + (c - first_col[r]) : row_start[r] + vertex_cols[r] + (c - first_theta[r]);
+  };
   stencil_index_.assign(n, {});
   for (int i = 1; i < n; ++i) {
     const auto d = stencil_dofs(i);
     for (int a = 0; a < 11; ++a)
-      for (int b = 0; b <= a; ++b) {
-        const auto it = std::lower_bound(all.begin(), all.end(), std::make_pair(d[a], d[b]));
-        stencil_index_[i][a * (a + 1) / 2 + b] = static_cast<int>(it - all.begin());
-      }
+      for (int b = 0; b <= a; ++b) stencil_index_[i][a * (a + 1) / 2 + b] = position(d[a], d[b]);
   }
 }
 

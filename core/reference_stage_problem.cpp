@@ -1,5 +1,7 @@
 #include "reference_stage_problem.hpp"
 
+#include <algorithm>
+#include <numeric>
 #include <stdexcept>
 
 namespace iss {
@@ -56,19 +58,44 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bisho
   }
   for (const auto& b : bishop.constraint_set().blocks()) desc_.push_back(b->describe());
 
-  // Structures.
-  std::unordered_map<long long, int> hpos;
+  // Structures. The energy entries come first, in the rods' order; the rods own disjoint DOFs, so
+  // they are unique and (reduced_ being increasing) normally sorted by (row, col): constraint entries
+  // find them by binary search. Only the few entries no stencil has (pairs of strands an overlap
+  // couples) go into a hash map.
+  size_t energy_entries = 0;
+  for (const auto& rod : rods_) energy_entries += rod.hessian_structure().size();
+  hess_energy_slot_.reserve(energy_entries);
+  hess_structure_.reserve(energy_entries);
+  for (size_t r = 0; r < rods_.size(); ++r)
+    for (const auto& e : rods_[r].hessian_structure()) {
+      const int a = reduced_[offset_[r] + e.row], b = reduced_[offset_[r] + e.col];
+      if (a < 0 || b < 0) {
+        hess_energy_slot_.push_back(-1);
+      } else {
+        hess_energy_slot_.push_back(static_cast<int>(hess_structure_.size()));
+        hess_structure_.push_back({std::max(a, b), std::min(a, b)});
+      }
+    }
+  auto before = [](const SparsityEntry& u, const SparsityEntry& v) {
+    return u.row < v.row || (u.row == v.row && u.col < v.col);
+  };
+  std::vector<int> energy_order(hess_structure_.size());  // energy slots sorted by (row, col)
+  std::iota(energy_order.begin(), energy_order.end(), 0);
+  if (!std::is_sorted(hess_structure_.begin(), hess_structure_.end(), before))
+    std::sort(energy_order.begin(), energy_order.end(),
+              [&](int u, int v) { return before(hess_structure_[u], hess_structure_[v]); });
+  std::unordered_map<long long, int> extra;
   auto hslot = [&](int gi, int gj) {
     const int a = reduced_[gi], b = reduced_[gj];
     if (a < 0 || b < 0) return -1;
-    const int r = std::max(a, b), c = std::min(a, b);
-    auto [it, fresh] = hpos.try_emplace(key(r, c), static_cast<int>(hess_structure_.size()));
-    if (fresh) hess_structure_.push_back({r, c});
-    return it->second;
+    const SparsityEntry want{std::max(a, b), std::min(a, b)};
+    const auto it = std::lower_bound(energy_order.begin(), energy_order.end(), want,
+                                     [&](int u, const SparsityEntry& w) { return before(hess_structure_[u], w); });
+    if (it != energy_order.end() && !before(want, hess_structure_[*it])) return *it;
+    auto [pos, fresh] = extra.try_emplace(key(want.row, want.col), static_cast<int>(hess_structure_.size()));
+    if (fresh) hess_structure_.push_back(want);
+    return pos->second;
   };
-  for (size_t r = 0; r < rods_.size(); ++r)
-    for (const auto& e : rods_[r].hessian_structure())
-      hess_energy_slot_.push_back(hslot(offset_[r] + e.row, offset_[r] + e.col));
   rows_ = 0;
   for_each_constraint(q_start_, [&](size_t k, const auto& lc) {
     const auto& d = desc_[k];

@@ -332,6 +332,37 @@ std::vector<double> bishop_values(const RodSystem& sys, const std::vector<double
 
 }  // namespace
 
+TEST_CASE("reference-frame Hessian structure is the sorted union of the stencils", "[reference-rod]") {
+  for (int n : {2, 3, 4, 5, 21, 200}) {
+    INFO("edges " << n);
+    const Case c = make_case(n, 4);
+    const ReferenceRod& rod = c.rod;
+    std::set<std::pair<int, int>> all;
+    for (int i = 1; i < n; ++i) {
+      const auto d = rod.stencil_dofs(i);
+      for (int a = 0; a < 11; ++a)
+        for (int b = 0; b <= a; ++b) all.insert({d[a], d[b]});
+    }
+    const std::vector<std::pair<int, int>> sorted(all.begin(), all.end());
+    const auto& S = rod.hessian_structure();
+    REQUIRE(S.size() == sorted.size());
+    bool same = true;
+    for (size_t e = 0; e < S.size(); ++e) same = same && S[e].row == sorted[e].first && S[e].col == sorted[e].second;
+    CHECK(same);
+    bool indexed = true;
+    for (int i = 1; i < n; ++i) {
+      const auto d = rod.stencil_dofs(i);
+      const auto& idx = rod.stencil_structure_index(i);
+      for (int a = 0; a < 11; ++a)
+        for (int b = 0; b <= a; ++b) {
+          const auto& e = S[idx[a * (a + 1) / 2 + b]];
+          indexed = indexed && e.row == d[a] && e.col == d[b];
+        }
+    }
+    CHECK(indexed);
+  }
+}
+
 TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod]") {
   for (int n : {4, 5, 21, 200}) {
     INFO("edges " << n);
