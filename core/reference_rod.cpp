@@ -9,12 +9,21 @@ namespace iss {
 
 // ---------------------------------------------------------------------------------------------
 // Forward-mode automatic differentiation with fixed-size derivatives: Jet1 carries the gradient,
-// Jet2 the gradient and the Hessian, each with respect to N seeded variables. The Hessian is
+// Jet2 the gradient and the Hessian, each with respect to N seeded variables; Jet0 only the value,
+// in the jets' own operations (a / b is a * (1 / b)), so its values are theirs bit for bit. The Hessian is
 // symmetric and stored packed (lower triangle, column by column). Each operation applies the chain
 // rule once; nothing is stored on a tape.
 namespace refrod::ad {
 
 struct NoInit {};
+
+template <int N>
+struct Jet0 {
+  double v;
+  Jet0() : v(0) {}
+  Jet0(double c) : v(c) {}  // NOLINT: constants convert implicitly
+  explicit Jet0(NoInit) {}
+};
 
 template <int N>
 struct Jet1 {
@@ -65,6 +74,10 @@ inline void add_outer(typename Jet2<N>::Packed& h, double alpha, const Eigen::Ma
 }
 
 template <int N>
+double value(const Jet0<N>& a) {
+  return a.v;
+}
+template <int N>
 double value(const Jet1<N>& a) {
   return a.v;
 }
@@ -74,6 +87,12 @@ double value(const Jet2<N>& a) {
 }
 
 // f(a) with f' = d1, f'' = d2 at a.v.
+template <int N>
+Jet0<N> chain(const Jet0<N>&, double f, double, double) {
+  Jet0<N> r{NoInit{}};
+  r.v = f;
+  return r;
+}
 template <int N>
 Jet1<N> chain(const Jet1<N>& a, double f, double d1, double) {
   Jet1<N> r{NoInit{}};
@@ -96,7 +115,7 @@ template <template <int> class J, int N>
 J<N> operator+(const J<N>& a, const J<N>& b) {
   J<N> r{NoInit{}};
   r.v = a.v + b.v;
-  r.g = a.g + b.g;
+  if constexpr (requires { r.g; }) r.g = a.g + b.g;
   if constexpr (requires { r.h; }) r.h = a.h + b.h;
   return r;
 }
@@ -104,7 +123,7 @@ template <template <int> class J, int N>
 J<N> operator-(const J<N>& a, const J<N>& b) {
   J<N> r{NoInit{}};
   r.v = a.v - b.v;
-  r.g = a.g - b.g;
+  if constexpr (requires { r.g; }) r.g = a.g - b.g;
   if constexpr (requires { r.h; }) r.h = a.h - b.h;
   return r;
 }
@@ -112,7 +131,7 @@ template <template <int> class J, int N>
 J<N> operator*(const J<N>& a, double c) {
   J<N> r{NoInit{}};
   r.v = a.v * c;
-  r.g = a.g * c;
+  if constexpr (requires { r.g; }) r.g = a.g * c;
   if constexpr (requires { r.h; }) r.h = a.h * c;
   return r;
 }
@@ -147,6 +166,12 @@ J<N> operator/(const J<N>& a, double c) {
   return a * (1.0 / c);
 }
 
+template <int N>
+Jet0<N> operator*(const Jet0<N>& a, const Jet0<N>& b) {
+  Jet0<N> r{NoInit{}};
+  r.v = a.v * b.v;
+  return r;
+}
 template <int N>
 Jet1<N> operator*(const Jet1<N>& a, const Jet1<N>& b) {
   Jet1<N> r{NoInit{}};
@@ -223,7 +248,7 @@ Jet2<N> atan2(const Jet2<N>& y, const Jet2<N>& x) {
 template <template <int> class J, int N>
 J<N> seed(double v, int k) {
   J<N> r(v);
-  r.g[k] = 1.0;
+  if constexpr (requires { r.g; }) r.g[k] = 1.0;
   return r;
 }
 
@@ -777,19 +802,30 @@ ReferenceFrames reference_frames_at(const ReferenceRod& rod, std::span<const dou
 // ---------------------------------------------------------------------------------------------
 namespace {
 
-// Evaluates f on N seeded second-order jets and packs the result. f returns std::array<Jet2<N>, R>.
-template <int R, int N, class F>
-LocalConstraint<R, N> local_constraint(const std::array<LocalDof, N>& dofs, const std::array<double, N>& values,
-                                       F&& f) {
-  std::array<Jet2<N>, N> v;
-  for (int k = 0; k < N; ++k) v[k] = refrod::ad::seed<Jet2, N>(values[k], k);
-  const std::array<Jet2<N>, R> c = f(v);
-  LocalConstraint<R, N> out;
-  out.dofs = dofs;
+// Evaluates f on N seeded jets J<N> and packs what they carry. f takes std::array<J<N>, N> (any J)
+// and returns std::array<J<N>, R>.
+template <template <int> class J, int R, int N, class F>
+void evaluate_local(const std::array<double, N>& values, F& f, LocalConstraint<R, N>& out) {
+  std::array<J<N>, N> v;
+  for (int k = 0; k < N; ++k) v[k] = refrod::ad::seed<J, N>(values[k], k);
+  const std::array<J<N>, R> c = f(v);
   for (int r = 0; r < R; ++r) {
     out.value[r] = c[r].v;
-    out.gradient.row(r) = c[r].g.transpose();
-    out.hessian[r] = c[r].hessian();
+    if constexpr (requires { c[r].g; }) out.gradient.row(r) = c[r].g.transpose();
+    if constexpr (requires { c[r].h; }) out.hessian[r] = c[r].hessian();
+  }
+}
+
+// The jets of the lowest order that gives what `order` asks for.
+template <int R, int N, class F>
+LocalConstraint<R, N> local_constraint(const std::array<LocalDof, N>& dofs, const std::array<double, N>& values,
+                                       ConstraintOrder order, F&& f) {
+  LocalConstraint<R, N> out;
+  out.dofs = dofs;
+  switch (order) {
+    case ConstraintOrder::Value: evaluate_local<refrod::ad::Jet0, R, N>(values, f, out); break;
+    case ConstraintOrder::Gradient: evaluate_local<Jet1, R, N>(values, f, out); break;
+    case ConstraintOrder::Hessian: evaluate_local<Jet2, R, N>(values, f, out); break;
   }
   return out;
 }
@@ -825,7 +861,8 @@ void overlap_geometry(const ReferenceRod& top, int p, int e, const std::array<T,
 
 }  // namespace
 
-LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int j, double rest_length) {
+LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int j, double rest_length,
+                                  ConstraintOrder order) {
   check_edge(rod, j, "edge_length");
   std::array<LocalDof, 6> d{};
   std::array<double, 6> x{};
@@ -841,7 +878,9 @@ LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const doubl
   LocalConstraint<1, 6> out;
   out.dofs = d;
   out.value[0] = len - rest_length;
+  if (order == ConstraintOrder::Value) return out;
   for (int a = 0; a < 6; ++a) out.gradient(0, a) = d1 * G[a];
+  if (order == ConstraintOrder::Gradient) return out;
   auto& H = out.hessian[0];
   for (int b = 0; b < 6; ++b)
     for (int a = b; a < 6; ++a) {
@@ -851,19 +890,21 @@ LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const doubl
   return out;
 }
 
-LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int j, const Vec3& normal) {
+LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int j, const Vec3& normal,
+                            ConstraintOrder order) {
   check_edge(rod, j, "plane");
   std::array<LocalDof, 6> d{};
   std::array<double, 6> x{};
   for (int r = 0; r < 6; ++r) d[r] = {0, 3 * j + r}, x[r] = q[3 * j + r];
-  return local_constraint<1, 6>(d, x, [&](const std::array<Jet2<6>, 6>& v) {
-    const V3<Jet2<6>> e{{v[3] - v[0], v[4] - v[1], v[5] - v[2]}};
-    return std::array<Jet2<6>, 1>{dot(e, refrod::v3(normal))};
+  return local_constraint<1, 6>(d, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    const V3<T> e{{v[3] - v[0], v[4] - v[1], v[5] - v[2]}};
+    return std::array<T, 1>{dot(e, refrod::v3(normal))};
   });
 }
 
 LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<const double> q, int j,
-                                          const Vec3& target) {
+                                          const Vec3& target, ConstraintOrder order) {
   check_edge(rod, j, "end_frame_alignment");
   std::array<LocalDof, 7> d{};
   std::array<double, 7> x{};
@@ -871,36 +912,39 @@ LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<con
   d[6] = {0, rod.theta_dof(j)};
   x[6] = q[rod.theta_dof(j)];
   const Vec3 tr = rod.frames().tangent[j], ar = rod.frames().director[j];
-  return local_constraint<1, 7>(d, x, [&](const std::array<Jet2<7>, 7>& v) {
-    const V3<Jet2<7>> x0{{v[0], v[1], v[2]}}, x1{{v[3], v[4], v[5]}};
-    return std::array<Jet2<7>, 1>{refrod::alignment_value(x0, x1, v[6], tr, ar, target)};
+  return local_constraint<1, 7>(d, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    const V3<T> x0{{v[0], v[1], v[2]}}, x1{{v[3], v[4], v[5]}};
+    return std::array<T, 1>{refrod::alignment_value(x0, x1, v[6], tr, ar, target)};
   });
 }
 
 LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const double> q_top, int p,
-                                     std::span<const double> q_bottom, int l, double d) {
+                                     std::span<const double> q_bottom, int l, double d, ConstraintOrder order) {
   if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_paper: top vertex out of range");
   const int e = std::min(p, top.edges() - 1);
   std::array<double, 10> x{};
   const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
-  return local_constraint<2, 10>(dofs, x, [&](const std::array<Jet2<10>, 10>& v) {
-    V3<Jet2<10>> D, m2;
+  return local_constraint<2, 10>(dofs, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    V3<T> D, m2;
     overlap_geometry(top, p, e, v, D, m2);
-    return std::array<Jet2<10>, 2>{(dot(D, D) - d * d) * (1.0 / (2.0 * d)), dot(D, m2) - d};
+    return std::array<T, 2>{(dot(D, D) - d * d) * (1.0 / (2.0 * d)), dot(D, m2) - d};
   });
 }
 
 LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const double> q_top, int p,
-                                      std::span<const double> q_bottom, int l, double d) {
+                                      std::span<const double> q_bottom, int l, double d, ConstraintOrder order) {
   if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_vector: top vertex out of range");
   const int e = std::min(p, top.edges() - 1);
   std::array<double, 10> x{};
   const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
-  return local_constraint<3, 10>(dofs, x, [&](const std::array<Jet2<10>, 10>& v) {
-    V3<Jet2<10>> D, m2;
+  return local_constraint<3, 10>(dofs, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    V3<T> D, m2;
     overlap_geometry(top, p, e, v, D, m2);
-    const V3<Jet2<10>> c = D - m2 * d;
-    return std::array<Jet2<10>, 3>{c[0], c[1], c[2]};
+    const V3<T> c = D - m2 * d;
+    return std::array<T, 3>{c[0], c[1], c[2]};
   });
 }
 

@@ -144,6 +144,10 @@ ReferenceFrames reference_frames_at(const ReferenceRod& rod, std::span<const dou
 struct LocalDof {
   int strand, index;
 };
+// How much of a LocalConstraint to compute: a back-end asks for values and Jacobians far more often
+// than for Hessians. Value leaves gradient and hessian unset, Gradient leaves hessian unset; the
+// members that are set are the same numbers, bit for bit, whatever the order.
+enum class ConstraintOrder { Value, Gradient, Hessian };
 template <int Rows, int N>
 struct LocalConstraint {
   static constexpr int rows = Rows, size = N;
@@ -154,22 +158,26 @@ struct LocalConstraint {
 };
 
 // |e^j| - rest_length; dofs x_j, x_{j+1}.
-LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int edge, double rest_length);
+LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int edge, double rest_length,
+                                  ConstraintOrder order = ConstraintOrder::Hessian);
 // n . (x_{j+1} - x_j); dofs x_j, x_{j+1}. Linear.
-LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int edge, const Vec3& normal);
+LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int edge, const Vec3& normal,
+                            ConstraintOrder order = ConstraintOrder::Hessian);
 // 2 tan(phi/2), phi the angle from the unit target d to m1^j: zero only when m1^j = d (radians to first
 // order; the sine alone would also vanish at m1^j = -d); dofs x_j,
 // x_{j+1}, theta^j. Local in this parametrisation.
 LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<const double> q, int edge,
-                                          const Vec3& target);
+                                          const Vec3& target, ConstraintOrder order = ConstraintOrder::Hessian);
 // Overlap of the top strand's vertex p over the bottom strand's vertex l at offset d, D = x_p - x_l,
 // m2 of the top strand's edge e = min(p, n-1) (x_p is x_e or x_{e+1}). dofs: top x_e, x_{e+1},
 // theta^e, bottom x_l. Paper form: rows (|D|^2 - d^2) / (2d) and D . m2^e - d.
 LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const double> q_top, int p,
-                                     std::span<const double> q_bottom, int l, double d);
+                                     std::span<const double> q_bottom, int l, double d,
+                                     ConstraintOrder order = ConstraintOrder::Hessian);
 // Regular form: D - d m2^e (3 rows).
 LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const double> q_top, int p,
-                                      std::span<const double> q_bottom, int l, double d);
+                                      std::span<const double> q_bottom, int l, double d,
+                                      ConstraintOrder order = ConstraintOrder::Hessian);
 
 // ---------------------------------------------------------------------------------------------
 // The templated kernels (any scalar with +, -, *, / against double and itself, and sqrt, sin, cos,

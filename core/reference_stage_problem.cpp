@@ -11,20 +11,20 @@ long long key(int r, int c) { return (static_cast<long long>(r) << 32) | static_
 }  // namespace
 
 template <class F>
-void ReferenceStageProblem::for_each_constraint(const std::vector<double>& q, F&& f) const {
+void ReferenceStageProblem::for_each_constraint(const std::vector<double>& q, ConstraintOrder order, F&& f) const {
   for (size_t k = 0; k < desc_.size(); ++k) {
     const auto& d = desc_[k];
     const auto& rod = rods_[d.rod];
     const auto qa = rod_q(q, d.rod);
     switch (d.kind) {
-      case ConstraintKind::EdgeLength: f(k, edge_length(rod, qa, d.index, d.value)); break;
-      case ConstraintKind::Plane: f(k, plane(rod, qa, d.index, d.vector)); break;
-      case ConstraintKind::EndFrameAlignment: f(k, end_frame_alignment(rod, qa, d.index, d.vector)); break;
+      case ConstraintKind::EdgeLength: f(k, edge_length(rod, qa, d.index, d.value, order)); break;
+      case ConstraintKind::Plane: f(k, plane(rod, qa, d.index, d.vector, order)); break;
+      case ConstraintKind::EndFrameAlignment: f(k, end_frame_alignment(rod, qa, d.index, d.vector, order)); break;
       case ConstraintKind::OverlapPaper:
-        f(k, overlap_paper(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset));
+        f(k, overlap_paper(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset, order));
         break;
       case ConstraintKind::OverlapVector:
-        f(k, overlap_vector(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset));
+        f(k, overlap_vector(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset, order));
         break;
       case ConstraintKind::FixedVertex:
         throw std::logic_error("ReferenceStageProblem: fixed vertices are eliminated, not constrained");
@@ -97,7 +97,7 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bisho
     return pos->second;
   };
   rows_ = 0;
-  for_each_constraint(q_start_, [&](size_t k, const auto& lc) {
+  for_each_constraint(q_start_, ConstraintOrder::Value, [&](size_t k, const auto& lc) {
     const auto& d = desc_[k];
     auto global = [&](const LocalDof& ld) { return offset_[ld.strand == 0 ? d.rod : d.bottom_rod] + ld.index; };
     for (int row = 0; row < lc.rows; ++row) {
@@ -152,7 +152,7 @@ void ReferenceStageProblem::gradient(std::span<const double> x, std::span<double
 void ReferenceStageProblem::constraints(std::span<const double> x, std::span<double> c) {
   const auto q = full(x);
   int row = 0;
-  for_each_constraint(q, [&](size_t, const auto& lc) {
+  for_each_constraint(q, ConstraintOrder::Value, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r) c[row + r] = lc.value[r];
     row += lc.rows;
   });
@@ -161,7 +161,7 @@ void ReferenceStageProblem::constraints(std::span<const double> x, std::span<dou
 void ReferenceStageProblem::jacobian_values(std::span<const double> x, std::span<double> values) {
   const auto q = full(x);
   size_t s = 0;
-  for_each_constraint(q, [&](size_t, const auto& lc) {
+  for_each_constraint(q, ConstraintOrder::Gradient, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r)
       for (int a = 0; a < lc.size; ++a, ++s)
         if (jac_slot_[s] >= 0) values[jac_slot_[s]] = lc.gradient(r, a);
@@ -185,7 +185,7 @@ void ReferenceStageProblem::hessian_values(std::span<const double> x, double obj
   }
   size_t h = 0;
   int row = 0;
-  for_each_constraint(q, [&](size_t, const auto& lc) {
+  for_each_constraint(q, ConstraintOrder::Hessian, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r) {
       const double l = lambda[row + r];
       for (int a = 0; a < lc.size; ++a)

@@ -38,9 +38,9 @@ class ReferenceStageProblem final : public Problem {
   std::span<const double> rod_q(const std::vector<double>& q, int r) const {
     return std::span<const double>(q).subspan(offset_[r], rods_[r].num_dofs());
   }
-  // Evaluates constraint k at q; visit(row, local dof index pairs...) through the callbacks below.
+  // Calls f(k, local constraint k at q) for every constraint, computed to the given order.
   template <class F>
-  void for_each_constraint(const std::vector<double>& q, F&& f) const;
+  void for_each_constraint(const std::vector<double>& q, ConstraintOrder order, F&& f) const;
 
   const StageProblem* bishop_;
   std::vector<ReferenceRod> rods_;

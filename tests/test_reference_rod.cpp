@@ -363,6 +363,34 @@ TEST_CASE("reference-frame Hessian structure is the sorted union of the stencils
   }
 }
 
+TEST_CASE("reference-frame constraints of lower order are the same numbers bit for bit", "[reference-rod]") {
+  for (int n : {4, 21}) {
+    INFO("edges " << n);
+    const Case top = make_case(n, 21), bottom = make_case(n, 22);
+    const ReferenceRod& rod = top.rod;
+    const Vec3 dir = Vec3(0.3, -1.0, 0.5).normalized();
+    auto agree = [](auto eval) {
+      const auto full = eval(ConstraintOrder::Hessian);
+      const auto grad = eval(ConstraintOrder::Gradient);
+      const auto val = eval(ConstraintOrder::Value);
+      CHECK((val.value.array() == full.value.array()).all());
+      CHECK((grad.value.array() == full.value.array()).all());
+      CHECK((grad.gradient.array() == full.gradient.array()).all());
+    };
+    for (int j : {0, n / 2, n - 1}) {
+      INFO("edge " << j);
+      agree([&](ConstraintOrder o) { return edge_length(rod, top.q, j, 1.0 / n, o); });
+      agree([&](ConstraintOrder o) { return plane(rod, top.q, j, dir, o); });
+      agree([&](ConstraintOrder o) { return end_frame_alignment(rod, top.q, j, dir, o); });
+    }
+    for (int p : {0, n / 2, n}) {
+      INFO("top vertex " << p);
+      agree([&](ConstraintOrder o) { return overlap_paper(rod, top.q, p, bottom.q, n / 2, 0.2, o); });
+      agree([&](ConstraintOrder o) { return overlap_vector(rod, top.q, p, bottom.q, n / 2, 0.2, o); });
+    }
+  }
+}
+
 TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod]") {
   for (int n : {4, 5, 21, 200}) {
     INFO("edges " << n);
