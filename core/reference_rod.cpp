@@ -275,14 +275,21 @@ V3<J<N>> lift(const V3<J<M>>& a, const std::type_identity_t<std::array<int, M>>&
 
 // u . w for u depending on the first M of 2M variables and w on the last M, each given as an M-jet:
 // the product rule with the Hessian's known block structure (no lifting, no zero blocks multiplied).
+// Summed in locals and stored once: accumulating in the returned jet made every partial sum a
+// store and a reload (stalled store forwarding). The same operations in the same order.
 template <int M>
 Jet1<2 * M> split_dot(const V3<Jet1<M>>& u, const V3<Jet1<M>>& w) {
-  Jet1<2 * M> r(0.0);
+  double v = 0.0, g[2 * M] = {};
   for (int k = 0; k < 3; ++k) {
-    r.v += u[k].v * w[k].v;
-    r.g.template head<M>() += w[k].v * u[k].g;
-    r.g.template tail<M>() += u[k].v * w[k].g;
+    v += u[k].v * w[k].v;
+    for (int i = 0; i < M; ++i) {
+      g[i] += w[k].v * u[k].g[i];
+      g[M + i] += u[k].v * w[k].g[i];
+    }
   }
+  Jet1<2 * M> r{NoInit{}};
+  r.v = v;
+  for (int i = 0; i < 2 * M; ++i) r.g[i] = g[i];
   return r;
 }
 template <int M>
@@ -359,20 +366,35 @@ void check_frames(const RodParameters& p, const ReferenceFrames& f) {
 //  * the angle terms (vertex_energy_from_invariants) in all 8.
 // This is algebraically refrod::vertex_energy, which energy() evaluates in double; the
 // finite-difference tests compare the two.
+// The first layer: edge j's vector seeded in its own 3 variables and its frame. An edge's layer is
+// the same for both stencils that share it.
 template <template <int> class J>
-void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J<8>& bend, J<8>& tw) {
+struct EdgeLayer {
+  V3<J<3>> x;
+  refrod::EdgeReference<J<3>> f;
+};
+template <template <int> class J>
+EdgeLayer<J> edge_layer(const ReferenceRod& rod, std::span<const double> q, int j) {
+  using refrod::ad::seed;
+  const Vec3 e = vertex(q, j + 1) - vertex(q, j);
+  EdgeLayer<J> out;
+  out.x = {{seed<J, 3>(e[0], 0), seed<J, 3>(e[1], 1), seed<J, 3>(e[2], 2)}};
+  out.f = refrod::edge_reference(out.x, rod.frames().tangent[j], rod.frames().director[j]);
+  return out;
+}
+
+// The other two layers of vertex i from its edges' first layers.
+template <template <int> class J>
+void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, const EdgeLayer<J>& E0,
+                       const EdgeLayer<J>& E1, J<8>& bend, J<8>& tw) {
   using refrod::ad::lift;
   using refrod::ad::seed;
   using refrod::ad::split_dot;
-  const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
   const VertexReference r = rod.vertex_reference(i);
   const auto& p = rod.parameters();
   constexpr std::array<int, 6> edges{0, 1, 2, 3, 4, 5};
-
-  const V3<J<3>> x0{{seed<J, 3>(e0[0], 0), seed<J, 3>(e0[1], 1), seed<J, 3>(e0[2], 2)}};
-  const V3<J<3>> x1{{seed<J, 3>(e1[0], 0), seed<J, 3>(e1[1], 1), seed<J, 3>(e1[2], 2)}};
-  const auto f0 = refrod::edge_reference(x0, r.t0, r.a0);
-  const auto f1 = refrod::edge_reference(x1, r.t1, r.a1);
+  const auto &x0 = E0.x, &x1 = E1.x;
+  const auto &f0 = E0.f, &f1 = E1.f;
 
   const J<6> kk = split_dot(f0.a, f1.t) / (1.0 + split_dot(f0.t, f1.t));
   const J<6> x = split_dot(f0.a, f1.a) - kk * split_dot(f0.t, f1.a);
@@ -390,6 +412,11 @@ void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i
   const J<8> th0 = seed<J, 8>(q[rod.theta_dof(i - 1)], 6), th1 = seed<J, 8>(q[rod.theta_dof(i)], 7);
   refrod::vertex_energy_from_invariants(P0, Q0, P1, Q1, lift<8>(m, edges), th0, th1, p.rest_edge_length,
                                         p.stiffness, bend, tw);
+}
+
+template <template <int> class J>
+void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J<8>& bend, J<8>& tw) {
+  vertex_energy_jet(rod, q, i, edge_layer<J>(rod, q, i - 1), edge_layer<J>(rod, q, i), bend, tw);
 }
 
 // ---- The fast path of the Hessian (energy_gradient_hessian, add_energy_hessian). ----
@@ -505,20 +532,6 @@ void for_each_stencil8(const ReferenceRod& rod, std::span<const double> q, F&& v
   }
 }
 
-// d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs): the constant 8 x 11 map.
-const Eigen::Matrix<double, 8, 11>& edge_map() {
-  static const Eigen::Matrix<double, 8, 11> A = [] {
-    Eigen::Matrix<double, 8, 11> m = Eigen::Matrix<double, 8, 11>::Zero();
-    for (int r = 0; r < 3; ++r) {
-      m(r, r) = -1.0, m(r, 3 + r) = 1.0;          // e^{i-1} = x_i - x_{i-1}
-      m(3 + r, 3 + r) = -1.0, m(3 + r, 6 + r) = 1.0;  // e^i = x_{i+1} - x_i
-    }
-    m(6, 9) = 1.0, m(7, 10) = 1.0;
-    return m;
-  }();
-  return A;
-}
-
 // Wraps v onto the branch within pi of `near`.
 double unwrap(double v, double near) { return near + std::remainder(v - near, kTwoPi); }
 
@@ -621,16 +634,24 @@ RodEnergy energy(const ReferenceRod& rod, std::span<const double> q) {
 
 RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad) {
   std::fill(grad.begin(), grad.end(), 0.0);
-  const auto& A = edge_map();
   RodEnergy E;
+  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, q, 0), {}};
   for (int i = 1; i < rod.edges(); ++i) {
+    layer[i & 1] = edge_layer<Jet1>(rod, q, i);
     Jet1<8> b, t;
-    vertex_energy_jet(rod, q, i, b, t);
+    vertex_energy_jet(rod, q, i, layer[(i - 1) & 1], layer[i & 1], b, t);
     E.bending += b.v;
     E.twisting += t.v;
-    const Eigen::Matrix<double, 11, 1> g = A.transpose() * (b.g + t.g);
-    const auto d = rod.stencil_dofs(i);
-    for (int a = 0; a < 11; ++a) grad[d[a]] += g[a];
+    // g = A^T g8 as map_to_stencil has it: A's entries are 0 and +-1, so no product rounds.
+    const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
+    const int v0 = 3 * (i - 1);
+    for (int r = 0; r < 3; ++r) {
+      grad[v0 + r] += -g8[r];
+      grad[v0 + 3 + r] += g8[r] - g8[3 + r];
+      grad[v0 + 6 + r] += g8[3 + r];
+    }
+    grad[rod.theta_dof(i - 1)] += g8[6];
+    grad[rod.theta_dof(i)] += g8[7];
   }
   return E;
 }
@@ -872,7 +893,7 @@ LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const doubl
   // d1 d2(e . e) + d2 G G^T, d1 = 1 / (2 |e|), d2 = -1 / (4 |e|^3), d2(e . e) = 2 [[I, -I], [-I, I]].
   const double e[3] = {x[3] - x[0], x[4] - x[1], x[5] - x[2]};
   const double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-  const double len = std::sqrt(ee), d1 = 0.5 / len, d2 = -0.25 / (len * ee);
+  const double len = std::sqrt(ee), d1 = 0.5 / len;
   double G[6];
   for (int r = 0; r < 3; ++r) G[r] = -2.0 * e[r], G[3 + r] = 2.0 * e[r];
   LocalConstraint<1, 6> out;
@@ -881,6 +902,7 @@ LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const doubl
   if (order == ConstraintOrder::Value) return out;
   for (int a = 0; a < 6; ++a) out.gradient(0, a) = d1 * G[a];
   if (order == ConstraintOrder::Gradient) return out;
+  const double d2 = -0.25 / (len * ee);
   auto& H = out.hessian[0];
   for (int b = 0; b < 6; ++b)
     for (int a = b; a < 6; ++a) {

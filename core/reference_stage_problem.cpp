@@ -125,20 +125,28 @@ std::vector<double> ReferenceStageProblem::full(std::span<const double> x) const
   return q;
 }
 
+const std::vector<double>& ReferenceStageProblem::full_buffer(std::span<const double> x) const {
+  // Per thread, so that no evaluation allocates once the buffer has its size.
+  thread_local std::vector<double> q;
+  q.assign(q_fixed_.begin(), q_fixed_.end());
+  for (size_t i = 0; i < free_.size(); ++i) q[free_[i]] = x[i];
+  return q;
+}
+
 void ReferenceStageProblem::start_point(std::span<double> x) const {
   for (size_t i = 0; i < free_.size(); ++i) x[i] = q_start_[free_[i]];
 }
 
 double ReferenceStageProblem::energy(std::span<const double> x) {
-  const auto q = full(x);
+  const auto& q = full_buffer(x);
   double E = 0;
   for (size_t r = 0; r < rods_.size(); ++r) E += iss::energy(rods_[r], rod_q(q, static_cast<int>(r))).total();
   return E;
 }
 
 void ReferenceStageProblem::gradient(std::span<const double> x, std::span<double> g) {
-  const auto q = full(x);
-  std::vector<double> gr;
+  const auto& q = full_buffer(x);
+  thread_local std::vector<double> gr;
   for (size_t r = 0; r < rods_.size(); ++r) {
     gr.resize(rods_[r].num_dofs());
     energy_and_gradient(rods_[r], rod_q(q, static_cast<int>(r)), gr);
@@ -150,7 +158,7 @@ void ReferenceStageProblem::gradient(std::span<const double> x, std::span<double
 }
 
 void ReferenceStageProblem::constraints(std::span<const double> x, std::span<double> c) {
-  const auto q = full(x);
+  const auto& q = full_buffer(x);
   int row = 0;
   for_each_constraint(q, ConstraintOrder::Value, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r) c[row + r] = lc.value[r];
@@ -159,7 +167,7 @@ void ReferenceStageProblem::constraints(std::span<const double> x, std::span<dou
 }
 
 void ReferenceStageProblem::jacobian_values(std::span<const double> x, std::span<double> values) {
-  const auto q = full(x);
+  const auto& q = full_buffer(x);
   size_t s = 0;
   for_each_constraint(q, ConstraintOrder::Gradient, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r)
@@ -170,11 +178,8 @@ void ReferenceStageProblem::jacobian_values(std::span<const double> x, std::span
 
 void ReferenceStageProblem::hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                                            std::span<double> values) {
-  // The full point in a per-thread buffer (no allocation per call once it has its size); only the
-  // energy Hessian is computed (add_energy_hessian), straight into its slots.
-  thread_local std::vector<double> q;
-  q.assign(q_fixed_.begin(), q_fixed_.end());
-  for (size_t i = 0; i < free_.size(); ++i) q[free_[i]] = x[i];
+  // Only the energy Hessian is computed (add_energy_hessian), straight into its slots.
+  const auto& q = full_buffer(x);
   std::fill(values.begin(), values.end(), 0.0);
   size_t s = 0;
   for (size_t r = 0; r < rods_.size(); ++r) {

@@ -35,6 +35,8 @@ class ReferenceStageProblem final : public Problem {
 
  private:
   std::vector<double> full(std::span<const double> x) const;
+  // The same in a per-thread buffer, valid until the next call on this thread.
+  const std::vector<double>& full_buffer(std::span<const double> x) const;
   std::span<const double> rod_q(const std::vector<double>& q, int r) const {
     return std::span<const double>(q).subspan(offset_[r], rods_[r].num_dofs());
   }
