@@ -9,12 +9,21 @@ namespace iss {
 
 // ---------------------------------------------------------------------------------------------
 // Forward-mode automatic differentiation with fixed-size derivatives: Jet1 carries the gradient,
-// Jet2 the gradient and the Hessian, each with respect to N seeded variables. The Hessian is
+// Jet2 the gradient and the Hessian, each with respect to N seeded variables; Jet0 only the value,
+// in the jets' own operations (a / b is a * (1 / b)), so its values are theirs bit for bit. The Hessian is
 // symmetric and stored packed (lower triangle, column by column). Each operation applies the chain
 // rule once; nothing is stored on a tape.
 namespace refrod::ad {
 
 struct NoInit {};
+
+template <int N>
+struct Jet0 {
+  double v;
+  Jet0() : v(0) {}
+  Jet0(double c) : v(c) {}  // NOLINT: constants convert implicitly
+  explicit Jet0(NoInit) {}
+};
 
 template <int N>
 struct Jet1 {
@@ -65,6 +74,10 @@ inline void add_outer(typename Jet2<N>::Packed& h, double alpha, const Eigen::Ma
 }
 
 template <int N>
+double value(const Jet0<N>& a) {
+  return a.v;
+}
+template <int N>
 double value(const Jet1<N>& a) {
   return a.v;
 }
@@ -74,6 +87,12 @@ double value(const Jet2<N>& a) {
 }
 
 // f(a) with f' = d1, f'' = d2 at a.v.
+template <int N>
+Jet0<N> chain(const Jet0<N>&, double f, double, double) {
+  Jet0<N> r{NoInit{}};
+  r.v = f;
+  return r;
+}
 template <int N>
 Jet1<N> chain(const Jet1<N>& a, double f, double d1, double) {
   Jet1<N> r{NoInit{}};
@@ -96,7 +115,7 @@ template <template <int> class J, int N>
 J<N> operator+(const J<N>& a, const J<N>& b) {
   J<N> r{NoInit{}};
   r.v = a.v + b.v;
-  r.g = a.g + b.g;
+  if constexpr (requires { r.g; }) r.g = a.g + b.g;
   if constexpr (requires { r.h; }) r.h = a.h + b.h;
   return r;
 }
@@ -104,7 +123,7 @@ template <template <int> class J, int N>
 J<N> operator-(const J<N>& a, const J<N>& b) {
   J<N> r{NoInit{}};
   r.v = a.v - b.v;
-  r.g = a.g - b.g;
+  if constexpr (requires { r.g; }) r.g = a.g - b.g;
   if constexpr (requires { r.h; }) r.h = a.h - b.h;
   return r;
 }
@@ -112,7 +131,7 @@ template <template <int> class J, int N>
 J<N> operator*(const J<N>& a, double c) {
   J<N> r{NoInit{}};
   r.v = a.v * c;
-  r.g = a.g * c;
+  if constexpr (requires { r.g; }) r.g = a.g * c;
   if constexpr (requires { r.h; }) r.h = a.h * c;
   return r;
 }
@@ -147,6 +166,12 @@ J<N> operator/(const J<N>& a, double c) {
   return a * (1.0 / c);
 }
 
+template <int N>
+Jet0<N> operator*(const Jet0<N>& a, const Jet0<N>& b) {
+  Jet0<N> r{NoInit{}};
+  r.v = a.v * b.v;
+  return r;
+}
 template <int N>
 Jet1<N> operator*(const Jet1<N>& a, const Jet1<N>& b) {
   Jet1<N> r{NoInit{}};
@@ -223,7 +248,7 @@ Jet2<N> atan2(const Jet2<N>& y, const Jet2<N>& x) {
 template <template <int> class J, int N>
 J<N> seed(double v, int k) {
   J<N> r(v);
-  r.g[k] = 1.0;
+  if constexpr (requires { r.g; }) r.g[k] = 1.0;
   return r;
 }
 
@@ -250,14 +275,21 @@ V3<J<N>> lift(const V3<J<M>>& a, const std::type_identity_t<std::array<int, M>>&
 
 // u . w for u depending on the first M of 2M variables and w on the last M, each given as an M-jet:
 // the product rule with the Hessian's known block structure (no lifting, no zero blocks multiplied).
+// Summed in locals and stored once: accumulating in the returned jet made every partial sum a
+// store and a reload (stalled store forwarding). The same operations in the same order.
 template <int M>
 Jet1<2 * M> split_dot(const V3<Jet1<M>>& u, const V3<Jet1<M>>& w) {
-  Jet1<2 * M> r(0.0);
+  double v = 0.0, g[2 * M] = {};
   for (int k = 0; k < 3; ++k) {
-    r.v += u[k].v * w[k].v;
-    r.g.template head<M>() += w[k].v * u[k].g;
-    r.g.template tail<M>() += u[k].v * w[k].g;
+    v += u[k].v * w[k].v;
+    for (int i = 0; i < M; ++i) {
+      g[i] += w[k].v * u[k].g[i];
+      g[M + i] += u[k].v * w[k].g[i];
+    }
   }
+  Jet1<2 * M> r{NoInit{}};
+  r.v = v;
+  for (int i = 0; i < 2 * M; ++i) r.g[i] = g[i];
   return r;
 }
 template <int M>
@@ -334,20 +366,35 @@ void check_frames(const RodParameters& p, const ReferenceFrames& f) {
 //  * the angle terms (vertex_energy_from_invariants) in all 8.
 // This is algebraically refrod::vertex_energy, which energy() evaluates in double; the
 // finite-difference tests compare the two.
+// The first layer: edge j's vector seeded in its own 3 variables and its frame. An edge's layer is
+// the same for both stencils that share it.
 template <template <int> class J>
-void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J<8>& bend, J<8>& tw) {
+struct EdgeLayer {
+  V3<J<3>> x;
+  refrod::EdgeReference<J<3>> f;
+};
+template <template <int> class J>
+EdgeLayer<J> edge_layer(const ReferenceRod& rod, std::span<const double> q, int j) {
+  using refrod::ad::seed;
+  const Vec3 e = vertex(q, j + 1) - vertex(q, j);
+  EdgeLayer<J> out;
+  out.x = {{seed<J, 3>(e[0], 0), seed<J, 3>(e[1], 1), seed<J, 3>(e[2], 2)}};
+  out.f = refrod::edge_reference(out.x, rod.frames().tangent[j], rod.frames().director[j]);
+  return out;
+}
+
+// The other two layers of vertex i from its edges' first layers.
+template <template <int> class J>
+void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, const EdgeLayer<J>& E0,
+                       const EdgeLayer<J>& E1, J<8>& bend, J<8>& tw) {
   using refrod::ad::lift;
   using refrod::ad::seed;
   using refrod::ad::split_dot;
-  const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
   const VertexReference r = rod.vertex_reference(i);
   const auto& p = rod.parameters();
   constexpr std::array<int, 6> edges{0, 1, 2, 3, 4, 5};
-
-  const V3<J<3>> x0{{seed<J, 3>(e0[0], 0), seed<J, 3>(e0[1], 1), seed<J, 3>(e0[2], 2)}};
-  const V3<J<3>> x1{{seed<J, 3>(e1[0], 0), seed<J, 3>(e1[1], 1), seed<J, 3>(e1[2], 2)}};
-  const auto f0 = refrod::edge_reference(x0, r.t0, r.a0);
-  const auto f1 = refrod::edge_reference(x1, r.t1, r.a1);
+  const auto &x0 = E0.x, &x1 = E1.x;
+  const auto &f0 = E0.f, &f1 = E1.f;
 
   const J<6> kk = split_dot(f0.a, f1.t) / (1.0 + split_dot(f0.t, f1.t));
   const J<6> x = split_dot(f0.a, f1.a) - kk * split_dot(f0.t, f1.a);
@@ -365,6 +412,11 @@ void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i
   const J<8> th0 = seed<J, 8>(q[rod.theta_dof(i - 1)], 6), th1 = seed<J, 8>(q[rod.theta_dof(i)], 7);
   refrod::vertex_energy_from_invariants(P0, Q0, P1, Q1, lift<8>(m, edges), th0, th1, p.rest_edge_length,
                                         p.stiffness, bend, tw);
+}
+
+template <template <int> class J>
+void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J<8>& bend, J<8>& tw) {
+  vertex_energy_jet(rod, q, i, edge_layer<J>(rod, q, i - 1), edge_layer<J>(rod, q, i), bend, tw);
 }
 
 // ---- The fast path of the Hessian (energy_gradient_hessian, add_energy_hessian). ----
@@ -480,20 +532,6 @@ void for_each_stencil8(const ReferenceRod& rod, std::span<const double> q, F&& v
   }
 }
 
-// d(e^{i-1}, e^i, theta^{i-1}, theta^i) / d(stencil DOFs): the constant 8 x 11 map.
-const Eigen::Matrix<double, 8, 11>& edge_map() {
-  static const Eigen::Matrix<double, 8, 11> A = [] {
-    Eigen::Matrix<double, 8, 11> m = Eigen::Matrix<double, 8, 11>::Zero();
-    for (int r = 0; r < 3; ++r) {
-      m(r, r) = -1.0, m(r, 3 + r) = 1.0;          // e^{i-1} = x_i - x_{i-1}
-      m(3 + r, 3 + r) = -1.0, m(3 + r, 6 + r) = 1.0;  // e^i = x_{i+1} - x_i
-    }
-    m(6, 9) = 1.0, m(7, 10) = 1.0;
-    return m;
-  }();
-  return A;
-}
-
 // Wraps v onto the branch within pi of `near`.
 double unwrap(double v, double near) { return near + std::remainder(v - near, kTwoPi); }
 
@@ -525,26 +563,44 @@ ReferenceRod::ReferenceRod(const RodParameters& p, ReferenceFrames frames) : p_(
   if (!(p.rest_edge_length > 0)) throw std::invalid_argument("ReferenceRod: rest edge length must be positive");
   check_frames(p_, f_);
   const int n = p.edges;
-  // Union of the stencils' lower triangles, sorted by (row, col), then each stencil's entry indices.
-  std::vector<std::pair<int, int>> all;
-  all.reserve(static_cast<size_t>(66) * (n - 1));
-  for (int i = 1; i < n; ++i) {
-    const auto d = stencil_dofs(i);
-    for (int a = 0; a < 11; ++a)
-      for (int b = 0; b <= a; ++b) all.emplace_back(d[a], d[b]);
+  // Union of the stencils' lower triangles, sorted by (row, col), written down row by row instead
+  // of sorting the stencils' 66 (n - 1) entries (a stage builds one rod per strand per subproblem).
+  // A stencil i holds x_{i-1}, x_i, x_{i+1}, theta^{i-1}, theta^i (1 <= i <= n - 1), so the columns
+  // c <= r of row r are:
+  //  * vertex v's rows: the vertex columns from x_{max(v-2, 0)} on, contiguous up to r;
+  //  * theta^j's rows (stencils max(j, 1) .. min(j + 1, n - 1)): the contiguous vertex columns of
+  //    those stencils, then theta^{j-1} (if j >= 1) and theta^j.
+  // The tests compare this with the sorted union.
+  const int nd = num_dofs(), nvd = 3 * (n + 1);
+  std::vector<int> row_start(nd + 1), first_col(nd), vertex_cols(nd), first_theta(nd);
+  for (int r = 0; r < nd; ++r) {
+    if (r < nvd) {
+      first_col[r] = 3 * std::max(r / 3 - 2, 0);
+      vertex_cols[r] = r - first_col[r] + 1;
+      first_theta[r] = nd;
+      row_start[r + 1] = row_start[r] + vertex_cols[r];
+    } else {
+      const int j = r - nvd, lo = std::max(j, 1), hi = std::min(j + 1, n - 1);
+      first_col[r] = 3 * (lo - 1);
+      vertex_cols[r] = 3 * (hi + 2) - first_col[r];
+      first_theta[r] = theta_dof(std::max(j - 1, 0));
+      row_start[r + 1] = row_start[r] + vertex_cols[r] + (r - first_theta[r] + 1);
+    }
   }
-  std::sort(all.begin(), all.end());
-  all.erase(std::unique(all.begin(), all.end()), all.end());
-  structure_.reserve(all.size());
-  for (const auto& [r, c] : all) structure_.push_back({r, c});
+  structure_.resize(row_start[nd]);
+  for (int r = 0; r < nd; ++r) {
+    int k = row_start[r];
+    for (int c = first_col[r]; c < first_col[r] + vertex_cols[r]; ++c) structure_[k++] = {r, c};
+    for (int c = first_theta[r]; c <= r; ++c) structure_[k++] = {r, c};
+  }
+  auto position = [&](int r, int c) {
+    return c < nvd ? row_start[r] + (c - first_col[r]) : row_start[r] + vertex_cols[r] + (c - first_theta[r]);
+  };
   stencil_index_.assign(n, {});
   for (int i = 1; i < n; ++i) {
     const auto d = stencil_dofs(i);
     for (int a = 0; a < 11; ++a)
-      for (int b = 0; b <= a; ++b) {
-        const auto it = std::lower_bound(all.begin(), all.end(), std::make_pair(d[a], d[b]));
-        stencil_index_[i][a * (a + 1) / 2 + b] = static_cast<int>(it - all.begin());
-      }
+      for (int b = 0; b <= a; ++b) stencil_index_[i][a * (a + 1) / 2 + b] = position(d[a], d[b]);
   }
 }
 
@@ -578,16 +634,24 @@ RodEnergy energy(const ReferenceRod& rod, std::span<const double> q) {
 
 RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad) {
   std::fill(grad.begin(), grad.end(), 0.0);
-  const auto& A = edge_map();
   RodEnergy E;
+  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, q, 0), {}};
   for (int i = 1; i < rod.edges(); ++i) {
+    layer[i & 1] = edge_layer<Jet1>(rod, q, i);
     Jet1<8> b, t;
-    vertex_energy_jet(rod, q, i, b, t);
+    vertex_energy_jet(rod, q, i, layer[(i - 1) & 1], layer[i & 1], b, t);
     E.bending += b.v;
     E.twisting += t.v;
-    const Eigen::Matrix<double, 11, 1> g = A.transpose() * (b.g + t.g);
-    const auto d = rod.stencil_dofs(i);
-    for (int a = 0; a < 11; ++a) grad[d[a]] += g[a];
+    // g = A^T g8 as map_to_stencil has it: A's entries are 0 and +-1, so no product rounds.
+    const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
+    const int v0 = 3 * (i - 1);
+    for (int r = 0; r < 3; ++r) {
+      grad[v0 + r] += -g8[r];
+      grad[v0 + 3 + r] += g8[r] - g8[3 + r];
+      grad[v0 + 6 + r] += g8[3 + r];
+    }
+    grad[rod.theta_dof(i - 1)] += g8[6];
+    grad[rod.theta_dof(i)] += g8[7];
   }
   return E;
 }
@@ -759,19 +823,30 @@ ReferenceFrames reference_frames_at(const ReferenceRod& rod, std::span<const dou
 // ---------------------------------------------------------------------------------------------
 namespace {
 
-// Evaluates f on N seeded second-order jets and packs the result. f returns std::array<Jet2<N>, R>.
-template <int R, int N, class F>
-LocalConstraint<R, N> local_constraint(const std::array<LocalDof, N>& dofs, const std::array<double, N>& values,
-                                       F&& f) {
-  std::array<Jet2<N>, N> v;
-  for (int k = 0; k < N; ++k) v[k] = refrod::ad::seed<Jet2, N>(values[k], k);
-  const std::array<Jet2<N>, R> c = f(v);
-  LocalConstraint<R, N> out;
-  out.dofs = dofs;
+// Evaluates f on N seeded jets J<N> and packs what they carry. f takes std::array<J<N>, N> (any J)
+// and returns std::array<J<N>, R>.
+template <template <int> class J, int R, int N, class F>
+void evaluate_local(const std::array<double, N>& values, F& f, LocalConstraint<R, N>& out) {
+  std::array<J<N>, N> v;
+  for (int k = 0; k < N; ++k) v[k] = refrod::ad::seed<J, N>(values[k], k);
+  const std::array<J<N>, R> c = f(v);
   for (int r = 0; r < R; ++r) {
     out.value[r] = c[r].v;
-    out.gradient.row(r) = c[r].g.transpose();
-    out.hessian[r] = c[r].hessian();
+    if constexpr (requires { c[r].g; }) out.gradient.row(r) = c[r].g.transpose();
+    if constexpr (requires { c[r].h; }) out.hessian[r] = c[r].hessian();
+  }
+}
+
+// The jets of the lowest order that gives what `order` asks for.
+template <int R, int N, class F>
+LocalConstraint<R, N> local_constraint(const std::array<LocalDof, N>& dofs, const std::array<double, N>& values,
+                                       ConstraintOrder order, F&& f) {
+  LocalConstraint<R, N> out;
+  out.dofs = dofs;
+  switch (order) {
+    case ConstraintOrder::Value: evaluate_local<refrod::ad::Jet0, R, N>(values, f, out); break;
+    case ConstraintOrder::Gradient: evaluate_local<Jet1, R, N>(values, f, out); break;
+    case ConstraintOrder::Hessian: evaluate_local<Jet2, R, N>(values, f, out); break;
   }
   return out;
 }
@@ -807,7 +882,8 @@ void overlap_geometry(const ReferenceRod& top, int p, int e, const std::array<T,
 
 }  // namespace
 
-LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int j, double rest_length) {
+LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const double> q, int j, double rest_length,
+                                  ConstraintOrder order) {
   check_edge(rod, j, "edge_length");
   std::array<LocalDof, 6> d{};
   std::array<double, 6> x{};
@@ -817,13 +893,16 @@ LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const doubl
   // d1 d2(e . e) + d2 G G^T, d1 = 1 / (2 |e|), d2 = -1 / (4 |e|^3), d2(e . e) = 2 [[I, -I], [-I, I]].
   const double e[3] = {x[3] - x[0], x[4] - x[1], x[5] - x[2]};
   const double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-  const double len = std::sqrt(ee), d1 = 0.5 / len, d2 = -0.25 / (len * ee);
+  const double len = std::sqrt(ee), d1 = 0.5 / len;
   double G[6];
   for (int r = 0; r < 3; ++r) G[r] = -2.0 * e[r], G[3 + r] = 2.0 * e[r];
   LocalConstraint<1, 6> out;
   out.dofs = d;
   out.value[0] = len - rest_length;
+  if (order == ConstraintOrder::Value) return out;
   for (int a = 0; a < 6; ++a) out.gradient(0, a) = d1 * G[a];
+  if (order == ConstraintOrder::Gradient) return out;
+  const double d2 = -0.25 / (len * ee);
   auto& H = out.hessian[0];
   for (int b = 0; b < 6; ++b)
     for (int a = b; a < 6; ++a) {
@@ -833,19 +912,21 @@ LocalConstraint<1, 6> edge_length(const ReferenceRod& rod, std::span<const doubl
   return out;
 }
 
-LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int j, const Vec3& normal) {
+LocalConstraint<1, 6> plane(const ReferenceRod& rod, std::span<const double> q, int j, const Vec3& normal,
+                            ConstraintOrder order) {
   check_edge(rod, j, "plane");
   std::array<LocalDof, 6> d{};
   std::array<double, 6> x{};
   for (int r = 0; r < 6; ++r) d[r] = {0, 3 * j + r}, x[r] = q[3 * j + r];
-  return local_constraint<1, 6>(d, x, [&](const std::array<Jet2<6>, 6>& v) {
-    const V3<Jet2<6>> e{{v[3] - v[0], v[4] - v[1], v[5] - v[2]}};
-    return std::array<Jet2<6>, 1>{dot(e, refrod::v3(normal))};
+  return local_constraint<1, 6>(d, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    const V3<T> e{{v[3] - v[0], v[4] - v[1], v[5] - v[2]}};
+    return std::array<T, 1>{dot(e, refrod::v3(normal))};
   });
 }
 
 LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<const double> q, int j,
-                                          const Vec3& target) {
+                                          const Vec3& target, ConstraintOrder order) {
   check_edge(rod, j, "end_frame_alignment");
   std::array<LocalDof, 7> d{};
   std::array<double, 7> x{};
@@ -853,36 +934,39 @@ LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<con
   d[6] = {0, rod.theta_dof(j)};
   x[6] = q[rod.theta_dof(j)];
   const Vec3 tr = rod.frames().tangent[j], ar = rod.frames().director[j];
-  return local_constraint<1, 7>(d, x, [&](const std::array<Jet2<7>, 7>& v) {
-    const V3<Jet2<7>> x0{{v[0], v[1], v[2]}}, x1{{v[3], v[4], v[5]}};
-    return std::array<Jet2<7>, 1>{refrod::alignment_value(x0, x1, v[6], tr, ar, target)};
+  return local_constraint<1, 7>(d, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    const V3<T> x0{{v[0], v[1], v[2]}}, x1{{v[3], v[4], v[5]}};
+    return std::array<T, 1>{refrod::alignment_value(x0, x1, v[6], tr, ar, target)};
   });
 }
 
 LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const double> q_top, int p,
-                                     std::span<const double> q_bottom, int l, double d) {
+                                     std::span<const double> q_bottom, int l, double d, ConstraintOrder order) {
   if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_paper: top vertex out of range");
   const int e = std::min(p, top.edges() - 1);
   std::array<double, 10> x{};
   const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
-  return local_constraint<2, 10>(dofs, x, [&](const std::array<Jet2<10>, 10>& v) {
-    V3<Jet2<10>> D, m2;
+  return local_constraint<2, 10>(dofs, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    V3<T> D, m2;
     overlap_geometry(top, p, e, v, D, m2);
-    return std::array<Jet2<10>, 2>{(dot(D, D) - d * d) * (1.0 / (2.0 * d)), dot(D, m2) - d};
+    return std::array<T, 2>{(dot(D, D) - d * d) * (1.0 / (2.0 * d)), dot(D, m2) - d};
   });
 }
 
 LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const double> q_top, int p,
-                                      std::span<const double> q_bottom, int l, double d) {
+                                      std::span<const double> q_bottom, int l, double d, ConstraintOrder order) {
   if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_vector: top vertex out of range");
   const int e = std::min(p, top.edges() - 1);
   std::array<double, 10> x{};
   const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
-  return local_constraint<3, 10>(dofs, x, [&](const std::array<Jet2<10>, 10>& v) {
-    V3<Jet2<10>> D, m2;
+  return local_constraint<3, 10>(dofs, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    V3<T> D, m2;
     overlap_geometry(top, p, e, v, D, m2);
-    const V3<Jet2<10>> c = D - m2 * d;
-    return std::array<Jet2<10>, 3>{c[0], c[1], c[2]};
+    const V3<T> c = D - m2 * d;
+    return std::array<T, 3>{c[0], c[1], c[2]};
   });
 }
 

@@ -1,5 +1,7 @@
 #include "reference_stage_problem.hpp"
 
+#include <algorithm>
+#include <numeric>
 #include <stdexcept>
 
 namespace iss {
@@ -9,20 +11,20 @@ long long key(int r, int c) { return (static_cast<long long>(r) << 32) | static_
 }  // namespace
 
 template <class F>
-void ReferenceStageProblem::for_each_constraint(const std::vector<double>& q, F&& f) const {
+void ReferenceStageProblem::for_each_constraint(const std::vector<double>& q, ConstraintOrder order, F&& f) const {
   for (size_t k = 0; k < desc_.size(); ++k) {
     const auto& d = desc_[k];
     const auto& rod = rods_[d.rod];
     const auto qa = rod_q(q, d.rod);
     switch (d.kind) {
-      case ConstraintKind::EdgeLength: f(k, edge_length(rod, qa, d.index, d.value)); break;
-      case ConstraintKind::Plane: f(k, plane(rod, qa, d.index, d.vector)); break;
-      case ConstraintKind::EndFrameAlignment: f(k, end_frame_alignment(rod, qa, d.index, d.vector)); break;
+      case ConstraintKind::EdgeLength: f(k, edge_length(rod, qa, d.index, d.value, order)); break;
+      case ConstraintKind::Plane: f(k, plane(rod, qa, d.index, d.vector, order)); break;
+      case ConstraintKind::EndFrameAlignment: f(k, end_frame_alignment(rod, qa, d.index, d.vector, order)); break;
       case ConstraintKind::OverlapPaper:
-        f(k, overlap_paper(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset));
+        f(k, overlap_paper(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset, order));
         break;
       case ConstraintKind::OverlapVector:
-        f(k, overlap_vector(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset));
+        f(k, overlap_vector(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset, order));
         break;
       case ConstraintKind::FixedVertex:
         throw std::logic_error("ReferenceStageProblem: fixed vertices are eliminated, not constrained");
@@ -56,21 +58,46 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bisho
   }
   for (const auto& b : bishop.constraint_set().blocks()) desc_.push_back(b->describe());
 
-  // Structures.
-  std::unordered_map<long long, int> hpos;
+  // Structures. The energy entries come first, in the rods' order; the rods own disjoint DOFs, so
+  // they are unique and (reduced_ being increasing) normally sorted by (row, col): constraint entries
+  // find them by binary search. Only the few entries no stencil has (pairs of strands an overlap
+  // couples) go into a hash map.
+  size_t energy_entries = 0;
+  for (const auto& rod : rods_) energy_entries += rod.hessian_structure().size();
+  hess_energy_slot_.reserve(energy_entries);
+  hess_structure_.reserve(energy_entries);
+  for (size_t r = 0; r < rods_.size(); ++r)
+    for (const auto& e : rods_[r].hessian_structure()) {
+      const int a = reduced_[offset_[r] + e.row], b = reduced_[offset_[r] + e.col];
+      if (a < 0 || b < 0) {
+        hess_energy_slot_.push_back(-1);
+      } else {
+        hess_energy_slot_.push_back(static_cast<int>(hess_structure_.size()));
+        hess_structure_.push_back({std::max(a, b), std::min(a, b)});
+      }
+    }
+  auto before = [](const SparsityEntry& u, const SparsityEntry& v) {
+    return u.row < v.row || (u.row == v.row && u.col < v.col);
+  };
+  std::vector<int> energy_order(hess_structure_.size());  // energy slots sorted by (row, col)
+  std::iota(energy_order.begin(), energy_order.end(), 0);
+  if (!std::is_sorted(hess_structure_.begin(), hess_structure_.end(), before))
+    std::sort(energy_order.begin(), energy_order.end(),
+              [&](int u, int v) { return before(hess_structure_[u], hess_structure_[v]); });
+  std::unordered_map<long long, int> extra;
   auto hslot = [&](int gi, int gj) {
     const int a = reduced_[gi], b = reduced_[gj];
     if (a < 0 || b < 0) return -1;
-    const int r = std::max(a, b), c = std::min(a, b);
-    auto [it, fresh] = hpos.try_emplace(key(r, c), static_cast<int>(hess_structure_.size()));
-    if (fresh) hess_structure_.push_back({r, c});
-    return it->second;
+    const SparsityEntry want{std::max(a, b), std::min(a, b)};
+    const auto it = std::lower_bound(energy_order.begin(), energy_order.end(), want,
+                                     [&](int u, const SparsityEntry& w) { return before(hess_structure_[u], w); });
+    if (it != energy_order.end() && !before(want, hess_structure_[*it])) return *it;
+    auto [pos, fresh] = extra.try_emplace(key(want.row, want.col), static_cast<int>(hess_structure_.size()));
+    if (fresh) hess_structure_.push_back(want);
+    return pos->second;
   };
-  for (size_t r = 0; r < rods_.size(); ++r)
-    for (const auto& e : rods_[r].hessian_structure())
-      hess_energy_slot_.push_back(hslot(offset_[r] + e.row, offset_[r] + e.col));
   rows_ = 0;
-  for_each_constraint(q_start_, [&](size_t k, const auto& lc) {
+  for_each_constraint(q_start_, ConstraintOrder::Value, [&](size_t k, const auto& lc) {
     const auto& d = desc_[k];
     auto global = [&](const LocalDof& ld) { return offset_[ld.strand == 0 ? d.rod : d.bottom_rod] + ld.index; };
     for (int row = 0; row < lc.rows; ++row) {
@@ -98,20 +125,28 @@ std::vector<double> ReferenceStageProblem::full(std::span<const double> x) const
   return q;
 }
 
+const std::vector<double>& ReferenceStageProblem::full_buffer(std::span<const double> x) const {
+  // Per thread, so that no evaluation allocates once the buffer has its size.
+  thread_local std::vector<double> q;
+  q.assign(q_fixed_.begin(), q_fixed_.end());
+  for (size_t i = 0; i < free_.size(); ++i) q[free_[i]] = x[i];
+  return q;
+}
+
 void ReferenceStageProblem::start_point(std::span<double> x) const {
   for (size_t i = 0; i < free_.size(); ++i) x[i] = q_start_[free_[i]];
 }
 
 double ReferenceStageProblem::energy(std::span<const double> x) {
-  const auto q = full(x);
+  const auto& q = full_buffer(x);
   double E = 0;
   for (size_t r = 0; r < rods_.size(); ++r) E += iss::energy(rods_[r], rod_q(q, static_cast<int>(r))).total();
   return E;
 }
 
 void ReferenceStageProblem::gradient(std::span<const double> x, std::span<double> g) {
-  const auto q = full(x);
-  std::vector<double> gr;
+  const auto& q = full_buffer(x);
+  thread_local std::vector<double> gr;
   for (size_t r = 0; r < rods_.size(); ++r) {
     gr.resize(rods_[r].num_dofs());
     energy_and_gradient(rods_[r], rod_q(q, static_cast<int>(r)), gr);
@@ -123,18 +158,18 @@ void ReferenceStageProblem::gradient(std::span<const double> x, std::span<double
 }
 
 void ReferenceStageProblem::constraints(std::span<const double> x, std::span<double> c) {
-  const auto q = full(x);
+  const auto& q = full_buffer(x);
   int row = 0;
-  for_each_constraint(q, [&](size_t, const auto& lc) {
+  for_each_constraint(q, ConstraintOrder::Value, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r) c[row + r] = lc.value[r];
     row += lc.rows;
   });
 }
 
 void ReferenceStageProblem::jacobian_values(std::span<const double> x, std::span<double> values) {
-  const auto q = full(x);
+  const auto& q = full_buffer(x);
   size_t s = 0;
-  for_each_constraint(q, [&](size_t, const auto& lc) {
+  for_each_constraint(q, ConstraintOrder::Gradient, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r)
       for (int a = 0; a < lc.size; ++a, ++s)
         if (jac_slot_[s] >= 0) values[jac_slot_[s]] = lc.gradient(r, a);
@@ -143,11 +178,8 @@ void ReferenceStageProblem::jacobian_values(std::span<const double> x, std::span
 
 void ReferenceStageProblem::hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                                            std::span<double> values) {
-  // The full point in a per-thread buffer (no allocation per call once it has its size); only the
-  // energy Hessian is computed (add_energy_hessian), straight into its slots.
-  thread_local std::vector<double> q;
-  q.assign(q_fixed_.begin(), q_fixed_.end());
-  for (size_t i = 0; i < free_.size(); ++i) q[free_[i]] = x[i];
+  // Only the energy Hessian is computed (add_energy_hessian), straight into its slots.
+  const auto& q = full_buffer(x);
   std::fill(values.begin(), values.end(), 0.0);
   size_t s = 0;
   for (size_t r = 0; r < rods_.size(); ++r) {
@@ -158,7 +190,7 @@ void ReferenceStageProblem::hessian_values(std::span<const double> x, double obj
   }
   size_t h = 0;
   int row = 0;
-  for_each_constraint(q, [&](size_t, const auto& lc) {
+  for_each_constraint(q, ConstraintOrder::Hessian, [&](size_t, const auto& lc) {
     for (int r = 0; r < lc.rows; ++r) {
       const double l = lambda[row + r];
       for (int a = 0; a < lc.size; ++a)

@@ -35,12 +35,14 @@ class ReferenceStageProblem final : public Problem {
 
  private:
   std::vector<double> full(std::span<const double> x) const;
+  // The same in a per-thread buffer, valid until the next call on this thread.
+  const std::vector<double>& full_buffer(std::span<const double> x) const;
   std::span<const double> rod_q(const std::vector<double>& q, int r) const {
     return std::span<const double>(q).subspan(offset_[r], rods_[r].num_dofs());
   }
-  // Evaluates constraint k at q; visit(row, local dof index pairs...) through the callbacks below.
+  // Calls f(k, local constraint k at q) for every constraint, computed to the given order.
   template <class F>
-  void for_each_constraint(const std::vector<double>& q, F&& f) const;
+  void for_each_constraint(const std::vector<double>& q, ConstraintOrder order, F&& f) const;
 
   const StageProblem* bishop_;
   std::vector<ReferenceRod> rods_;
