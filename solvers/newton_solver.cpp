@@ -370,6 +370,7 @@ class NewtonRun {
   double floor_ = 0, best_stat_ = std::numeric_limits<double>::infinity();
   int best_k_ = 0;
   double fc_s_ = 0, gj_s_ = 0, h_s_ = 0;  // time in the problem's evaluations, for the message
+  std::string start_note_;  // for the message
   int n_inertia_ = 0, n_soc_ = 0, n_backtracks_ = 0, n_inexact_ = 0, n_negligible_ = 0;
 };
 
@@ -571,7 +572,7 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
                     "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
                     " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
                     sci(kkt_.solve_s) + " s; evaluations: f and c " + sci(fc_s_) + " s, g and J " + sci(gj_s_) +
-                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all); KKT residuals";
+                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all" + start_note_ + "); KKT residuals";
   const size_t shown = 25;
   const size_t from = residuals_.size() > shown ? residuals_.size() - shown : 0;
   if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(residuals_.size()) + ")";
@@ -590,6 +591,22 @@ void NewtonRun::run() {
   }
   hval_.resize(static_cast<Eigen::Index>(hs_.size()));
   least_squares_multipliers();
+  // In the unit-free numbers the multipliers are forces in units of B / L^2: O(0.1) at the smooth
+  // starts of the case study. Estimates far above that belong to a kinked start (perturbed vertices:
+  // bending forces of ~500, tensions of ~1000), and their share of the Hessian of the Lagrangian
+  // (multiplier x constraint curvature) is so indefinite that the first shift was 5x max|H|, whose
+  // inflated multipliers fed the next one: 4 of 90 perturbed runs of the stress study ran off to
+  // 1e4 - 1e6 J and failed. Starting those from zero multipliers (Ipopt's constr_mult_init_max rule)
+  // converged all four, in about half the iterations.
+  // Only the unit-free numbers give "large" a meaning: in a problem's own units (no suggested scales)
+  // the estimate is kept unless the option says otherwise (a hanging chain of 2000 unit weights has
+  // tensions of ~500 that are right from the start).
+  const double lam_max = extra_option(o_, "newton_max_initial_multiplier",
+                                      x_scale_.size() ? 100.0 : std::numeric_limits<double>::infinity());
+  if (m_ > 0 && inf_norm(lam_) > lam_max) {
+    start_note_ = "; started from zero multipliers (least-squares estimate " + sci(inf_norm(lam_)) + " > " + sci(lam_max) + ")";
+    lam_.setZero();
+  }
   double dc_rel = extra_option(o_, "newton_delta_c", 1e-4);
   if (!(dc_rel > 0)) dc_rel = 1e-8;  // the elimination order relies on dc > 0
   bool dc_set = false;

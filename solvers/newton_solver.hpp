@@ -48,6 +48,10 @@
 //                         smaller values make A^T A / dc swamp H in the LDL^T, whose rounding then
 //                         wrecks the soft directions of stiff rods; refinement removes dc's effect)
 //   newton_max_delta_w    largest Hessian shift before giving up, relative to max|H| (1e20)
+//   newton_max_initial_multiplier
+//                         least-squares start multipliers larger than this (max norm, in the solved
+//                         numbers) are replaced by zero, as Ipopt's constr_mult_init_max does (100 in
+//                         the unit-free numbers of a problem that suggests scales; else inf, i.e. kept)
 //   newton_scaling        0 to solve in the problem's own numbers, ignoring its suggested scales (1)
 #include "problem.hpp"
 

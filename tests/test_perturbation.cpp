@@ -269,3 +269,32 @@ TEST_CASE("study files sweep perturbations x seeds, and unperturbed runs keep th
   }
   fs::remove_all(dir);
 }
+
+// The four newton failures of the stress study's perturbed runs (stage III, line search failed after
+// running off to 1e4 - 1e6 J): kinked starts whose least-squares multipliers (~1e3 in the unit-free
+// numbers, against ~0.1 at smooth starts) made the first Hessian of the Lagrangian so indefinite that
+// the shifts and their inflated multipliers fed each other. Newton now starts those from zero
+// multipliers and says so in its message; every stage converges.
+TEST_CASE("newton converges from the kinked starts it used to fail on, starting from zero multipliers",
+          "[perturbation][newton]") {
+  struct Case {
+    const char* scene;
+    double amplitude;
+    std::uint64_t seed;
+  };
+  for (const Case c : {Case{"case-study-v1", 0.1, 2}, Case{"case-study-v2", 0.3, 5},
+                       Case{"case-study-order-2-1-3", 0.3, 1}, Case{"case-study-order-2-1-3", 0.3, 5}}) {
+    const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + c.scene + ".json");
+    PipelineOptions po = newton_options();
+    po.start_perturbation = c.amplitude;
+    po.perturbation_seed = c.seed;
+    const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
+    REQUIRE(r.stages.size() == 3);
+    for (const auto& st : r.stages) {
+      INFO(c.scene << " at " << c.amplitude << ", seed " << c.seed << ", " << stage_name(st.kind) << ": "
+                   << st.solver_message);
+      CHECK(st.status == "converged");
+      CHECK(st.solver_message.find("started from zero multipliers") != std::string::npos);
+    }
+  }
+}
