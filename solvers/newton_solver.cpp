@@ -50,6 +50,16 @@ double extra_option(const SolverOptions& o, const char* key, double fallback) {
   }
 }
 
+// Adds the lifetime of the object to a time account.
+struct Timed {
+  explicit Timed(double& to) : to_(to) {}
+  ~Timed() { to_ += t_.seconds(); }
+  Timed(const Timed&) = delete;
+  Timed& operator=(const Timed&) = delete;
+  double& to_;
+  Stopwatch t_;
+};
+
 // The KKT matrix in a fixed compressed pattern: the Hessian pattern, the full diagonal and the
 // Jacobian, stored as the upper triangle of a symmetrically permuted matrix. The elimination order
 // puts every constraint node first: the constraint block is diagonal, so those pivots are exactly
@@ -141,12 +151,7 @@ class KktSystem {
   // Numeric LDL^T; false on a zero or non-finite pivot. Counts the signs of the pivots: by
   // Sylvester's law of inertia they are the inertia of K.
   bool factorize(int& positive, int& negative) {
-    const Stopwatch t;
-    struct Add {
-      const Stopwatch& t;
-      double& to;
-      ~Add() { to += t.seconds(); }
-    } add{t, factor_s};
+    const Timed timed(factor_s);
     ++factorizations;
     positive = negative = 0;
     ldlt_.factorize(K_);
@@ -186,7 +191,7 @@ class KktSystem {
   // Refinement stops once |rhs - K0 s| <= eta |rhs| (an inexact Newton step with forcing term eta:
   // eta = O(KKT residual) keeps the convergence quadratic) or at rounding level.
   Vec solve(const Vec& rhs, double eta, bool& exact) {
-    const Stopwatch t;
+    const Timed timed(solve_s);
     Vec s = ldl_solve(rhs);
     ++solves;
     Vec y(n_ + m_);
@@ -213,7 +218,6 @@ class KktSystem {
       rn = rn2;
     }
     exact = rn <= std::max(1e-10 * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm);
-    solve_s += t.seconds();
     return s;
   }
 
@@ -254,16 +258,6 @@ class KktSystem {
   const double* h_ = nullptr;
   const double* a_ = nullptr;
   double dw_ = 0, norm_ = 0;
-};
-
-// Adds the lifetime of the object to a time account.
-struct Timed {
-  explicit Timed(double& to) : to_(to) {}
-  ~Timed() { to_ += t_.seconds(); }
-  Timed(const Timed&) = delete;
-  Timed& operator=(const Timed&) = delete;
-  double& to_;
-  Stopwatch t_;
 };
 
 class NewtonRun {
@@ -543,22 +537,16 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
 // the Lagrangian moves by about |H| eps |x| (|H| the largest absolute row sum of the Hessian of the
 // Lagrangian), relative to max(1, |g|).
 double NewtonRun::rounding_floor() const {
+  // In the caller's units: H_ij = g_unit_i H~_ij x_scale_j (both 1 when the numbers are the caller's).
   Vec rows = Vec::Zero(n_);
+  const bool scaled = x_scale_.size() > 0;
   for (size_t e = 0; e < hs_.size(); ++e) {
     const int r = hs_[e].row, c = hs_[e].col;
-    rows[r] += std::abs(hval_[e]);
-    if (r != c) rows[c] += std::abs(hval_[e]);
+    const double h = std::abs(hval_[e]);
+    rows[r] += scaled ? h * x_scale_[c] : h;
+    if (r != c) rows[c] += scaled ? h * x_scale_[r] : h;
   }
-  // In the caller's units: H_ij = g_unit_i H~_ij x_scale_j.
-  if (x_scale_.size()) {
-    rows.setZero();
-    for (size_t e = 0; e < hs_.size(); ++e) {
-      const int r = hs_[e].row, c = hs_[e].col;
-      rows[r] += std::abs(hval_[e]) * x_scale_[c];
-      if (r != c) rows[c] += std::abs(hval_[e]) * x_scale_[r];
-    }
-    rows = rows.cwiseProduct(g_unit_);
-  }
+  if (scaled) rows = rows.cwiseProduct(g_unit_);
   return kEps * inf_norm(rows) * std::max(1.0, caller_x_norm()) / std::max(1.0, inf_norm(caller_gradient(g_)));
 }
 
