@@ -60,6 +60,82 @@ struct Timed {
   Stopwatch t_;
 };
 
+// The compressed-column pattern (values zero, rows sorted within each column, duplicates merged) of
+// an N x N matrix with entries at rc[k] = (row, col); slot[k] is the position of entry k. A counting
+// sort by column, then a sort of each (short) column.
+SpMat compress(int N, const std::vector<std::pair<int, int>>& rc, std::vector<int>& slot) {
+  std::vector<int> start(static_cast<size_t>(N) + 1, 0), ids(rc.size());
+  for (const auto& [r, c] : rc) ++start[static_cast<size_t>(c) + 1];
+  for (int c = 0; c < N; ++c) start[c + 1] += start[c];
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (size_t k = 0; k < rc.size(); ++k) ids[fill[rc[k].second]++] = static_cast<int>(k);
+  }
+  std::vector<int> outer(static_cast<size_t>(N) + 1, 0), inner;
+  inner.reserve(rc.size());
+  slot.assign(rc.size(), -1);
+  for (int c = 0; c < N; ++c) {
+    const auto b = ids.begin() + start[c], e = ids.begin() + start[c + 1];
+    std::sort(b, e, [&](int x, int y) { return rc[x].first < rc[y].first; });
+    for (auto it = b; it != e; ++it) {
+      if (inner.size() == static_cast<size_t>(outer[c]) || inner.back() != rc[*it].first) inner.push_back(rc[*it].first);
+      slot[*it] = static_cast<int>(inner.size()) - 1;
+    }
+    outer[c + 1] = static_cast<int>(inner.size());
+  }
+  SpMat M(N, N);
+  M.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), M.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), M.innerIndexPtr());
+  std::fill(M.valuePtr(), M.valuePtr() + inner.size(), 0.0);
+  return M;
+}
+
+// The symmetric pattern (both triangles and the full diagonal) of H + A^T A over the n variables, from
+// the lower-triangle Hessian structure and the Jacobian's: each column j gathers its Hessian
+// neighbours and the columns of every constraint row that touches j.
+SpMat symmetric_pattern(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js) {
+  // Rows of A by constraint, and the constraints of each column.
+  std::vector<int> row_start(static_cast<size_t>(m) + 1, 0), col_start(static_cast<size_t>(n) + 1, 0);
+  for (const auto& e : js) ++row_start[e.row + 1], ++col_start[e.col + 1];
+  for (int k = 0; k < m; ++k) row_start[k + 1] += row_start[k];
+  for (int j = 0; j < n; ++j) col_start[j + 1] += col_start[j];
+  std::vector<int> row_cols(js.size()), col_rows(js.size());
+  {
+    std::vector<int> rf(row_start.begin(), row_start.end() - 1), cf(col_start.begin(), col_start.end() - 1);
+    for (const auto& e : js) row_cols[rf[e.row]++] = e.col, col_rows[cf[e.col]++] = e.row;
+  }
+  // Hessian neighbours of each column, both triangles.
+  std::vector<int> h_start(static_cast<size_t>(n) + 1, 0), h_adj(2 * hs.size());
+  for (const auto& e : hs) ++h_start[e.col + 1], ++h_start[e.row + 1];
+  for (int j = 0; j < n; ++j) h_start[j + 1] += h_start[j];
+  {
+    std::vector<int> hf(h_start.begin(), h_start.end() - 1);
+    for (const auto& e : hs) h_adj[hf[e.col]++] = e.row, h_adj[hf[e.row]++] = e.col;
+  }
+  std::vector<int> mark(static_cast<size_t>(n), -1), outer(static_cast<size_t>(n) + 1, 0), inner;
+  inner.reserve(h_adj.size() + static_cast<size_t>(n) + 4 * js.size());
+  const auto add = [&](int i, int j) {
+    if (mark[i] != j) mark[i] = j, inner.push_back(i);
+  };
+  for (int j = 0; j < n; ++j) {
+    add(j, j);
+    for (int q = h_start[j]; q < h_start[j + 1]; ++q) add(h_adj[q], j);
+    for (int q = col_start[j]; q < col_start[j + 1]; ++q) {
+      const int k = col_rows[q];
+      for (int p = row_start[k]; p < row_start[k + 1]; ++p) add(row_cols[p], j);
+    }
+    std::sort(inner.begin() + outer[j], inner.end());
+    outer[j + 1] = static_cast<int>(inner.size());
+  }
+  SpMat S(n, n);
+  S.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), S.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), S.innerIndexPtr());
+  std::fill(S.valuePtr(), S.valuePtr() + inner.size(), 1.0);
+  return S;
+}
+
 // The KKT matrix in a fixed compressed pattern: the Hessian pattern, the full diagonal and the
 // Jacobian, stored as the upper triangle of a symmetrically permuted matrix. The elimination order
 // puts every constraint node first: the constraint block is diagonal, so those pivots are exactly
@@ -71,43 +147,29 @@ class KktSystem {
  public:
   KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js)
       : n_(n), m_(m), hs_(hs), js_(js), pos_(static_cast<size_t>(n + m)) {
-    // AMD order of the variables on the pattern of H + A^T A (both triangles). A^T A by a sparse
-    // product: listing every row's clique as triplets cost more than the ordering on stage III.
+    // AMD order of the variables on the pattern of H + A^T A, built directly in compressed form
+    // (both triangles, as the ordering wants them): triplet assembly and a sparse product took ~250 us
+    // of the ~400 us set-up on stage III of the case study, more than the 18 iterations' solves.
     {
-      std::vector<Eigen::Triplet<double>> t;
-      t.reserve(js.size());
-      for (const auto& e : js) t.emplace_back(e.row, e.col, 1.0);
-      SpMat A(m, n);
-      A.setFromTriplets(t.begin(), t.end());
-      t.clear();
-      t.reserve(2 * hs.size() + static_cast<size_t>(n));
-      for (const auto& e : hs) {
-        t.emplace_back(e.row, e.col, 1.0);
-        t.emplace_back(e.col, e.row, 1.0);
-      }
-      for (int i = 0; i < n; ++i) t.emplace_back(i, i, 1.0);
-      SpMat S(n, n);
-      S.setFromTriplets(t.begin(), t.end());
-      if (m > 0) S += SpMat(A.transpose() * A);
+      SpMat S = symmetric_pattern(n, m, hs, js);
       Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
-      Eigen::AMDOrdering<int>()(S, order);  // order.indices()[k]: the variable eliminated k-th
+      // AMDOrdering would first symmetrise its input (a transpose and a sum); S is symmetric already.
+      Eigen::internal::minimum_degree_ordering(S, order);  // order.indices()[k]: the variable eliminated k-th
       for (int k = 0; k < m; ++k) pos_[n + k] = k;
       for (int k = 0; k < n; ++k) pos_[order.indices()[k]] = m + k;
     }
-    std::vector<Eigen::Triplet<double>> t;
-    t.reserve(hs.size() + js.size() + static_cast<size_t>(n + m));
-    for (const auto& e : hs) t.emplace_back(upper(e.row, e.col).first, upper(e.row, e.col).second, 0.0);
-    for (const auto& e : js) t.emplace_back(upper(n + e.row, e.col).first, upper(n + e.row, e.col).second, 0.0);
-    for (int i = 0; i < n + m; ++i) t.emplace_back(pos_[i], pos_[i], 0.0);
-    K_.resize(n + m, n + m);
-    K_.setFromTriplets(t.begin(), t.end());
-    K_.makeCompressed();
-    h_slot_.reserve(hs.size());
-    for (const auto& e : hs) h_slot_.push_back(slot(upper(e.row, e.col)));
-    a_slot_.reserve(js.size());
-    for (const auto& e : js) a_slot_.push_back(slot(upper(n + e.row, e.col)));
-    d_slot_.reserve(static_cast<size_t>(n + m));
-    for (int i = 0; i < n + m; ++i) d_slot_.push_back(slot({pos_[i], pos_[i]}));
+    // The upper triangle of the permuted K: the Hessian's entries, the Jacobian's, then the diagonal;
+    // each entry's slot in the value array comes out of the compression.
+    std::vector<std::pair<int, int>> rc;
+    rc.reserve(hs.size() + js.size() + static_cast<size_t>(n + m));
+    for (const auto& e : hs) rc.push_back(upper(e.row, e.col));
+    for (const auto& e : js) rc.push_back(upper(n + e.row, e.col));
+    for (int i = 0; i < n + m; ++i) rc.emplace_back(pos_[i], pos_[i]);
+    std::vector<int> slot;
+    K_ = compress(n + m, rc, slot);
+    h_slot_.assign(slot.begin(), slot.begin() + static_cast<long>(hs.size()));
+    a_slot_.assign(slot.begin() + static_cast<long>(hs.size()), slot.begin() + static_cast<long>(hs.size() + js.size()));
+    d_slot_.assign(slot.begin() + static_cast<long>(hs.size() + js.size()), slot.end());
     ldlt_.analyzePattern(K_);
   }
 
@@ -240,14 +302,6 @@ class KktSystem {
     const int a = pos_[i], b = pos_[j];
     return {std::min(a, b), std::max(a, b)};
   }
-  int slot(std::pair<int, int> rc) const {
-    const auto [r, c] = rc;
-    const int* inner = K_.innerIndexPtr();
-    const int* b = inner + K_.outerIndexPtr()[c];
-    const int* e = inner + K_.outerIndexPtr()[c + 1];
-    return static_cast<int>(std::lower_bound(b, e, r) - inner);
-  }
-
   int n_, m_;
   const std::vector<SparsityEntry>& hs_;
   const std::vector<SparsityEntry>& js_;
