@@ -459,18 +459,23 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // and its multipliers are inflated by the shift (lam + dl ~ dw (A A^T)^-1 c when dw I dominates),
       // which makes the next Hessian of the Lagrangian more indefinite still (stage III of the case
       // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
-      // to a factor 4 by geometric bisection and take twice its upper end: a few extra factorisations
-      // (~15 us each on stage III) against a Hessian evaluation of ~300 us (~75 us since the faster
-      // Hessian of reference_rod.cpp). Measured on the seven case study scenes together with the
-      // penalty rule in line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in
-      // total, same equilibria (before the unit-free scaling).
+      // to a factor 8 by geometric bisection and take 1.5 times its upper end: a few extra
+      // factorisations (~15 us each on stage III) against a Hessian evaluation of ~300 us (~75 us since
+      // the faster Hessian of reference_rod.cpp). Measured on the seven case study scenes together
+      // with the penalty rule in line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 ->
+      // 144 in total, same equilibria (before the unit-free scaling). The factor 8 and the 1.5 came
+      // later from a grid (bracket 4, 8, 16; overshoot 1.25, 1.5, 2) on the seven scenes and on the
+      // 288 perturbed-start stages of the stress study: against the former 4 and 2, stage III took 120
+      // iterations in all instead of 125 (the largest 24 instead of 27), the perturbed stages 2870,
+      // 3792, 1649 instead of 2892, 3839, 1726 (I, II, III), with 8 % fewer factorisations; all
+      // converged either way. Bracket 16 saved factorisations but cost iterations (134-137 in all).
       if (dw > 0 && dw_failed >= 0) {
         double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
-        while (hi > 4 * lo) {
+        while (hi > 8 * lo) {
           const double mid = std::sqrt(lo * hi);
           (admissible(mid) ? hi : lo) = mid;
         }
-        dw = 2 * hi;
+        dw = 1.5 * hi;
         if (!admissible(dw)) {
           dw = hi;
           if (!admissible(dw)) {

@@ -9,8 +9,8 @@
 // constraint nodes first, then an AMD order of the variables on the pattern of H + A^T A, so the
 // pivots are -dc and then those of H + dw I + A^T A / dc, positive definite exactly when K has the
 // right inertia), checks the inertia (n positive, m negative pivots) and raises dw until it is right
-// (IPOPT-style growth), then brackets the smallest admissible dw to a factor 4 by geometric bisection
-// and takes twice its upper end (an overshooting shift shortens the step and inflates the step's
+// (IPOPT-style growth), then brackets the smallest admissible dw to a factor 8 by geometric bisection
+// and takes 1.5 times its upper end (an overshooting shift shortens the step and inflates the step's
 // multipliers, which can make the next Hessian of the Lagrangian more indefinite). On stage III of
 // the case study the shifts answer the energy itself: on variant 2 the smallest admissible shift of
 // the energy's Hessian alone equals the Lagrangian's (to a factor 2) at 12 of the 15 iterations that
@@ -18,9 +18,13 @@
 // of the bracket (factor 1.5 to 4), the overshoot (1.05 to 2), a residual-proportional extra shift,
 // least-squares or shift-free multipliers, a non-monotone merit, or a curvature test instead of the
 // inertia, brought its 27 iterations under 20 without costing the other scenes as many (measured;
-// closing note of issue #6). dc > 0 is small and fixed; iterative refinement against the
-// unregularised matrix (dc = 0) removes its effect on the step whenever A has full row rank (up to an
-// inexact-Newton forcing term min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
+// closing note of issue #6); the bracket 8 and overshoot 1.5 now in use (a grid on the seven scenes
+// and the perturbed stress starts; newton_solver.cpp) bring it to 24. Nor did a Levenberg-Marquardt-
+// like floor on the next shift after a backtracked step (c kappa (1/alpha - 1), kappa the curvature
+// along the step, c = 0.25-2): 129-146 stage III iterations in all against 125 then, v2 27-30.
+// dc > 0 is small and fixed; iterative refinement against the unregularised matrix (dc = 0) removes
+// its effect on the step whenever A has full row rank (up to an inexact-Newton forcing term
+// min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
 // penalty merit f + nu |c - cl|_1 with a second-order correction against the Maratos effect.
 //
 // When the problem suggests scale factors (Problem::scaling) the iteration runs on the ScaledProblem:
