@@ -68,7 +68,7 @@ void BM_EnergyGradientHessian(benchmark::State& state) {
 BENCHMARK(BM_EnergyGradientHessian)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
 
 // The case study's interlaced stage (3 strands of `edges` edges, vector overlaps) from its twisted start.
-iss::StageProblem case_study_stage(int edges) {
+iss::StageProblem case_study_stage(int edges, iss::StageKind kind = iss::StageKind::Interlaced) {
   iss::Scene sc = iss::read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v2.json");
   for (auto& st : sc.strands) st.edges = edges;
   std::vector<std::vector<double>> q;
@@ -78,8 +78,8 @@ iss::StageProblem case_study_stage(int edges) {
     q.push_back(iss::twisted_start(sc.strands[k], rod, iss::elastica_start(sc.strands[k], rod)));
     all.push_back(static_cast<int>(k));
   }
-  const auto ov = iss::select_overlaps(sc, q);
-  return iss::make_stage(iss::StageKind::Interlaced, sc, all, q, q, ov);
+  const auto ov = kind == iss::StageKind::Interlaced ? iss::select_overlaps(sc, q) : std::vector<iss::SceneOverlap>{};
+  return iss::make_stage(kind, sc, all, q, q, ov);
 }
 
 // The stage's start point perturbed a little, so that nothing sits exactly at the frames' point.
@@ -128,6 +128,19 @@ void BM_AssessPoint(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_AssessPoint)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
+
+// The same on stage II of all three strands, as the pipeline assesses it: no row couples two
+// strands, so the least squares splits into one block per strand.
+void BM_AssessPointTwisted(benchmark::State& state) {
+  iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)), iss::StageKind::Twisted);
+  std::mt19937 rng(3);
+  const auto x = perturbed_start(bp, rng);
+  for (auto _ : state) {
+    const auto v = iss::assess_point(bp, x);
+    benchmark::DoNotOptimize(v.kkt_residual);
+  }
+}
+BENCHMARK(BM_AssessPointTwisted)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
 
 void BM_StageHessianValues(benchmark::State& state) {
   const iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)));

@@ -5,9 +5,93 @@
 #include <Eigen/SPQRSupport>
 #include <Eigen/OrderingMethods>
 #include <cmath>
+#include <numeric>
 #include <vector>
 
 namespace iss {
+
+namespace {
+
+// Least squares on the block of A^T with the given variables (rows of At) and equality rows
+// (columns): the residual g + A^T lambda of those variables is written to r.
+void solve_block(const std::vector<int>& vars, const std::vector<int>& rows, const std::vector<SparsityEntry>& S,
+                 const std::vector<double>& vals, const std::vector<std::vector<int>>& row_entries,
+                 std::vector<int>& local, const Eigen::VectorXd& g, Eigen::VectorXd& r) {
+  const int nv = static_cast<int>(vars.size()), nr = static_cast<int>(rows.size());
+  for (int i = 0; i < nv; ++i) local[vars[i]] = i;
+  Eigen::VectorXd gb(nv);
+  for (int i = 0; i < nv; ++i) gb[i] = g[vars[i]];
+  Eigen::VectorXd rb;
+  if (static_cast<long>(nv) * nr <= 4'000'000L) {
+    Eigen::MatrixXd At = Eigen::MatrixXd::Zero(nv, nr);
+    for (int k = 0; k < nr; ++k)
+      for (int e : row_entries[rows[k]]) At(local[S[e].col], k) += vals[e];
+    // Column-pivoted, rank-revealing: the paper's overlap pair makes A rank-deficient.
+    Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(At);
+    const Eigen::VectorXd lambda = cod.solve(-gb);
+    rb = gb + At * lambda;
+  } else {
+    std::vector<Eigen::Triplet<double>> trip;
+    for (int k = 0; k < nr; ++k)
+      for (int e : row_entries[rows[k]]) trip.emplace_back(local[S[e].col], k, vals[e]);
+    Eigen::SparseMatrix<double> At(nv, nr);
+    At.setFromTriplets(trip.begin(), trip.end());
+    At.makeCompressed();
+    // SuiteSparseQR: multifrontal and rank-revealing; Eigen's own SparseQR is far too slow on
+    // the 80 000 x 20 000 Jacobians of long strands.
+    Eigen::SPQR<Eigen::SparseMatrix<double>> qr(At);
+    const Eigen::VectorXd lambda = qr.solve(Eigen::VectorXd(-gb));
+    rb = gb + At * lambda;
+  }
+  for (int i = 0; i < nv; ++i) r[vars[i]] = rb[i];
+}
+
+// r = g + A^T lambda*, lambda* minimising |g + A^T lambda|_2 over the equality rows (eq_index >= 0).
+// The problem splits over the connected components of the graph in which a constraint row links its
+// variables (the strands of stages I and II, the overlap groups of stage III): each component is
+// solved on its own, exactly the same least-squares problem, at a fraction of one factorisation of
+// the whole block-diagonal A (a dense QR costs n m^2: three strands together cost 9 times their
+// blocks). Variables that no row touches keep r_i = g_i.
+void least_squares_residual(int n, const std::vector<SparsityEntry>& S, const std::vector<double>& vals,
+                            const std::vector<int>& eq_index, const Eigen::VectorXd& g, Eigen::VectorXd& r) {
+  const int m = static_cast<int>(eq_index.size());
+  std::vector<std::vector<int>> row_entries(static_cast<size_t>(m));
+  for (size_t e = 0; e < S.size(); ++e)
+    if (eq_index[S[e].row] >= 0) row_entries[S[e].row].push_back(static_cast<int>(e));
+  std::vector<int> parent(static_cast<size_t>(n));
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto find = [&](int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  for (int k = 0; k < m; ++k)
+    for (size_t q = 1; q < row_entries[k].size(); ++q)
+      parent[find(S[row_entries[k][q]].col)] = find(S[row_entries[k][0]].col);
+  // Blocks by root, in order of first appearance.
+  std::vector<int> block_of(static_cast<size_t>(n), -1);
+  std::vector<std::vector<int>> vars, rows;
+  const auto block = [&](int col) {
+    const int root = find(col);
+    if (block_of[root] < 0) {
+      block_of[root] = static_cast<int>(vars.size());
+      vars.emplace_back();
+      rows.emplace_back();
+    }
+    return block_of[root];
+  };
+  std::vector<bool> in_row(static_cast<size_t>(n), false);
+  for (int k = 0; k < m; ++k) {
+    if (row_entries[k].empty()) continue;  // a row without entries: its multiplier changes nothing
+    rows[block(S[row_entries[k][0]].col)].push_back(k);
+    for (int e : row_entries[k]) in_row[S[e].col] = true;
+  }
+  for (int j = 0; j < n; ++j)
+    if (in_row[j]) vars[block(j)].push_back(j);
+  std::vector<int> local(static_cast<size_t>(n), -1);
+  for (size_t b = 0; b < vars.size(); ++b) solve_block(vars[b], rows[b], S, vals, row_entries, local, g, r);
+}
+
+}  // namespace
 
 Verdict assess_point(Problem& p, std::span<const double> x, const VerdictTolerances& tol) {
   const int n = p.num_variables(), m = p.num_constraints();
@@ -32,34 +116,11 @@ Verdict assess_point(Problem& p, std::span<const double> x, const VerdictToleran
   const double gnorm = gv.lpNorm<Eigen::Infinity>();
   Eigen::VectorXd r = gv;
   if (m > 0) {
-    // A^T (n x m) from the equality rows; least squares min |g + A^T lambda|_2.
     std::vector<int> eq_index(m, -1);
     int me = 0;
     for (int k = 0; k < m; ++k)
       if (cl[k] == cu[k]) eq_index[k] = me++;
-    if (me > 0) {
-      if (static_cast<long>(n) * me <= 4'000'000L) {
-        Eigen::MatrixXd At = Eigen::MatrixXd::Zero(n, me);
-        for (size_t e = 0; e < S.size(); ++e)
-          if (eq_index[S[e].row] >= 0) At(S[e].col, eq_index[S[e].row]) += vals[e];
-        // Column-pivoted, rank-revealing: the paper's overlap pair makes A rank-deficient.
-        Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(At);
-        const Eigen::VectorXd lambda = cod.solve(-gv);
-        r = gv + At * lambda;
-      } else {
-        std::vector<Eigen::Triplet<double>> trip;
-        for (size_t e = 0; e < S.size(); ++e)
-          if (eq_index[S[e].row] >= 0) trip.emplace_back(S[e].col, eq_index[S[e].row], vals[e]);
-        Eigen::SparseMatrix<double> At(n, me);
-        At.setFromTriplets(trip.begin(), trip.end());
-        At.makeCompressed();
-        // SuiteSparseQR: multifrontal and rank-revealing; Eigen's own SparseQR is far too slow on
-        // the 80 000 x 20 000 Jacobians of long strands.
-        Eigen::SPQR<Eigen::SparseMatrix<double>> qr(At);
-        const Eigen::VectorXd lambda = qr.solve(Eigen::VectorXd(-gv));
-        r = gv + At * lambda;
-      }
-    }
+    if (me > 0) least_squares_residual(n, S, vals, eq_index, gv, r);
   }
   v.kkt_residual = r.lpNorm<Eigen::Infinity>() / std::max(1.0, gnorm);
   v.finite = std::isfinite(v.kkt_residual);

@@ -142,6 +142,36 @@ TEST_CASE("verdict: the exact planar elastica passes, a perturbed copy fails", "
   CHECK(stage_status(SolverExit::IterationLimit, vt) == "max_iterations");
 }
 
+// The verdict solves its least squares block by block (one per connected group of constraint rows);
+// the answer must be that of one rank-revealing factorisation of the whole Jacobian.
+TEST_CASE("verdict: block-wise least squares equals the whole-matrix one", "[stages][verdict]") {
+  const Scene sc = case_study_scene();
+  const auto q = perturbed(sc, 7);
+  const auto ov = select_overlaps(sc, q);
+  for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
+    for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
+      if (k != StageKind::Interlaced && f == OverlapForm::Paper) continue;
+      auto p = make_stage(k, sc, {0, 1, 2}, q, q, k == StageKind::Interlaced ? ov : std::vector<SceneOverlap>{}, f);
+      const int n = p.num_variables(), m = p.num_constraints();
+      std::vector<double> x(n);
+      p.start_point(x);
+      // Away from the start's exact frames, so that no block's residual vanishes.
+      for (int i = 0; i < n; ++i) x[i] += 1e-3 * std::sin(1.0 + i);
+      std::vector<double> g(n), vals(p.jacobian_structure().size());
+      p.gradient(x, g);
+      p.jacobian_values(x, vals);
+      Eigen::MatrixXd At = Eigen::MatrixXd::Zero(n, m);
+      for (size_t e = 0; e < vals.size(); ++e) At(p.jacobian_structure()[e].col, p.jacobian_structure()[e].row) += vals[e];
+      const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
+      const Eigen::VectorXd r = gv + At * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(At).solve(-gv);
+      const double expected = r.lpNorm<Eigen::Infinity>() / std::max(1.0, gv.lpNorm<Eigen::Infinity>());
+      INFO(stage_name(k) << " " << overlap_form_name(f) << ": expected " << expected);
+      REQUIRE(expected > 1e-6);
+      CHECK(assess_point(p, x).kkt_residual == Approx(expected).epsilon(1e-9));
+    }
+  }
+}
+
 TEST_CASE("discrete elastica energy converges to the continuum at second order", "[stages][exact]") {
   // The independent planar reference at 20 ... 160 edges against GSL's elliptic-integral value.
   const Scene sc = case_study_scene();
