@@ -58,6 +58,13 @@ bool ScaledProblem::suggested(const Problem& inner, double& objective_scale, std
   return inner.scaling(objective_scale, variable_scales, constraint_scales);
 }
 
+std::unique_ptr<ScaledProblem> ScaledProblem::from_suggestion(Problem& inner) {
+  double so = 1.0;
+  std::vector<double> sx, sc;
+  if (!suggested(inner, so, sx, sc)) return nullptr;
+  return std::make_unique<ScaledProblem>(inner, so, std::move(sx), std::move(sc));
+}
+
 std::span<const double> ScaledProblem::inner_x(std::span<const double> x) {
   for (size_t i = 0; i < x_.size(); ++i) x_[i] = x[i] / sx_[i];
   return x_;

@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <span>
 #include <string>
 #include <utility>
@@ -109,6 +110,8 @@ class ScaledProblem final : public Problem {
   // The inner problem's own suggestion (Problem::scaling); false when it suggests none (all scales 1).
   static bool suggested(const Problem& inner, double& objective_scale, std::vector<double>& variable_scales,
                         std::vector<double>& constraint_scales);
+  // The inner problem in its suggested scales, or null when it suggests none.
+  static std::unique_ptr<ScaledProblem> from_suggestion(Problem& inner);
 
   int num_variables() const override { return p_.num_variables(); }
   int num_constraints() const override { return p_.num_constraints(); }

@@ -797,13 +797,9 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
     // merit's penalty and the regularisation then mean the same in metres and in millimetres; the
     // stopping tests stay in the caller's units (report_unscaled). The iterates are mapped back
     // before they leave.
-    double so = 1.0;
-    std::vector<double> sx, sc;
-    if (extra_option(options, "newton_scaling", 1.0) != 0.0 && ScaledProblem::suggested(problem, so, sx, sc)) {
-      auto sp = std::make_unique<ScaledProblem>(problem, so, std::move(sx), std::move(sc));
-      sp->constraint_bounds(cl, cu);
-      sp->start_point(rep.x);
-      scaled = std::move(sp);
+    if (extra_option(options, "newton_scaling", 1.0) != 0.0 && (scaled = ScaledProblem::from_suggestion(problem))) {
+      scaled->constraint_bounds(cl, cu);
+      scaled->start_point(rep.x);
     }
     Problem& solved = scaled ? static_cast<Problem&>(*scaled) : problem;
     Vec clv = Eigen::Map<const Vec>(cl.data(), m);

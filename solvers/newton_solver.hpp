@@ -21,7 +21,9 @@
 // closing note of issue #6); the bracket 8 and overshoot 1.5 now in use (a grid on the seven scenes
 // and the perturbed stress starts; newton_solver.cpp) bring it to 24. Nor did a Levenberg-Marquardt-
 // like floor on the next shift after a backtracked step (c kappa (1/alpha - 1), kappa the curvature
-// along the step, c = 0.25-2): 129-146 stage III iterations in all against 125 then, v2 27-30.
+// along the step, c = 0.25-2): 129-146 stage III iterations in all against 125 then, v2 27-30; nor
+// the full multiplier step after a backtracked primal one (l + dl instead of l + alpha dl): 125
+// against 120 now, v2 25.
 // dc > 0 is small and fixed; iterative refinement against the unregularised matrix (dc = 0) removes
 // its effect on the step whenever A has full row rank (up to an inexact-Newton forcing term
 // min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact

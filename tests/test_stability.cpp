@@ -45,10 +45,9 @@ ReducedCurvature stage_iii_reduced_curvature(const Scene& sc, const PipelineResu
   std::iota(all.begin(), all.end(), 0);
   const StageProblem bishop = make_stage(StageKind::Interlaced, sc, all, q_fixed, q3, overlaps, OverlapForm::Vector);
   ReferenceStageProblem ref(bishop);
-  double so = 1;
-  std::vector<double> sx, scs;
-  REQUIRE(ScaledProblem::suggested(ref, so, sx, scs));
-  ScaledProblem p(ref, so, sx, scs);
+  const auto scaled = ScaledProblem::from_suggestion(ref);
+  REQUIRE(scaled);
+  ScaledProblem& p = *scaled;
 
   const int n = p.num_variables(), m = p.num_constraints();
   std::vector<double> x(n), g(n);
