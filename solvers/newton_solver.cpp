@@ -468,7 +468,9 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // 288 perturbed-start stages of the stress study: against the former 4 and 2, stage III took 120
       // iterations in all instead of 125 (the largest 24 instead of 27), the perturbed stages 2870,
       // 3792, 1649 instead of 2892, 3839, 1726 (I, II, III), with 8 % fewer factorisations; all
-      // converged either way. Bracket 16 saved factorisations but cost iterations (134-137 in all).
+      // converged either way. Bracket 10-16 saved factorisations but cost iterations (134-143 in all:
+      // from the usual start ratio 1e4 they stop after two halvings, at a factor 10, not three, at
+      // 3.2); 2-3 cost 20 % more factorisations for 120-126, and left 1-2 perturbed stages unconverged.
       if (dw > 0 && dw_failed >= 0) {
         double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
         while (hi > 8 * lo) {
