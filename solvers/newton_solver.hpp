@@ -23,7 +23,16 @@
 // like floor on the next shift after a backtracked step (c kappa (1/alpha - 1), kappa the curvature
 // along the step, c = 0.25-2): 129-146 stage III iterations in all against 125 then, v2 27-30; nor
 // the full multiplier step after a backtracked primal one (l + dl instead of l + alpha dl): 125
-// against 120 now, v2 25.
+// against 120 now, v2 25. Measured on the seven scenes and the 288 perturbed stress stages, none
+// adopted: a trust-region-like retry of short backtracked steps with a larger shift (114-133 in
+// all, v2 22-27, 3-9 % more factorisations), an arc search x + a dx + a^2 p with the second-order
+// correction p (119, v2 22), step doubling on shifted steps (121, v2 26), a Marquardt-scaled shift
+// dw diag|H| (worse, perturbed failures). Chord steps (up to 5 more KKT solves per iteration with the
+// same factorisation and Hessian, new g, J, c) bring the Newton iterations to 88 in all and v2 to
+// 16, but each replaces only a fifth of an iteration's work: the solver's own time stayed 76 ms on
+// the seven scenes; they would move the count, not the time. On v2 the largest stationarity
+// residual sits on one strand's y components throughout the slow middle phase: a curved valley
+// that straight steps in this parametrisation overshoot, whatever the globalisation.
 // dc > 0 is small and fixed; iterative refinement against the unregularised matrix (dc = 0) removes
 // its effect on the step whenever A has full row rank (up to an inexact-Newton forcing term
 // min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
