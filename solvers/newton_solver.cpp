@@ -471,6 +471,7 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // converged either way. Bracket 10-16 saved factorisations but cost iterations (134-143 in all:
       // from the usual start ratio 1e4 they stop after two halvings, at a factor 10, not three, at
       // 3.2); 2-3 cost 20 % more factorisations for 120-126, and left 1-2 perturbed stages unconverged.
+      // The lower end 1e-4 dw too: 1e-3 and 3e-3 (one bisection fewer) took 127-131, 1e-5 131.
       if (dw > 0 && dw_failed >= 0) {
         double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
         while (hi > 8 * lo) {
