@@ -67,7 +67,8 @@ void BM_EnergyGradientHessian(benchmark::State& state) {
 }
 BENCHMARK(BM_EnergyGradientHessian)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
 
-// The case study's interlaced stage (3 strands of `edges` edges, vector overlaps) from its twisted start.
+// A stage of the case study (3 strands of `edges` edges; interlaced by default, with vector overlaps)
+// from its twisted start.
 iss::StageProblem case_study_stage(int edges, iss::StageKind kind = iss::StageKind::Interlaced) {
   iss::Scene sc = iss::read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v2.json");
   for (auto& st : sc.strands) st.edges = edges;

@@ -148,8 +148,8 @@ class KktSystem {
   KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js)
       : n_(n), m_(m), hs_(hs), js_(js), pos_(static_cast<size_t>(n + m)) {
     // AMD order of the variables on the pattern of H + A^T A, built directly in compressed form
-    // (both triangles, as the ordering wants them): triplet assembly and a sparse product took ~250 us
-    // of the ~400 us set-up on stage III of the case study, more than the 18 iterations' solves.
+    // (both triangles, as the ordering wants them): with triplet assembly and a sparse product the
+    // set-up before the first iteration took 357 us on stage III of the case study, now 155 us.
     {
       SpMat S = symmetric_pattern(n, m, hs, js);
       Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
@@ -461,9 +461,10 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
       // to a factor 8 by geometric bisection and take 1.5 times its upper end: a few extra
       // factorisations (~15 us each on stage III) against a Hessian evaluation of ~300 us (~75 us since
-      // the faster Hessian of reference_rod.cpp). Measured on the seven case study scenes together
-      // with the penalty rule in line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 ->
-      // 144 in total, same equilibria (before the unit-free scaling). The factor 8 and the 1.5 came
+      // the faster Hessian of reference_rod.cpp). Bracketing (then to a factor 4, taking twice its
+      // upper end), measured on the seven case study scenes together with the penalty rule in
+      // line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in total, same
+      // equilibria (before the unit-free scaling). The factor 8 and the 1.5 came
       // later from a grid (bracket 4, 8, 16; overshoot 1.25, 1.5, 2) on the seven scenes and on the
       // 288 perturbed-start stages of the stress study: against the former 4 and 2, stage III took 120
       // iterations in all instead of 125 (the largest 24 instead of 27), the perturbed stages 2870,
@@ -472,6 +473,9 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // from the usual start ratio 1e4 they stop after two halvings, at a factor 10, not three, at
       // 3.2); 2-3 cost 20 % more factorisations for 120-126, and left 1-2 perturbed stages unconverged.
       // The lower end 1e-4 dw too: 1e-3 and 3e-3 (one bisection fewer) took 127-131, 1e-5 131.
+      // When the growth step (x8 with history) found the shift, the bracket is already a factor 8
+      // and is not narrowed: that shift can be up to 12 times the smallest admissible one. The
+      // measurements above are of this rule as it stands.
       if (dw > 0 && dw_failed >= 0) {
         double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
         while (hi > 8 * lo) {
@@ -800,10 +804,12 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
     // merit's penalty and the regularisation then mean the same in metres and in millimetres; the
     // stopping tests stay in the caller's units (report_unscaled). The iterates are mapped back
     // before they leave.
-    if (extra_option(options, "newton_scaling", 1.0) != 0.0 && (scaled = ScaledProblem::from_suggestion(problem))) {
-      scaled->constraint_bounds(cl, cu);
-      scaled->start_point(rep.x);
-    }
+    if (extra_option(options, "newton_scaling", 1.0) != 0.0)
+      if (auto sp = ScaledProblem::from_suggestion(problem)) {
+        sp->constraint_bounds(cl, cu);
+        sp->start_point(rep.x);
+        scaled = std::move(sp);  // only now is rep.x in its numbers
+      }
     Problem& solved = scaled ? static_cast<Problem&>(*scaled) : problem;
     Vec clv = Eigen::Map<const Vec>(cl.data(), m);
     NewtonRun run(solved, options, observer, clock, rep, std::move(clv));

@@ -155,8 +155,11 @@ TEST_CASE("verdict: block-wise least squares equals the whole-matrix one", "[sta
       const int n = p.num_variables(), m = p.num_constraints();
       std::vector<double> x(n);
       p.start_point(x);
-      // Away from the start's exact frames, so that no block's residual vanishes.
+      // Moved off the start point, so that the residual is far from rounding in every strand.
       for (int i = 0; i < n; ++i) x[i] += 1e-3 * std::sin(1.0 + i);
+      std::vector<double> cl(m), cu(m);
+      p.constraint_bounds(cl, cu);
+      REQUIRE(cl == cu);  // the reference below takes every row as an equality
       std::vector<double> g(n), vals(p.jacobian_structure().size());
       p.gradient(x, g);
       p.jacobian_values(x, vals);
