@@ -15,14 +15,14 @@ namespace {
 // Least squares on the block of A^T with the given variables (rows of At) and equality rows
 // (columns): the residual g + A^T lambda of those variables is written to r.
 void solve_block(const std::vector<int>& vars, const std::vector<int>& rows, const std::vector<SparsityEntry>& S,
-                 const std::vector<double>& vals, const std::vector<std::vector<int>>& row_entries,
-                 std::vector<int>& local, const Eigen::VectorXd& g, Eigen::VectorXd& r) {
+                 std::span<const double> vals, const std::vector<std::vector<int>>& row_entries,
+                 std::vector<int>& local, std::span<const double> g, long dense_limit, std::vector<double>& r) {
   const int nv = static_cast<int>(vars.size()), nr = static_cast<int>(rows.size());
   for (int i = 0; i < nv; ++i) local[vars[i]] = i;
   Eigen::VectorXd gb(nv);
   for (int i = 0; i < nv; ++i) gb[i] = g[vars[i]];
   Eigen::VectorXd rb;
-  if (static_cast<long>(nv) * nr <= 4'000'000L) {
+  if (static_cast<long>(nv) * nr <= dense_limit) {
     Eigen::MatrixXd At = Eigen::MatrixXd::Zero(nv, nr);
     for (int k = 0; k < nr; ++k)
       for (int e : row_entries[rows[k]]) At(local[S[e].col], k) += vals[e];
@@ -46,18 +46,21 @@ void solve_block(const std::vector<int>& vars, const std::vector<int>& rows, con
   for (int i = 0; i < nv; ++i) r[vars[i]] = rb[i];
 }
 
-// r = g + A^T lambda*, lambda* minimising |g + A^T lambda|_2 over the equality rows (eq_index >= 0).
+}  // namespace
+
 // The problem splits over the connected components of the graph in which a constraint row links its
 // variables (the strands of stages I and II, the overlap groups of stage III): each component is
 // solved on its own, exactly the same least-squares problem, at a fraction of one factorisation of
 // the whole block-diagonal A (a dense QR costs n m^2: three strands together cost 9 times their
 // blocks). Variables that no row touches keep r_i = g_i.
-void least_squares_residual(int n, const std::vector<SparsityEntry>& S, const std::vector<double>& vals,
-                            const std::vector<int>& eq_index, const Eigen::VectorXd& g, Eigen::VectorXd& r) {
-  const int m = static_cast<int>(eq_index.size());
+std::vector<double> stationarity_residual(int n, const std::vector<SparsityEntry>& S, std::span<const double> vals,
+                                          std::span<const double> g, const std::vector<bool>& equality_row,
+                                          long dense_limit) {
+  const int m = static_cast<int>(equality_row.size());
+  std::vector<double> r(g.begin(), g.end());
   std::vector<std::vector<int>> row_entries(static_cast<size_t>(m));
   for (size_t e = 0; e < S.size(); ++e)
-    if (eq_index[S[e].row] >= 0) row_entries[S[e].row].push_back(static_cast<int>(e));
+    if (equality_row[S[e].row]) row_entries[S[e].row].push_back(static_cast<int>(e));
   std::vector<int> parent(static_cast<size_t>(n));
   std::iota(parent.begin(), parent.end(), 0);
   const auto find = [&](int a) {
@@ -88,10 +91,10 @@ void least_squares_residual(int n, const std::vector<SparsityEntry>& S, const st
   for (int j = 0; j < n; ++j)
     if (in_row[j]) vars[block(j)].push_back(j);
   std::vector<int> local(static_cast<size_t>(n), -1);
-  for (size_t b = 0; b < vars.size(); ++b) solve_block(vars[b], rows[b], S, vals, row_entries, local, g, r);
+  for (size_t b = 0; b < vars.size(); ++b) solve_block(vars[b], rows[b], S, vals, row_entries, local, g, dense_limit, r);
+  return r;
 }
 
-}  // namespace
 
 Verdict assess_point(Problem& p, std::span<const double> x, const VerdictTolerances& tol) {
   const int n = p.num_variables(), m = p.num_constraints();
@@ -112,16 +115,11 @@ Verdict assess_point(Problem& p, std::span<const double> x, const VerdictToleran
     v.kkt_residual = std::numeric_limits<double>::infinity();
     return v;
   }
-  const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
-  const double gnorm = gv.lpNorm<Eigen::Infinity>();
-  Eigen::VectorXd r = gv;
-  if (m > 0) {
-    std::vector<int> eq_index(m, -1);
-    int me = 0;
-    for (int k = 0; k < m; ++k)
-      if (cl[k] == cu[k]) eq_index[k] = me++;
-    if (me > 0) least_squares_residual(n, S, vals, eq_index, gv, r);
-  }
+  const double gnorm = Eigen::Map<const Eigen::VectorXd>(g.data(), n).lpNorm<Eigen::Infinity>();
+  std::vector<bool> equality(static_cast<size_t>(m));
+  for (int k = 0; k < m; ++k) equality[k] = cl[k] == cu[k];
+  const std::vector<double> rv = stationarity_residual(n, S, vals, g, equality);
+  const Eigen::Map<const Eigen::VectorXd> r(rv.data(), n);
   v.kkt_residual = r.lpNorm<Eigen::Infinity>() / std::max(1.0, gnorm);
   v.finite = std::isfinite(v.kkt_residual);
   v.feasible = v.max_violation <= tol.feasibility;

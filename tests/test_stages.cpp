@@ -143,7 +143,8 @@ TEST_CASE("verdict: the exact planar elastica passes, a perturbed copy fails", "
 }
 
 // The verdict solves its least squares block by block (one per connected group of constraint rows);
-// the answer must be that of one rank-revealing factorisation of the whole Jacobian.
+// the residual must be that of one rank-revealing factorisation of the whole Jacobian, entry by
+// entry, and the sparse QR of large blocks must give the dense one's.
 TEST_CASE("verdict: block-wise least squares equals the whole-matrix one", "[stages][verdict]") {
   const Scene sc = case_study_scene();
   const auto q = perturbed(sc, 7);
@@ -160,17 +161,27 @@ TEST_CASE("verdict: block-wise least squares equals the whole-matrix one", "[sta
       std::vector<double> cl(m), cu(m);
       p.constraint_bounds(cl, cu);
       REQUIRE(cl == cu);  // the reference below takes every row as an equality
-      std::vector<double> g(n), vals(p.jacobian_structure().size());
+      const auto& S = p.jacobian_structure();
+      std::vector<double> g(n), vals(S.size());
       p.gradient(x, g);
       p.jacobian_values(x, vals);
       Eigen::MatrixXd At = Eigen::MatrixXd::Zero(n, m);
-      for (size_t e = 0; e < vals.size(); ++e) At(p.jacobian_structure()[e].col, p.jacobian_structure()[e].row) += vals[e];
+      for (size_t e = 0; e < vals.size(); ++e) At(S[e].col, S[e].row) += vals[e];
       const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
-      const Eigen::VectorXd r = gv + At * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(At).solve(-gv);
-      const double expected = r.lpNorm<Eigen::Infinity>() / std::max(1.0, gv.lpNorm<Eigen::Infinity>());
-      INFO(stage_name(k) << " " << overlap_form_name(f) << ": expected " << expected);
-      REQUIRE(expected > 1e-6);
-      CHECK(assess_point(p, x).kkt_residual == Approx(expected).epsilon(1e-9));
+      const Eigen::VectorXd ref = gv + At * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(At).solve(-gv);
+      const double scale = std::max(1.0, gv.lpNorm<Eigen::Infinity>());
+      INFO(stage_name(k) << " " << overlap_form_name(f) << ": |r| " << ref.lpNorm<Eigen::Infinity>() << ", |g| " << scale);
+      REQUIRE(ref.lpNorm<Eigen::Infinity>() > 1e-6 * scale);
+      const std::vector<bool> equality(m, true);
+      for (long limit : {kDenseLeastSquaresLimit, 0L}) {  // 0: every block through SuiteSparseQR
+        INFO("dense limit " << limit);
+        const auto r = stationarity_residual(n, S, vals, g, equality, limit);
+        REQUIRE(static_cast<int>(r.size()) == n);
+        double diff = 0;
+        for (int i = 0; i < n; ++i) diff = std::max(diff, std::abs(r[i] - ref[i]));
+        CHECK(diff <= 1e-13 * scale);
+      }
+      CHECK(assess_point(p, x).kkt_residual == Approx(ref.lpNorm<Eigen::Infinity>() / scale).epsilon(1e-9));
     }
   }
 }
