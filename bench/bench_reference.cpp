@@ -119,8 +119,8 @@ void BM_StageGradientJacobian(benchmark::State& state) {
 BENCHMARK(BM_StageGradientJacobian)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
 
 // The workbench's verdict on the (Bishop) stage, as assess_stage computes it once per stage.
-void BM_AssessPoint(benchmark::State& state) {
-  iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)));
+void BM_AssessPoint(benchmark::State& state, iss::StageKind kind) {
+  iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)), kind);
   std::mt19937 rng(3);
   const auto x = perturbed_start(bp, rng);
   for (auto _ : state) {
@@ -128,20 +128,10 @@ void BM_AssessPoint(benchmark::State& state) {
     benchmark::DoNotOptimize(v.kkt_residual);
   }
 }
-BENCHMARK(BM_AssessPoint)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
-
-// The same on stage II of all three strands, as the pipeline assesses it: no row couples two
-// strands, so the least squares splits into one block per strand.
-void BM_AssessPointTwisted(benchmark::State& state) {
-  iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)), iss::StageKind::Twisted);
-  std::mt19937 rng(3);
-  const auto x = perturbed_start(bp, rng);
-  for (auto _ : state) {
-    const auto v = iss::assess_point(bp, x);
-    benchmark::DoNotOptimize(v.kkt_residual);
-  }
-}
-BENCHMARK(BM_AssessPointTwisted)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_AssessPoint, interlaced, iss::StageKind::Interlaced)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
+// Stage II of all three strands, as the pipeline assesses it: no row couples two strands, so the
+// least squares splits into one block per strand.
+BENCHMARK_CAPTURE(BM_AssessPoint, twisted, iss::StageKind::Twisted)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
 
 void BM_StageHessianValues(benchmark::State& state) {
   const iss::StageProblem bp = case_study_stage(static_cast<int>(state.range(0)));

@@ -60,6 +60,17 @@ struct Timed {
   Stopwatch t_;
 };
 
+// An N x N compressed-column matrix with the given pattern (outer: N + 1 column starts, inner: row
+// indices, sorted within each column) and every stored value equal to `value`.
+SpMat pattern_matrix(int N, const std::vector<int>& outer, const std::vector<int>& inner, double value) {
+  SpMat M(N, N);
+  M.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), M.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), M.innerIndexPtr());
+  std::fill(M.valuePtr(), M.valuePtr() + inner.size(), value);
+  return M;
+}
+
 // The compressed-column pattern (values zero, rows sorted within each column, duplicates merged) of
 // an N x N matrix with entries at rc[k] = (row, col); slot[k] is the position of entry k. A counting
 // sort by column, then a sort of each (short) column.
@@ -83,12 +94,7 @@ SpMat compress(int N, const std::vector<std::pair<int, int>>& rc, std::vector<in
     }
     outer[c + 1] = static_cast<int>(inner.size());
   }
-  SpMat M(N, N);
-  M.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
-  std::copy(outer.begin(), outer.end(), M.outerIndexPtr());
-  std::copy(inner.begin(), inner.end(), M.innerIndexPtr());
-  std::fill(M.valuePtr(), M.valuePtr() + inner.size(), 0.0);
-  return M;
+  return pattern_matrix(N, outer, inner, 0.0);
 }
 
 // The symmetric pattern (both triangles and the full diagonal) of H + A^T A over the n variables, from
@@ -128,12 +134,7 @@ SpMat symmetric_pattern(int n, int m, const std::vector<SparsityEntry>& hs, cons
     std::sort(inner.begin() + outer[j], inner.end());
     outer[j + 1] = static_cast<int>(inner.size());
   }
-  SpMat S(n, n);
-  S.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
-  std::copy(outer.begin(), outer.end(), S.outerIndexPtr());
-  std::copy(inner.begin(), inner.end(), S.innerIndexPtr());
-  std::fill(S.valuePtr(), S.valuePtr() + inner.size(), 1.0);
-  return S;
+  return pattern_matrix(n, outer, inner, 1.0);
 }
 
 // The KKT matrix in a fixed compressed pattern: the Hessian pattern, the full diagonal and the
