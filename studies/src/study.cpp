@@ -82,6 +82,11 @@ struct RunKey {
     if (perturbation != 0.0) o << "__p" << perturbation << "__s" << seed;
     return o.str();
   }
+  // The same scene, edges, overlap form, tolerance and start: the runs of one problem.
+  bool same_problem(const RunKey& o) const {
+    return scene_path == o.scene_path && edges == o.edges && overlap == o.overlap && tolerance == o.tolerance &&
+           perturbation == o.perturbation && seed == o.seed;
+  }
 };
 
 double median(std::vector<double> v) {
@@ -306,39 +311,38 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
              << "elapsed " << duration(clock.seconds()) << "  ETA " << (fresh > 0 ? duration(eta) : std::string("?:??"))
              << "  " << std::left << std::setw(60) << what.substr(0, 60) << std::right << std::flush;
   };
-  int not_converged = 0;
-  for (size_t k = 0; k < keys.size(); ++k) {
-    const auto& key = keys[k];
-    const std::string id = key.id();
-    const fs::path res_file = out / "results" / (id + ".json"), meta_file = out / "runs" / (id + ".json");
-    bar(id);
-    if (opt.resume && fs::exists(res_file) && fs::exists(meta_file)) {
-      ++done;
-      continue;
-    }
-    Scene sc = scenes[std::find(spec.scenes.begin(), spec.scenes.end(), key.scene_path) - spec.scenes.begin()];
-    if (key.edges > 0)
-      for (auto& st : sc.strands) st.edges = key.edges;
+  // A pending run: its inputs, and what its repeats have given so far.
+  struct PendingRun {
+    const RunKey* key;
+    Scene scene;
     PipelineOptions po;
-    po.last_stage = spec.last_stage;
-    po.overlap = key.overlap;
-    po.verdict = spec.verdict;
-    po.solver = key.solver->options;
-    po.solver.tolerance = po.solver.constraint_tolerance = key.tolerance;
-    po.start_perturbation = key.perturbation;
-    po.perturbation_seed = key.seed;
-    const SolverInfo* info = find_solver(key.solver->name);
-    po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && info->needs_hessian) ? Frame::Reference
-                                                                                                       : Frame::Bishop;
-    Stopwatch run_clock;
+    const SolverInfo* info;
+    int repeats;
     PipelineResult last;
     std::vector<std::vector<double>> times;  // [stage][repeat]
-    const int repeats = key.solver->repeats > 0 ? key.solver->repeats : spec.repeats;
-    for (int r = 0; r < repeats; ++r) {
-      last = run_pipeline(sc, key.solver->label, info->solve, po);
-      times.resize(last.stages.size());
-      for (size_t s = 0; s < last.stages.size(); ++s) times[s].push_back(last.stages[s].wall_time_s);
-    }
+    double seconds = 0;                      // wall time of its repeats, for the progress bar's ETA
+    std::vector<double> starts;              // when each repeat began, in seconds since the study's start
+  };
+  auto prepare = [&](const RunKey& key) {
+    PendingRun p{&key, scenes[std::find(spec.scenes.begin(), spec.scenes.end(), key.scene_path) - spec.scenes.begin()],
+                 {}, find_solver(key.solver->name), key.solver->repeats > 0 ? key.solver->repeats : spec.repeats, {}, {}, 0.0, {}};
+    if (key.edges > 0)
+      for (auto& st : p.scene.strands) st.edges = key.edges;
+    p.po.last_stage = spec.last_stage;
+    p.po.overlap = key.overlap;
+    p.po.verdict = spec.verdict;
+    p.po.solver = key.solver->options;
+    p.po.solver.tolerance = p.po.solver.constraint_tolerance = key.tolerance;
+    p.po.start_perturbation = key.perturbation;
+    p.po.perturbation_seed = key.seed;
+    p.po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && p.info->needs_hessian)
+                     ? Frame::Reference
+                     : Frame::Bishop;
+    return p;
+  };
+  auto finish = [&](PendingRun& p) {
+    const RunKey& key = *p.key;
+    const std::string id = key.id();
     json meta = {{"run", id},
                  {"scene", key.scene_name},
                  {"scene_file", key.scene_path},
@@ -346,18 +350,53 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"label", key.solver->label},
                  {"options", options_text(key.solver->options)},
                  {"tolerance", key.tolerance},
-                 {"edges", key.edges == 0 ? sc.strands.front().edges : key.edges},
+                 {"edges", key.edges == 0 ? p.scene.strands.front().edges : key.edges},
                  {"overlap", overlap_form_name(key.overlap)},
                  {"perturbation", key.perturbation},
                  {"seed", key.seed},
-                 {"frame", frame_name(po.frame)},
-                 {"repeats", repeats},
-                 {"wall_times_s", times}};
+                 {"frame", frame_name(p.po.frame)},
+                 {"repeats", p.repeats},
+                 {"wall_times_s", p.times},
+                 {"repeat_starts_s", p.starts}};
     // The result first, then the meta file that marks the run as finished (resume looks for both).
-    write_file_atomically(res_file.string(), result_to_json(last).dump(1) + "\n");
-    write_file_atomically(meta_file.string(), meta.dump(1) + "\n");
+    write_file_atomically((out / "results" / (id + ".json")).string(), result_to_json(p.last).dump(1) + "\n");
+    write_file_atomically((out / "runs" / (id + ".json")).string(), meta.dump(1) + "\n");
     ++done, ++fresh;
-    fresh_time += run_clock.seconds();
+    fresh_time += p.seconds;
+  };
+  // Runs that differ only in the back-end are consecutive in `keys` (the solver loop is innermost).
+  // Their repeats go round-robin, one repeat of each back-end in turn, so that a slow phase of the
+  // machine falls on every back-end of the group alike instead of on one back-end's repeats, and
+  // the timing ratios within a scene stay comparable. Each run is written once its last repeat ends.
+  int not_converged = 0;
+  for (size_t g = 0; g < keys.size();) {
+    size_t g_end = g + 1;
+    while (g_end < keys.size() && keys[g_end].same_problem(keys[g])) ++g_end;
+    std::vector<PendingRun> pending;
+    for (size_t k = g; k < g_end; ++k) {
+      const std::string id = keys[k].id();
+      if (opt.resume && fs::exists(out / "results" / (id + ".json")) && fs::exists(out / "runs" / (id + ".json"))) {
+        ++done;
+        bar(id);
+        continue;
+      }
+      pending.push_back(prepare(keys[k]));
+    }
+    int most = 0;
+    for (const auto& p : pending) most = std::max(most, p.repeats);
+    for (int r = 0; r < most; ++r)
+      for (auto& p : pending) {
+        if (r >= p.repeats) continue;
+        bar(p.key->id());
+        p.starts.push_back(clock.seconds());
+        Stopwatch repeat_clock;
+        p.last = run_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po);
+        p.times.resize(p.last.stages.size());
+        for (size_t s = 0; s < p.last.stages.size(); ++s) p.times[s].push_back(p.last.stages[s].wall_time_s);
+        p.seconds += repeat_clock.seconds();
+        if (r + 1 == p.repeats) finish(p);
+      }
+    g = g_end;
   }
   bar("done");
   progress << "\n";

@@ -1,0 +1,80 @@
+// The study runner's schedule: the back-ends of one problem take their repeats in turn.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <unistd.h>
+
+#include "study.hpp"
+
+using namespace iss;
+namespace fs = std::filesystem;
+
+namespace {
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream f(p);
+  REQUIRE(f.good());
+  return nlohmann::json::parse(f);
+}
+
+std::vector<double> starts(const fs::path& runs, const std::string& label, int edges) {
+  const std::string id = "single-strand__" + label + "__tol1e-08__n" + std::to_string(edges) + "__vector";
+  const auto meta = read_json(runs / (id + ".json"));
+  return meta.at("repeat_starts_s").get<std::vector<double>>();
+}
+
+}  // namespace
+
+TEST_CASE("study: the back-ends of one problem take their repeats in turn, and resume re-runs only what is missing",
+          "[study]") {
+  const fs::path dir = fs::temp_directory_path() / ("iss-study-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path study = dir / "s.json";
+  {
+    std::ofstream f(study);
+    f << R"({"format": "iss-study/1", "name": "s", "scenes": [")" << ISS_SOURCE_DIR
+      << R"(/studies/scenes/single-strand.json"],
+             "solvers": [{"name": "newton", "repeats": 3}, {"name": "ipopt-exact", "repeats": 2}],
+             "tolerances": [1e-8], "edges": [8, 12], "stages": "elastica"})";
+  }
+  const StudySpec spec = read_study_file(study.string());
+  StudyRunOptions ro;
+  ro.output_root = dir.string();
+  ro.resume = false;
+  std::ostringstream progress;
+  REQUIRE(run_study(spec, ro, progress) == 0);
+  const fs::path runs = dir / "s" / "runs";
+
+  for (int n : {8, 12}) {
+    INFO("edges " << n);
+    const auto a = starts(runs, "newton", n), b = starts(runs, "ipopt-exact", n);
+    REQUIRE(a.size() == 3);
+    REQUIRE(b.size() == 2);
+    // Round-robin: newton, ipopt-exact, newton, ipopt-exact, newton.
+    CHECK(a[0] < b[0]);
+    CHECK(b[0] < a[1]);
+    CHECK(a[1] < b[1]);
+    CHECK(b[1] < a[2]);
+  }
+  // One problem after the other: every repeat at 8 edges begins before any at 12.
+  CHECK(starts(runs, "newton", 8).back() < starts(runs, "newton", 12).front());
+  for (const std::string label : {"newton", "ipopt-exact"}) {
+    const auto meta = read_json(runs / ("single-strand__" + label + "__tol1e-08__n8__vector.json"));
+    CHECK(meta.at("wall_times_s").size() == 1);  // one stage
+    CHECK(meta.at("wall_times_s")[0].size() == (label == "newton" ? 3u : 2u));
+  }
+
+  // Resume: only the run whose marker is gone runs again, with all its repeats.
+  const auto kept = starts(runs, "newton", 12);
+  fs::remove(runs / "single-strand__ipopt-exact__tol1e-08__n12__vector.json");
+  ro.resume = true;
+  REQUIRE(run_study(spec, ro, progress) == 0);
+  CHECK(starts(runs, "newton", 12) == kept);
+  const auto again = starts(runs, "ipopt-exact", 12);
+  CHECK(again.size() == 2);
+  fs::remove_all(dir);
+}
