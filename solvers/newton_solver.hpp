@@ -32,7 +32,17 @@
 // 16, but each replaces only a fifth of an iteration's work: the solver's own time stayed 76 ms on
 // the seven scenes; they would move the count, not the time. On v2 the largest stationarity
 // residual sits on one strand's y components throughout the slow middle phase: a curved valley
-// that straight steps in this parametrisation overshoot, whatever the globalisation.
+// that straight steps in this parametrisation overshoot, whatever the globalisation. Both exact-
+// Hessian back-ends first climb far above the final energy (v2: newton to 330 J at its second
+// iteration, ipopt-exact to 1339 J at its first, against 134.6 and 135.8 J at the end) and spend
+// the rest relaxing along the constraints. Three more, measured on the seven scenes (stage III in
+// all, against 120 and v2 24), none adopted: a More-Sorensen curvilinear search x + a^2 dx + a d
+// along a direction of negative curvature from the wrong-inertia factorisation (d = L^-T e_k, k the
+// most negative variable pivot, scaled to 0.25-2 |dx|): 127-165, v2 25-33; re-basing the reference
+// frames at every accepted iterate (steps in frames transported from the current point, as Discrete
+// Viscous Threads does per time step; Problem would need a re-base hook): 119, v2 25, stages I and II
+// 350 against 329; each vertex stencil's 11 x 11 energy Hessian projected to positive semidefinite
+// wherever the exact one needs a shift: 138, v2 24 (always projected: 367).
 // dc > 0 is small and fixed; iterative refinement against the unregularised matrix (dc = 0) removes
 // its effect on the step whenever A has full row rank (up to an inexact-Newton forcing term
 // min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
