@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <unistd.h>
@@ -66,6 +67,16 @@ TEST_CASE("study: the back-ends of one problem take their repeats in turn, and r
     const auto meta = read_json(runs / ("single-strand__" + label + "__tol1e-08__n8__vector.json"));
     CHECK(meta.at("wall_times_s").size() == 1);  // one stage
     CHECK(meta.at("wall_times_s")[0].size() == (label == "newton" ? 3u : 2u));
+  }
+
+  // The summary names the BLAS the run used (an unconverged end point can depend on it).
+  {
+    std::ifstream f(dir / "s" / "summary.md");
+    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    const auto at = text.find("Linear-algebra libraries of the process that wrote this summary: ");
+    REQUIRE(at != std::string::npos);
+    const std::string line = text.substr(at, text.find('\n', at) - at);
+    CHECK(line.find("blas") != std::string::npos);
   }
 
   // Resume: only the run whose marker is gone runs again, with all its repeats.

@@ -65,6 +65,31 @@ std::string duration(double s) {
   return o.str();
 }
 
+// The BLAS, LAPACK and MUMPS libraries mapped into this process (Linux: /proc/self/maps), resolved
+// through symbolic links: an unconverged back-end's end point can depend on which BLAS rounds its
+// sums (README, "Things to know"), so a summary says which one it ran on.
+std::string linear_algebra_libraries() {
+  std::ifstream maps("/proc/self/maps");
+  if (!maps) return "unknown (no /proc/self/maps)";
+  std::set<std::string> found;
+  for (std::string line; std::getline(maps, line);) {
+    const auto slash = line.find('/');
+    if (slash == std::string::npos) continue;
+    const std::string path = line.substr(slash);
+    const std::string name = fs::path(path).filename().string();
+    if (name.find("blas") == std::string::npos && name.find("lapack") == std::string::npos &&
+        name.find("atlas") == std::string::npos && name.find("mumps") == std::string::npos)
+      continue;
+    std::error_code ec;
+    const fs::path real = fs::canonical(path, ec);
+    found.insert(ec ? path : real.string());
+  }
+  if (found.empty()) return "none found";
+  std::string out;
+  for (const auto& f : found) out += (out.empty() ? "`" : ", `") + f + "`";
+  return out;
+}
+
 struct RunKey {
   std::string scene_path, scene_name;
   int edges;
@@ -518,7 +543,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       << "; " << keys.size() << " runs, each timed by the median of its "
       << "repeats (column `repeats` of runs.csv; study default " << spec.repeats << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
       << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
-      << "reference of each scene and stage (table at the end).\n\n";
+      << "reference of each scene and stage (table at the end).\n\n"
+      << "Linear-algebra libraries of the process that wrote this summary: " << linear_algebra_libraries() << ".\n\n";
     for (const std::string stage : {"elastica", "twisted", "interlaced"}) {
       bool any = std::any_of(rows.begin(), rows.end(), [&](const Row& r) { return r.stage == stage; });
       if (!any) continue;
