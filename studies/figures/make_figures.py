@@ -407,7 +407,9 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
         table[(r["scene"], r["stage"], r["label"])] = r
     scenes = sorted({r["scene"] for r in runs})
     lines = ["# Newton against Ipopt, measured in one run of this study", "",
-             f"Times are stage wall times (median of each back-end's repeats). `{slow}` time is the first history "
+             "Times are stage wall times (median of each back-end's repeats; the back-ends of one scene take "
+             "their repeats in turn, so a slow phase of the machine falls on all of them alike). "
+             f"`{slow}` time is the first history "
              f"point with relative energy error <= {target:g} and violation <= {TARGET_FEASIBILITY:g}; where it never "
              "got there, its whole stage time, and the ratio is a lower bound (marked >=).", "",
              f"`{fast}` iterations are summed over the stage's subproblems (stages I and II: one per strand; "
