@@ -35,7 +35,7 @@
 // that straight steps in this parametrisation overshoot, whatever the globalisation. Both exact-
 // Hessian back-ends first climb far above the final energy (v2: newton to 330 J at its second
 // iteration, ipopt-exact to 1339 J at its first, against 134.6 and 135.8 J at the end) and spend
-// the rest relaxing along the constraints. Three more, measured on the seven scenes (stage III in
+// the rest relaxing along the constraints. Four more, measured on the seven scenes (stage III in
 // all, against 120 and v2 24), none adopted: a More-Sorensen curvilinear search x + a^2 dx + a d
 // along a direction of negative curvature from the wrong-inertia factorisation (d = L^-T e_k, k the
 // most negative variable pivot, scaled to 0.25-2 |dx|): 127-165, v2 25-33; re-basing the reference
