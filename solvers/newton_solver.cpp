@@ -474,6 +474,8 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // from the usual start ratio 1e4 they stop after two halvings, at a factor 10, not three, at
       // 3.2); 2-3 cost 20 % more factorisations for 120-126, and left 1-2 perturbed stages unconverged.
       // The lower end 1e-4 dw too: 1e-3 and 3e-3 (one bisection fewer) took 127-131, 1e-5 131.
+      // Probing dw / 8 first (one factorisation where the bisection takes three when it brackets
+      // there): 6 % fewer factorisations, but 132 stage III iterations in all, v2 29.
       // When the growth step (x8 with history) found the shift, the bracket is already a factor 8
       // and is not narrowed: that shift can be up to 12 times the smallest admissible one. The
       // measurements above are of this rule as it stands.
