@@ -95,7 +95,6 @@ std::vector<double> stationarity_residual(int n, const std::vector<SparsityEntry
   return r;
 }
 
-
 Verdict assess_point(Problem& p, std::span<const double> x, const VerdictTolerances& tol) {
   const int n = p.num_variables(), m = p.num_constraints();
   Verdict v;
