@@ -44,7 +44,10 @@
 // 350 against 329; each vertex stencil's 11 x 11 energy Hessian projected to positive semidefinite
 // wherever the exact one needs a shift: 138, v2 24 (always projected: 367); and a constraint
 // target shrunk by sigma per iteration (steps towards c = sigma^k c(x0), the minimum-energy path to
-// feasibility): sigma 0.1, 0.25, 0.5, 0.7 took 125, 133, 233, 447, v2 27, 25, 34, 65.
+// feasibility): sigma 0.1, 0.25, 0.5, 0.7 took 125, 133, 233, 447, v2 27, 25, 34, 65. Two more:
+// projecting every trial point onto c = cl (1-4 Gauss-Newton steps, min-norm, a feasible path):
+// v2 49 with 4 (5 stage III failures with 1); scaling the angles by 0.1-10 against the positions'
+// 1/L (today 1): 123-159, v2 24-30.
 // dc > 0 is small and fixed; iterative refinement against the unregularised matrix (dc = 0) removes
 // its effect on the step whenever A has full row rank (up to an inexact-Newton forcing term
 // min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
