@@ -44,14 +44,15 @@
 // 350 against 329; each vertex stencil's 11 x 11 energy Hessian projected to positive semidefinite
 // wherever the exact one needs a shift: 138, v2 24 (always projected: 367); and a constraint
 // target shrunk by sigma per iteration (steps towards c = sigma^k c(x0), the minimum-energy path to
-// feasibility): sigma 0.1, 0.25, 0.5, 0.7 took 125, 133, 233, 447, v2 27, 25, 34, 65. Two more:
-// projecting every trial point onto c = cl (1-4 Gauss-Newton steps, min-norm, a feasible path):
-// 208 in all with 4 steps, v2 49, and 1 or 2 steps left 5 or 1 stage III unconverged; scaling the angles by 0.1-10 against the positions'
-// 1/L (today 1): 123-159, v2 24-30. Flipping the wrong-sign pivots of the unshifted LDL^T (|d|,
-// floored; a saddle-free step) fails outright: this LDL^T does not pivot, so its L is unbounded
-// where a pivot nears zero and L|D|L^T is far from K (7 of 21 stages converged). Nor does choosing,
-// on each shifted iteration, the best of several shifts (1.05-12 times the bracket's upper end, each
-// line-searched, the lowest merit kept): 123-125, v2 25-29, with 2-3 times the factorisations.
+// feasibility): sigma 0.1, 0.25, 0.5, 0.7 took 125, 133, 233, 447, v2 27, 25, 34, 65. Four more,
+// same measure, none adopted: projecting every trial point onto c = cl (1-4 Gauss-Newton steps,
+// min-norm: a feasible path) took 208 with 4 steps, v2 49, and 1 or 2 steps left 5 or 1 stage III
+// unconverged; scaling the angles by 0.1-10 against the positions' 1/L (today 1): 123-159, v2
+// 24-30; flipping the wrong-sign pivots of the unshifted LDL^T (|d|, floored: a saddle-free step)
+// fails outright, since this LDL^T does not pivot, so its L is unbounded where a pivot nears zero
+// and L|D|L^T is far from K (7 of 21 stages converged); choosing, on each shifted iteration, the
+// best of several shifts (1.05-12 times the bracket's upper end, each line-searched, the lowest
+// merit kept): 123-125, v2 25-29, with 2-3 times the factorisations.
 // dc > 0 is small and fixed; iterative refinement against the unregularised matrix (dc = 0) removes
 // its effect on the step whenever A has full row rank (up to an inexact-Newton forcing term
 // min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
