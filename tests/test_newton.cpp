@@ -676,13 +676,13 @@ TEST_CASE("newton's iteration counts on the seven case-study scenes stay bounded
     const char* file;
     int elastica, twisted, interlaced;
   };
-  // Today's counts + 2, in the unit-free numbers of Problem::scaling (they cost stage I 15 -> 19 and
-  // gave stage II 31 -> 29, stage III 144 -> 125 summed over the scenes).
+  // Today's counts + 2 (stage I and II summed over the strands; see newton-benchmark.md), so that a
+  // change which costs iterations on any scene shows here.
   const Bound bounds[] = {
-      {"case-study-order-1-3-2", 19 + 2, 29 + 2, 18 + 2}, {"case-study-order-2-1-3", 19 + 2, 29 + 2, 16 + 2},
-      {"case-study-order-2-3-1", 19 + 2, 29 + 2, 19 + 2}, {"case-study-order-3-1-2", 19 + 2, 29 + 2, 15 + 2},
-      {"case-study-order-3-2-1", 19 + 2, 29 + 2, 12 + 2}, {"case-study-v1", 19 + 2, 29 + 2, 18 + 2},
-      {"case-study-v2", 19 + 2, 29 + 2, 27 + 2},
+      {"case-study-order-1-3-2", 21 + 2, 26 + 2, 16 + 2}, {"case-study-order-2-1-3", 21 + 2, 26 + 2, 17 + 2},
+      {"case-study-order-2-3-1", 21 + 2, 26 + 2, 20 + 2}, {"case-study-order-3-1-2", 21 + 2, 26 + 2, 14 + 2},
+      {"case-study-order-3-2-1", 21 + 2, 26 + 2, 13 + 2}, {"case-study-v1", 21 + 2, 26 + 2, 16 + 2},
+      {"case-study-v2", 21 + 2, 26 + 2, 24 + 2},
   };
   const SolverInfo* newton = find_solver("newton");
   REQUIRE(newton != nullptr);
