@@ -661,16 +661,16 @@ TEST_CASE("newton solves the case study's interlaced stage without crawling", "[
   const auto r = solve_with_newton(rp, SolverOptions{}, {});
   INFO(r.message);
   CHECK(r.exit == SolverExit::Success);
-  // Today 22, 24, 24 (with the bracketed inertia correction): those plus 2 for platform rounding.
-  CHECK(r.iterations <= (order == "1>2>3" ? 22 : 24) + 2);
+  // Today 16, 17, 20: those plus 2 for platform rounding.
+  CHECK(r.iterations <= (order == "1>2>3" ? 16 : order == "2>1>3" ? 17 : 20) + 2);
   CHECK(max_abs_constraint(rp, r.x) <= 1e-10);
 }
 
 // The seven case-study scenes through the pipeline, as `iss solve --solver newton` runs them: every
 // stage converged by the workbench's verdict, and newton's iterations bounded per stage (stages I and
 // II summed over their three strands, stage III one subproblem of three strands). The bounds are what
-// newton takes today plus a margin of 2 for rounding differences between platforms; issue #6 asks for
-// at most 20 per subproblem, which stage III of v2 does not reach yet.
+// newton takes today plus a margin of 2 for rounding differences between platforms. Issue #6 aimed at
+// 20 per subproblem at most; stage III of v2 takes 24 (README, "Things to know").
 TEST_CASE("newton's iteration counts on the seven case-study scenes stay bounded", "[newton]") {
   struct Bound {
     const char* file;
