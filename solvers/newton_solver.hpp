@@ -50,9 +50,10 @@
 // unconverged; scaling the angles by 0.1-10 against the positions' 1/L (today 1): 123-159, v2
 // 24-30; flipping the wrong-sign pivots of the unshifted LDL^T (|d|, floored: a saddle-free step)
 // fails outright (7 of 21 stages converged; most likely because this LDL^T does not pivot, so its
-// L is unbounded where a pivot nears zero and L|D|L^T is far from K; not examined further); choosing, on each shifted iteration, the
-// best of several shifts (1.05-12 times the bracket's upper end, each line-searched, the lowest
-// merit kept): 123-125, v2 25-29, with 2-3 times the factorisations.
+// L is unbounded where a pivot nears zero and L|D|L^T is far from K; not examined further);
+// choosing, on each shifted iteration, the best of several shifts (1.05-12 times the bracket's upper
+// end, each line-searched, the lowest merit kept): 123-125, v2 25-29, with 2-3 times the
+// factorisations.
 // dc > 0 is small and fixed; iterative refinement against the unregularised matrix (dc = 0) removes
 // its effect on the step whenever A has full row rank (up to an inexact-Newton forcing term
 // min(1e-8, KKT residual)). Steps are globalised by Armijo backtracking on the l1 exact
