@@ -676,13 +676,14 @@ TEST_CASE("newton's iteration counts on the seven case-study scenes stay bounded
     const char* file;
     int elastica, twisted, interlaced;
   };
-  // Today's counts + 2 (stage I and II summed over the strands; see newton-benchmark.md), so that a
-  // change which costs iterations on any scene shows here.
+  // Today's counts + 2 (stages I and II summed over the strands; see newton-benchmark.md), so that a
+  // change which costs iterations on any scene shows here. Stage I keeps its former bound of 21,
+  // which is today's count (5 + 8 + 8): earlier changes used up its margin, and a bound is not raised.
   const Bound bounds[] = {
-      {"case-study-order-1-3-2", 21 + 2, 26 + 2, 16 + 2}, {"case-study-order-2-1-3", 21 + 2, 26 + 2, 17 + 2},
-      {"case-study-order-2-3-1", 21 + 2, 26 + 2, 20 + 2}, {"case-study-order-3-1-2", 21 + 2, 26 + 2, 14 + 2},
-      {"case-study-order-3-2-1", 21 + 2, 26 + 2, 13 + 2}, {"case-study-v1", 21 + 2, 26 + 2, 16 + 2},
-      {"case-study-v2", 21 + 2, 26 + 2, 24 + 2},
+      {"case-study-order-1-3-2", 21, 26 + 2, 16 + 2}, {"case-study-order-2-1-3", 21, 26 + 2, 17 + 2},
+      {"case-study-order-2-3-1", 21, 26 + 2, 20 + 2}, {"case-study-order-3-1-2", 21, 26 + 2, 14 + 2},
+      {"case-study-order-3-2-1", 21, 26 + 2, 13 + 2}, {"case-study-v1", 21, 26 + 2, 16 + 2},
+      {"case-study-v2", 21, 26 + 2, 24 + 2},
   };
   const SolverInfo* newton = find_solver("newton");
   REQUIRE(newton != nullptr);
