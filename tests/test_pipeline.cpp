@@ -141,9 +141,11 @@ TEST_CASE("stage I of the accurate back-ends equals the independent planar elast
 TEST_CASE("stage I energies of the pipeline converge to the continuum elastica at second order", "[pipeline][exact]") {
   // The solved discrete elastica (not the planar reference) at 20, 40, 80, 160 edges: the error
   // against GSL's elliptic-integral value falls by 4 +- 0.3 per doubling. The verdict's relative KKT
-  // residual has a rounding floor of about eps * (B1 / e-bar^3) * |x| / |g|, which grows like n^3
-  // (measured 5e-12, 8e-11, 2e-9, 2e-7 at 20 ... 160 edges): above 40 edges no back-end can certify
-  // 1e-8 in double precision, so the status is required only up to 40; feasibility always.
+  // residual has a rounding floor of about eps * (B1 / e-bar^3) * |x| / |g|, which grows like n^3 and
+  // is highest for the strand with the smallest forces (measured with ipopt-exact: strand 2 reaches
+  // 3e-10, 5e-9, 4e-8, 5e-7 at 20 ... 160 edges; strand 1 stays below 1e-9): above 40 edges strands 2
+  // and 3 cannot be certified at 1e-8 in double precision, so the status is required only up to 40;
+  // feasibility always.
   for (size_t s = 0; s < 3; ++s) {
     double prev = 0;
     for (int n : {20, 40, 80, 160}) {
