@@ -29,8 +29,8 @@ std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod);
 // and a remainder of at most 90 degrees that the solver closes. Without the spread a twist of 180
 // degrees would start on the far side of its own constraint, and 360 degrees would not be applied at
 // all (an end director alone cannot tell 0 from 360 degrees; the path from the flat strand can). The
-// remainder is not spread because a start with the whole twist spread is slower to converge (about
-// 110 against 40 Newton iterations on the case study's 45 degrees).
+// remainder is not spread because a start with the whole twist spread is slower to converge (128
+// against 26 newton iterations, summed over the strands, on the case study's 45 degrees; measured).
 std::vector<double> twisted_start(const StrandSpec& s, const BishopRod& rod, std::vector<double> q);
 
 // Perturbed start (issue 7, stress tests): displaces the start q of strand `strand` (its index in the
