@@ -14,7 +14,7 @@
 // multipliers, which can make the next Hessian of the Lagrangian more indefinite). On stage III of
 // the case study the shifts answer the energy itself: on variant 2 the smallest admissible shift of
 // the energy's Hessian alone equals the Lagrangian's (to a factor 2) at 12 of the 15 iterations that
-// need one (the strands pass through unstable shapes on their way to the interlaced one). No variant
+// needed one when it took 27 iterations (the strands pass through unstable shapes on their way to the interlaced one). No variant
 // of the bracket (factor 1.5 to 4), the overshoot (1.05 to 2), a residual-proportional extra shift,
 // least-squares or shift-free multipliers, a non-monotone merit, or a curvature test instead of the
 // inertia, brought its 27 iterations under 20 without costing the other scenes as many (measured;
