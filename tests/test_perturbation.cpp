@@ -162,8 +162,8 @@ TEST_CASE("start perturbation 0 is bit-identical to no perturbation, whatever th
 }
 
 // From starts perturbed by 0.02, newton converges on stages I and II of case-study v1 and lands on
-// the unperturbed equilibria; ipopt-exact converges on all three stages. (The brief asked for newton
-// on all three: its stage III does not, see the next test.)
+// the unperturbed equilibria; ipopt-exact converges on all three stages. Newton's stage III from such
+// starts is the next test's (it once failed there).
 TEST_CASE("newton (stages I, II) and ipopt-exact (all stages) converge on case-study v1 from starts perturbed by 0.02",
           "[perturbation]") {
   const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v1.json");
@@ -188,8 +188,8 @@ TEST_CASE("newton (stages I, II) and ipopt-exact (all stages) converge on case-s
           CHECK((st.strands[i].vertices.back() - sc.strands[i].end).norm() <= 1e-12);
         }
         // A small perturbation lands on the same equilibrium in stages I and II. Stage III of variant 1
-        // has two nearby ones (110.574 J, newton's, and 110.806 J, ipopt-exact's from the unperturbed
-        // start), and ipopt-exact from these perturbed starts lands on the lower one.
+        // has two nearby ones (110.574 J, which both back-ends reach from the unperturbed start, and
+        // 110.806 J, which some perturbed starts of the stress study reach): no higher than the first.
         if (st.kind != StageKind::Interlaced)
           CHECK(st.energy.total() == Approx(plain.stages[k].energy.total()).epsilon(1e-6));
         else
