@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "scene.hpp"
 #include "study.hpp"
 
 using namespace iss;
@@ -88,4 +89,22 @@ TEST_CASE("study: the back-ends of one problem take their repeats in turn, and r
   const auto again = starts(runs, "ipopt-exact", 12);
   CHECK(again.size() == 2);
   fs::remove_all(dir);
+}
+
+// The committed study files are what the README's commands run: each must read (which checks its
+// keys and back-end names) and point at scenes that read; a stale path or key would otherwise surface
+// only in a 10-minute main job.
+TEST_CASE("study: every committed study file and its scenes read", "[study]") {
+  std::vector<fs::path> files;
+  for (const fs::path dir : {fs::path(ISS_SOURCE_DIR) / "studies", fs::path(ISS_SOURCE_DIR) / "studies" / "stress"})
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path());
+  CHECK(files.size() >= 9);  // six in studies/, three in studies/stress/ today
+  for (const auto& f : files) {
+    INFO(f.string());
+    StudySpec spec;
+    REQUIRE_NOTHROW(spec = read_study_file(f.string()));
+    CHECK(!spec.solvers.empty());
+    for (const auto& sc : spec.scenes) CHECK_NOTHROW(read_scene_file(sc));
+  }
 }
