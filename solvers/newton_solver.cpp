@@ -462,8 +462,8 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
       // to a factor 8 by geometric bisection and take 1.5 times its upper end: a few extra
       // factorisations (~20 us each on stage III of the case study) against a Hessian evaluation of
-      // ~125 us there (the stage III messages in results/case-study). Bracketing (then to a factor 4, taking twice its
-      // upper end), measured on the seven case study scenes together with the penalty rule in
+      // ~125 us there (the stage III messages in results/case-study). Bracketing (then to a factor 4,
+      // taking twice its upper end), measured on the seven case study scenes together with the penalty rule in
       // line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in total, same
       // equilibria (before the unit-free scaling). The factor 8 and the 1.5 came
       // later from a grid (bracket 4, 8, 16; overshoot 1.25, 1.5, 2) on the seven scenes and on the
