@@ -463,10 +463,10 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
       // to a factor 8 by geometric bisection and take 1.5 times its upper end: a few extra
       // factorisations (~20 us each on stage III of the case study) against a Hessian evaluation of
       // ~125 us there (the stage III messages in results/case-study). Bracketing (then to a factor 4,
-      // taking twice its upper end), measured on the seven case study scenes together with the penalty rule in
-      // line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in total, same
-      // equilibria (before the unit-free scaling). The factor 8 and the 1.5 came
-      // later from a grid (bracket 4, 8, 16; overshoot 1.25, 1.5, 2) on the seven scenes and on the
+      // taking twice its upper end), measured on the seven case study scenes together with the
+      // penalty rule in line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in
+      // total, same equilibria (before the unit-free scaling). The factor 8 and the 1.5 came later
+      // from a grid (bracket 4, 8, 16; overshoot 1.25, 1.5, 2) on the seven scenes and on the
       // 288 perturbed-start stages of the stress study: against the former 4 and 2, stage III took 120
       // iterations in all instead of 125 (the largest 24 instead of 27), the perturbed stages 2870,
       // 3792, 1649 instead of 2892, 3839, 1726 (I, II, III), with 8 % fewer factorisations; all
