@@ -96,7 +96,7 @@ TEST_CASE("study: the back-ends of one problem take their repeats in turn, and r
 // only in a 10-minute main job.
 TEST_CASE("study: every committed study file and its scenes read", "[study]") {
   std::vector<fs::path> files;
-  for (const fs::path dir : {fs::path(ISS_SOURCE_DIR) / "studies", fs::path(ISS_SOURCE_DIR) / "studies" / "stress"})
+  for (const fs::path& dir : {fs::path(ISS_SOURCE_DIR) / "studies", fs::path(ISS_SOURCE_DIR) / "studies" / "stress"})
     for (const auto& e : fs::directory_iterator(dir))
       if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path());
   CHECK(files.size() >= 9);  // six in studies/, three in studies/stress/ today
