@@ -313,6 +313,9 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   const fs::path out = fs::path(opt.output_root) / spec.name;
   fs::create_directories(out / "results");
   fs::create_directories(out / "runs");
+  // A run's result file, and its meta file, whose presence marks the run as finished.
+  const auto result_file = [&](const std::string& id) { return out / "results" / (id + ".json"); };
+  const auto meta_file = [&](const std::string& id) { return out / "runs" / (id + ".json"); };
 
   std::vector<RunKey> keys;
   for (size_t s = 0; s < scenes.size(); ++s)
@@ -338,19 +341,22 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   };
   // A pending run: its inputs, and what its repeats have given so far.
   struct PendingRun {
-    const RunKey* key;
+    const RunKey* key = nullptr;
     Scene scene;
     PipelineOptions po;
-    const SolverInfo* info;
-    int repeats;
+    const SolverInfo* info = nullptr;
+    int repeats = 1;
     PipelineResult last;
     std::vector<std::vector<double>> times;  // [stage][repeat]
     double seconds = 0;                      // wall time of its repeats, for the progress bar's ETA
     std::vector<double> starts;              // when each repeat began, in seconds since the study's start
   };
   auto prepare = [&](const RunKey& key) {
-    PendingRun p{&key, scenes[std::find(spec.scenes.begin(), spec.scenes.end(), key.scene_path) - spec.scenes.begin()],
-                 {}, find_solver(key.solver->name), key.solver->repeats > 0 ? key.solver->repeats : spec.repeats, {}, {}, 0.0, {}};
+    PendingRun p;
+    p.key = &key;
+    p.scene = scenes[std::find(spec.scenes.begin(), spec.scenes.end(), key.scene_path) - spec.scenes.begin()];
+    p.info = find_solver(key.solver->name);
+    p.repeats = key.solver->repeats > 0 ? key.solver->repeats : spec.repeats;
     if (key.edges > 0)
       for (auto& st : p.scene.strands) st.edges = key.edges;
     p.po.last_stage = spec.last_stage;
@@ -384,8 +390,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"wall_times_s", p.times},
                  {"repeat_starts_s", p.starts}};
     // The result first, then the meta file that marks the run as finished (resume looks for both).
-    write_file_atomically((out / "results" / (id + ".json")).string(), result_to_json(p.last).dump(1) + "\n");
-    write_file_atomically((out / "runs" / (id + ".json")).string(), meta.dump(1) + "\n");
+    write_file_atomically(result_file(id).string(), result_to_json(p.last).dump(1) + "\n");
+    write_file_atomically(meta_file(id).string(), meta.dump(1) + "\n");
     ++done, ++fresh;
     fresh_time += p.seconds;
   };
@@ -400,7 +406,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     std::vector<PendingRun> pending;
     for (size_t k = g; k < g_end; ++k) {
       const std::string id = keys[k].id();
-      if (opt.resume && fs::exists(out / "results" / (id + ".json")) && fs::exists(out / "runs" / (id + ".json"))) {
+      if (opt.resume && fs::exists(result_file(id)) && fs::exists(meta_file(id))) {
         ++done;
         bar(id);
         continue;
@@ -430,7 +436,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   std::vector<Row> rows;
   for (const auto& key : keys) {
     const std::string id = key.id();
-    std::ifstream rf(out / "results" / (id + ".json")), mf(out / "runs" / (id + ".json"));
+    std::ifstream rf(result_file(id)), mf(meta_file(id));
     const json res = json::parse(rf), meta = json::parse(mf);
     bool run_ok = true;
     for (size_t s = 0; s < res["stages"].size(); ++s) {
