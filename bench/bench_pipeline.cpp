@@ -6,9 +6,9 @@
 
 #include <string>
 
-#include "pipeline.hpp"
-#include "registry.hpp"
-#include "scene.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/scene.hpp"
 
 namespace {
 

@@ -10,12 +10,12 @@
 #include <random>
 #include <string>
 
-#include "pipeline.hpp"
-#include "reference_rod.hpp"
-#include "reference_stage_problem.hpp"
-#include "scene.hpp"
-#include "stages.hpp"
-#include "verdict.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/reference_rod.hpp"
+#include "iss/reference_stage_problem.hpp"
+#include "iss/scene.hpp"
+#include "iss/stages.hpp"
+#include "iss/verdict.hpp"
 
 namespace {
 

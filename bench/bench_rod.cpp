@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "rod.hpp"
+#include "iss/rod.hpp"
 
 namespace {
 

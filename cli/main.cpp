@@ -5,9 +5,9 @@
 #include <iostream>
 #include <sstream>
 
-#include "check.hpp"
-#include "registry.hpp"
-#include "result_io.hpp"
+#include "iss/check.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/result_io.hpp"
 #include "study.hpp"
 
 #ifndef ISS_VERSION

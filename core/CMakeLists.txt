@@ -16,5 +16,6 @@ add_library(iss_core STATIC
   check.cpp
   reference_stage_problem.cpp
 )
-target_include_directories(iss_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Public headers live in include/iss/ (#include "iss/problem.hpp").
+target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
 target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl iss_cholmod)

@@ -1,4 +1,4 @@
-#include "check.hpp"
+#include "iss/check.hpp"
 
 #include <cmath>
 #include <sstream>

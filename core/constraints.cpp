@@ -1,4 +1,4 @@
-#include "constraints.hpp"
+#include "iss/constraints.hpp"
 
 #include <stdexcept>
 

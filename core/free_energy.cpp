@@ -1,4 +1,4 @@
-#include "free_energy.hpp"
+#include "iss/free_energy.hpp"
 
 #include <cmath>
 #include <numbers>

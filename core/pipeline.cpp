@@ -1,10 +1,10 @@
-#include "pipeline.hpp"
+#include "iss/pipeline.hpp"
 
 #include <algorithm>
 #include <numeric>
 #include <sstream>
 
-#include "reference_stage_problem.hpp"
+#include "iss/reference_stage_problem.hpp"
 
 namespace iss {
 

@@ -1,4 +1,4 @@
-#include "problem.hpp"
+#include "iss/problem.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "reference_rod.hpp"
+#include "iss/reference_rod.hpp"
 
 #include <algorithm>
 #include <string>

@@ -1,4 +1,4 @@
-#include "reference_stage_problem.hpp"
+#include "iss/reference_stage_problem.hpp"
 
 #include <algorithm>
 #include <numeric>

@@ -1,4 +1,4 @@
-#include "result_io.hpp"
+#include "iss/result_io.hpp"
 
 #include <cmath>
 #include <cstdio>

@@ -1,4 +1,4 @@
-#include "rod.hpp"
+#include "iss/rod.hpp"
 
 #include <cmath>
 #include <stdexcept>

@@ -8,7 +8,7 @@
 // Validation then walks the known structure by hand; every failure throws SceneError with the file,
 // the JSON path and a reason. The schema expresses the per-value rules; the cross-field rules
 // (length against span, supports, ids, orders) exist only here.
-#include "scene.hpp"
+#include "iss/scene.hpp"
 
 #include <algorithm>
 #include <cerrno>

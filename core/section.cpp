@@ -1,4 +1,4 @@
-#include "section.hpp"
+#include "iss/section.hpp"
 
 namespace iss {
 

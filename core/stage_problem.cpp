@@ -1,4 +1,4 @@
-#include "stage_problem.hpp"
+#include "iss/stage_problem.hpp"
 
 #include <algorithm>
 #include <cmath>

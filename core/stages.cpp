@@ -1,4 +1,4 @@
-#include "stages.hpp"
+#include "iss/stages.hpp"
 
 #include <cmath>
 #include <numbers>

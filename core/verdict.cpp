@@ -1,4 +1,4 @@
-#include "verdict.hpp"
+#include "iss/verdict.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/SparseCore>

@@ -28,7 +28,7 @@ if(ISS_BUILD_FUZZERS)
   endif()
   set(ISS_CORE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../core)
   add_executable(fuzz_scene_reader fuzz_scene_reader.cpp ${ISS_CORE_DIR}/scene.cpp ${ISS_CORE_DIR}/section.cpp)
-  target_include_directories(fuzz_scene_reader PRIVATE ${ISS_CORE_DIR})
+  target_include_directories(fuzz_scene_reader PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../include)
   target_link_libraries(fuzz_scene_reader PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
   target_compile_options(fuzz_scene_reader PRIVATE -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer
                                                    -fno-sanitize-recover=undefined)

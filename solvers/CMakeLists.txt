@@ -7,6 +7,5 @@ add_library(iss_solvers STATIC
   nlopt_solvers.cpp
   augmented_lagrangian.cpp
 )
-target_include_directories(iss_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(iss_solvers PUBLIC iss_core
   PRIVATE PkgConfig::IPOPT ${ISS_NLOPT_TARGET} Ceres::ceres GSL::gsl iss_cholmod)

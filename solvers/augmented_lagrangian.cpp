@@ -47,7 +47,7 @@
 // and when neither applies (no constraint gradient), a balance of values,
 //   rho = 10 max(1, |f(x0)|) / max(1, |c~(x0)|^2 / 2).
 // rho_0 is clamped to [1e-8, 1e8]; rho never exceeds rho_max = 1e12 (extra "rho_max").
-#include "augmented_lagrangian.hpp"
+#include "iss/solvers/augmented_lagrangian.hpp"
 
 #include <ceres/ceres.h>
 #include <gsl/gsl_errno.h>

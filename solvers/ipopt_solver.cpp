@@ -9,7 +9,7 @@
 //     unknown name or an unparsable value is a Failure before any iteration is run;
 //   - no exception ever leaves solve_with_ipopt: an exception from the problem is recorded, let
 //     through Ipopt (which stops on it) and reported as a Failure carrying its text.
-#include "ipopt_solver.hpp"
+#include "iss/solvers/ipopt_solver.hpp"
 
 #include <coin/IpIpoptApplication.hpp>
 #include <coin/IpSolveStatistics.hpp>

@@ -5,7 +5,7 @@
 //     [ H + dw I   A^T  ] [dx]     [ g + A^T l ]
 //     [ A         -dc I ] [dl] = - [ c - cl    ]
 // and the iterate moves to (x + a dx, l + a dl).
-#include "newton_solver.hpp"
+#include "iss/solvers/newton_solver.hpp"
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>

@@ -10,7 +10,7 @@
 //     visible from outside, so an "iteration" of these back-ends is an objective evaluation;
 //   - turns a NaN or an exception from the problem (or the observer) into nlopt::forced_stop after
 //     noting why, so NLopt stops cleanly and the report can say what happened.
-#include "nlopt_solvers.hpp"
+#include "iss/solvers/nlopt_solvers.hpp"
 
 #include <algorithm>
 #include <climits>

@@ -1,9 +1,9 @@
-#include "registry.hpp"
+#include "iss/solvers/registry.hpp"
 
-#include "augmented_lagrangian.hpp"
-#include "ipopt_solver.hpp"
-#include "newton_solver.hpp"
-#include "nlopt_solvers.hpp"
+#include "iss/solvers/augmented_lagrangian.hpp"
+#include "iss/solvers/ipopt_solver.hpp"
+#include "iss/solvers/newton_solver.hpp"
+#include "iss/solvers/nlopt_solvers.hpp"
 
 namespace iss {
 

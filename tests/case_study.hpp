@@ -6,7 +6,7 @@
 #include <numbers>
 #include <gsl/gsl_sf_ellint.h>
 
-#include "scene.hpp"
+#include "iss/scene.hpp"
 
 namespace iss::test {
 

@@ -7,7 +7,7 @@
 #include <span>
 #include <vector>
 
-#include "rod.hpp"
+#include "iss/rod.hpp"
 
 namespace iss::test {
 

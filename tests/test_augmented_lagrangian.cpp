@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "augmented_lagrangian.hpp"
-#include "problem.hpp"
+#include "iss/solvers/augmented_lagrangian.hpp"
+#include "iss/problem.hpp"
 
 namespace {
 

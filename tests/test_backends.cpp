@@ -5,8 +5,8 @@
 #include <map>
 
 #include "case_study.hpp"
-#include "pipeline.hpp"
-#include "registry.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/solvers/registry.hpp"
 
 using namespace iss;
 using namespace iss::test;

@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "check.hpp"
-#include "registry.hpp"
-#include "result_io.hpp"
-#include "scene.hpp"
+#include "iss/check.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/result_io.hpp"
+#include "iss/scene.hpp"
 
 using namespace iss;
 using nlohmann::json;

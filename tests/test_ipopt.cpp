@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "fd.hpp"
-#include "ipopt_solver.hpp"
-#include "problem.hpp"
+#include "iss/solvers/ipopt_solver.hpp"
+#include "iss/problem.hpp"
 
 namespace {
 

@@ -15,12 +15,12 @@
 #include <vector>
 
 #include "case_study.hpp"
-#include "newton_solver.hpp"
-#include "pipeline.hpp"
-#include "reference_stage_problem.hpp"
-#include "registry.hpp"
-#include "stages.hpp"
-#include "verdict.hpp"
+#include "iss/solvers/newton_solver.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/reference_stage_problem.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/stages.hpp"
+#include "iss/verdict.hpp"
 
 using namespace iss;
 

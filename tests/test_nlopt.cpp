@@ -10,8 +10,8 @@
 #include <thread>
 #include <vector>
 
-#include "nlopt_solvers.hpp"
-#include "problem.hpp"
+#include "iss/solvers/nlopt_solvers.hpp"
+#include "iss/problem.hpp"
 
 using namespace iss;
 

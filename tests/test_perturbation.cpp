@@ -13,8 +13,8 @@
 #include <unistd.h>
 
 #include "case_study.hpp"
-#include "registry.hpp"
-#include "result_io.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/result_io.hpp"
 #include "study.hpp"
 
 using namespace iss;

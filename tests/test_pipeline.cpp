@@ -8,9 +8,9 @@
 #include <numbers>
 
 #include "case_study.hpp"
-#include "check.hpp"
-#include "registry.hpp"
-#include "result_io.hpp"
+#include "iss/check.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/result_io.hpp"
 
 using namespace iss;
 using namespace iss::test;

@@ -9,10 +9,10 @@
 #include <numbers>
 #include <set>
 
-#include "constraints.hpp"
+#include "iss/constraints.hpp"
 #include "fd.hpp"
-#include "free_energy.hpp"
-#include "reference_rod.hpp"
+#include "iss/free_energy.hpp"
+#include "iss/reference_rod.hpp"
 
 using namespace iss;
 using namespace iss::test;

@@ -3,8 +3,8 @@
 
 #include "case_study.hpp"
 #include "fd.hpp"
-#include "pipeline.hpp"
-#include "reference_stage_problem.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/reference_stage_problem.hpp"
 
 using namespace iss;
 using namespace iss::test;

@@ -8,10 +8,10 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "check.hpp"
-#include "pipeline.hpp"
-#include "result_io.hpp"
-#include "registry.hpp"
+#include "iss/check.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/result_io.hpp"
+#include "iss/solvers/registry.hpp"
 
 using namespace iss;
 

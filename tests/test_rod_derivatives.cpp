@@ -1,7 +1,7 @@
 // Every analytic derivative of the Bishop-frame model against central finite differences.
 #include <catch2/catch.hpp>
 
-#include "constraints.hpp"
+#include "iss/constraints.hpp"
 #include "fd.hpp"
 
 using namespace iss;

@@ -5,7 +5,7 @@
 #include <numbers>
 
 #include "fd.hpp"
-#include "free_energy.hpp"
+#include "iss/free_energy.hpp"
 
 using namespace iss;
 using namespace iss::test;

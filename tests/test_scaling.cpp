@@ -4,9 +4,9 @@
 
 #include "case_study.hpp"
 #include "fd.hpp"
-#include "pipeline.hpp"
-#include "reference_stage_problem.hpp"
-#include "registry.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/reference_stage_problem.hpp"
+#include "iss/solvers/registry.hpp"
 
 using namespace iss;
 using namespace iss::test;

@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "scene.hpp"
+#include "iss/scene.hpp"
 
 namespace {
 

@@ -1,6 +1,6 @@
 #include <catch2/catch.hpp>
 
-#include "section.hpp"
+#include "iss/section.hpp"
 
 using namespace iss;
 

@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "case_study.hpp"
-#include "pipeline.hpp"
-#include "reference_stage_problem.hpp"
-#include "registry.hpp"
-#include "stages.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/reference_stage_problem.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/stages.hpp"
 
 using namespace iss;
 

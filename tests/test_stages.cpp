@@ -3,7 +3,7 @@
 
 #include "case_study.hpp"
 #include "fd.hpp"
-#include "pipeline.hpp"
+#include "iss/pipeline.hpp"
 
 using namespace iss;
 using namespace iss::test;

@@ -15,7 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "scene.hpp"
+#include "iss/scene.hpp"
 
 using namespace iss;
 namespace fs = std::filesystem;

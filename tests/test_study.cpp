@@ -8,7 +8,7 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "scene.hpp"
+#include "iss/scene.hpp"
 #include "study.hpp"
 
 using namespace iss;

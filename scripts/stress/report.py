@@ -28,7 +28,7 @@ REQUIRED = ["run", "scene", "solver", "label", "edges", "stage", "status", "iter
 NUMERIC = {"edges": int, "iterations": int, "wall_time_s": float, "energy": float, "max_violation": float,
            "kkt_residual": float, "perturbation": float, "seed": int}
 STATUSES = {"converged", "max_iterations", "time_limit", "infeasible", "diverged", "failed"}
-FEASIBILITY, OPTIMALITY = 1e-9, 1e-8  # the verdict's defaults (core/verdict.hpp)
+FEASIBILITY, OPTIMALITY = 1e-9, 1e-8  # the verdict's defaults (include/iss/verdict.hpp)
 
 
 def plot_points(ax, np, pts, colour, label, jitter=None, open_size=6):

@@ -11,8 +11,8 @@
 #include <set>
 #include <sstream>
 
-#include "registry.hpp"
-#include "result_io.hpp"
+#include "iss/solvers/registry.hpp"
+#include "iss/result_io.hpp"
 
 namespace iss {
 

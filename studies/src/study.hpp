@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "pipeline.hpp"
+#include "iss/pipeline.hpp"
 
 namespace iss {
 

@@ -89,7 +89,7 @@
 //                         numbers) are replaced by zero, as Ipopt's constr_mult_init_max does (100 in
 //                         the unit-free numbers of a problem that suggests scales; else inf, i.e. kept)
 //   newton_scaling        0 to solve in the problem's own numbers, ignoring its suggested scales (1)
-#include "problem.hpp"
+#include "iss/problem.hpp"
 
 namespace iss {
 

@@ -5,8 +5,8 @@
 // equal the Bishop ones, and stay fixed for the whole solve: every back-end sees one smooth function.
 #include <unordered_map>
 
-#include "reference_rod.hpp"
-#include "stage_problem.hpp"
+#include "iss/reference_rod.hpp"
+#include "iss/stage_problem.hpp"
 
 namespace iss {
 

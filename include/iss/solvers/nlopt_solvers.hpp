@@ -3,7 +3,7 @@
 //   nlopt-slsqp:  LD_SLSQP, equalities as one vector-valued constraint. Dense: refuses problems with
 //                 more than kSlsqpMaxVariables variables instead of exhausting the machine.
 //   nlopt-auglag: AUGLAG_EQ with LD_LBFGS inside, inner and outer stopping tolerances set explicitly.
-#include "problem.hpp"
+#include "iss/problem.hpp"
 
 namespace iss {
 

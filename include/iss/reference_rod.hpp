@@ -32,10 +32,10 @@
 #include <span>
 #include <vector>
 
-#include "free_energy.hpp"
-#include "geometry.hpp"
-#include "problem.hpp"
-#include "rod.hpp"
+#include "iss/free_energy.hpp"
+#include "iss/geometry.hpp"
+#include "iss/problem.hpp"
+#include "iss/rod.hpp"
 
 namespace iss {
 

@@ -3,7 +3,7 @@
 // No frames or angles from any solver enter, so this re-checks any result whatever produced it.
 #include <vector>
 
-#include "rod.hpp"
+#include "iss/rod.hpp"
 
 namespace iss {
 

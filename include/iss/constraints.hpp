@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "problem.hpp"
-#include "rod.hpp"
+#include "iss/problem.hpp"
+#include "iss/rod.hpp"
 
 namespace iss {
 

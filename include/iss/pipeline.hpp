@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "free_energy.hpp"
-#include "stages.hpp"
-#include "verdict.hpp"
+#include "iss/free_energy.hpp"
+#include "iss/stages.hpp"
+#include "iss/verdict.hpp"
 
 namespace iss {
 

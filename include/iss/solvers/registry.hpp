@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "problem.hpp"
+#include "iss/problem.hpp"
 
 namespace iss {
 

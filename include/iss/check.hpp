@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "result_io.hpp"
+#include "iss/result_io.hpp"
 
 namespace iss {
 

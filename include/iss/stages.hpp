@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "scene.hpp"
-#include "stage_problem.hpp"
+#include "iss/scene.hpp"
+#include "iss/stage_problem.hpp"
 
 namespace iss {
 

@@ -3,7 +3,7 @@
 //   ipopt-lbfgs: hessian_approximation limited-memory, the paper's quasi-Newton method.
 //   ipopt-exact: the exact Hessian of the Lagrangian from Problem::hessian_values, and the problem's
 //                unit-free scales (Problem::scaling) as Ipopt's user scaling when it suggests them.
-#include "problem.hpp"
+#include "iss/problem.hpp"
 
 namespace iss {
 

@@ -3,7 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "pipeline.hpp"
+#include "iss/pipeline.hpp"
 
 namespace iss {
 

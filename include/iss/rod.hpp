@@ -10,8 +10,8 @@
 #include <span>
 #include <vector>
 
-#include "geometry.hpp"
-#include "section.hpp"
+#include "iss/geometry.hpp"
+#include "iss/section.hpp"
 
 namespace iss {
 

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "geometry.hpp"
-#include "section.hpp"
+#include "iss/geometry.hpp"
+#include "iss/section.hpp"
 
 namespace iss {
 

@@ -5,8 +5,8 @@
 #include <memory>
 #include <vector>
 
-#include "constraints.hpp"
-#include "problem.hpp"
+#include "iss/constraints.hpp"
+#include "iss/problem.hpp"
 
 namespace iss {
 

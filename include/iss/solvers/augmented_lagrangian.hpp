@@ -5,7 +5,7 @@
 //                  residuals sqrt(rho) (c + lambda/rho)), sparse normal Cholesky (SuiteSparse).
 //   ceres-penalty: the same with lambda = 0 throughout: quadratic penalty with continuation on rho.
 //   gsl-al:        inner problem minimised by GSL multimin vector_bfgs2.
-#include "problem.hpp"
+#include "iss/problem.hpp"
 
 namespace iss {
 
