@@ -2,17 +2,26 @@ cmake_minimum_required(VERSION 3.25)
 project(iss VERSION 0.1.0 LANGUAGES CXX
         DESCRIPTION "Form-finding of interlaced space structures, and a workbench for the solvers behind it")
 
-set(CMAKE_CXX_STANDARD 20)
-set(CMAKE_CXX_STANDARD_REQUIRED ON)
+# The C++ standard is a usage requirement of the libraries (target_compile_features in core/), not a
+# global setting; -std=c++20 rather than gnu++20 for this project's own targets.
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 
-option(ISS_BUILD_TESTS "Build the Catch2 test suite" ON)
-option(ISS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# Tests and benchmarks are this project's own business: off when iss is pulled into another build.
+option(ISS_BUILD_TESTS "Build the Catch2 test suite" ${PROJECT_IS_TOP_LEVEL})
+option(ISS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${PROJECT_IS_TOP_LEVEL})
+option(ISS_BUILD_CLI "Build the iss command and the study runner" ${PROJECT_IS_TOP_LEVEL})
 option(ISS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ISS_PRECOMPILE_HEADERS "Precompile the heavy third-party headers (Eigen, Catch2)" ON)
+# Optional back-ends: each OFF removes its sources, its dependency and its registry entries; the
+# model, newton, the CLI and the tests of everything else build and pass without it.
+option(ISS_WITH_IPOPT "Back-ends ipopt-exact and ipopt-lbfgs (Ipopt, pkg-config 'ipopt')" ON)
+option(ISS_WITH_NLOPT "Back-ends nlopt-slsqp and nlopt-auglag (NLopt)" ON)
+option(ISS_WITH_CERES "Back-ends ceres-al and ceres-penalty (Ceres)" ON)
+option(ISS_WITH_GSL "Back-end gsl-al (GSL multimin)" ON)
 
 if(ISS_SANITIZE)
   # UBSan's alignment and null checks make g++ 12 spend many minutes on the fixed-size jets of
@@ -26,6 +35,7 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(IssDependencies)
+include(GNUInstallDirs)
 
 # All three layers write their executables to the top of the build tree (build/iss).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
@@ -34,8 +44,10 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 add_subdirectory(core)
 add_subdirectory(solvers)
-add_subdirectory(studies)
-add_subdirectory(cli)
+if(ISS_BUILD_CLI)
+  add_subdirectory(studies)
+  add_subdirectory(cli)
+endif()
 
 option(ISS_BUILD_FUZZERS "Build the libFuzzer targets (needs clang; scripts/run-fuzzer.sh)" OFF)
 if(ISS_BUILD_FUZZERS)
@@ -47,6 +59,11 @@ if(ISS_BUILD_BENCHMARKS)
 endif()
 
 if(ISS_BUILD_TESTS)
+  if(NOT ISS_BUILD_CLI)
+    message(FATAL_ERROR "iss: ISS_BUILD_TESTS needs ISS_BUILD_CLI (the tests drive the study runner and the CLI)")
+  endif()
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+include(IssInstall)

@@ -1,4 +1,5 @@
-# The `iss` command: solve, check, solvers (and later study).
+# The `iss` command: solve, check, study, solvers, reference-energies.
 add_executable(iss main.cpp)
-target_link_libraries(iss PRIVATE iss_core iss_solvers iss_studies CLI11::CLI11)
+# iss_solvers first (it brings iss_core): see solvers/CMakeLists.txt on the order of GSL.
+target_link_libraries(iss PRIVATE iss_solvers iss_studies CLI11::CLI11)
 target_compile_definitions(iss PRIVATE ISS_VERSION="${PROJECT_VERSION}")

@@ -1,13 +1,15 @@
 // iss: form-finding of interlaced space structures, and a workbench for the solvers behind it.
+// One struct per subcommand: define() declares its options, run() does it and returns the exit code.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "iss/check.hpp"
-#include "iss/solvers/registry.hpp"
 #include "iss/result_io.hpp"
+#include "iss/solvers/registry.hpp"
 #include "study.hpp"
 
 #ifndef ISS_VERSION
@@ -24,11 +26,46 @@ std::string fmt(const char* f, auto... args) {
   return buf;
 }
 
+// Every word of an enum, for CLI11's IsMember (the same table the files use).
+template <iss::WordEnum E>
+std::vector<std::string> words_of() {
+  std::vector<std::string> out;
+  for (const auto& [value, word] : iss::EnumWords<E>::words) out.push_back(word);
+  return out;
+}
+
+// --stages: a prefix of the stage sequence, each stage starting from the one before; its last stage.
+std::optional<iss::StageKind> last_stage_of(const std::string& prefix) {
+  std::string joined;
+  for (const auto& [kind, word] : iss::EnumWords<iss::StageKind>::words) {
+    joined += (joined.empty() ? "" : ",") + std::string(word);
+    if (prefix == joined) return kind;
+  }
+  return std::nullopt;
+}
+
+std::string all_stages() {
+  std::string joined;
+  for (const auto& w : words_of<iss::StageKind>()) joined += (joined.empty() ? "" : ",") + w;
+  return joined;
+}
+
 void print_stage_line(const iss::StageResult& s) {
   const auto& e = s.evaluations;
   std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  kkt %.2e  %.4f s\n",
-                   iss::stage_name(s.kind), s.status.c_str(), s.iterations, e.energy, e.gradient, e.constraints,
+                   iss::to_string(s.kind), iss::to_string(s.status), s.iterations, e.energy, e.gradient, e.constraints,
                    e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.kkt_residual, s.wall_time_s);
+}
+
+// The table `iss solve --solver all` ends with.
+void print_comparison(const std::vector<iss::PipelineResult>& results) {
+  std::cout << "\n" << fmt("%-14s %-11s %-14s %8s %10s %18s %10s %10s\n", "solver", "stage", "status", "iter", "evals",
+                           "energy (J)", "violation", "time (s)");
+  for (const auto& r : results)
+    for (const auto& st : r.stages)
+      std::cout << fmt("%-14s %-11s %-14s %8d %10ld %18.12g %10.2e %10.4f\n", r.solver.c_str(),
+                       iss::to_string(st.kind), iss::to_string(st.status), st.iterations, st.evaluations.total(),
+                       st.energy.total(), st.max_violation, st.wall_time_s);
 }
 
 std::string out_path_for(const std::string& out, const std::string& solver, bool many) {
@@ -36,6 +73,257 @@ std::string out_path_for(const std::string& out, const std::string& solver, bool
   std::filesystem::path p(out);
   return (p.parent_path() / (p.stem().string() + "." + solver + p.extension().string())).string();
 }
+
+// ---- iss solvers ---------------------------------------------------------------------------------
+
+struct SolversCommand {
+  CLI::App* cmd = nullptr;
+
+  void define(CLI::App& app) { cmd = app.add_subcommand("solvers", "List the back-ends."); }
+
+  int run() const {
+    for (const auto& s : iss::all_solvers()) std::cout << fmt("%-14s %s\n", s.name.c_str(), s.description.c_str());
+    for (const auto& s : iss::absent_solvers())
+      std::cout << fmt("%-14s not part of this build (configure with -D%s=ON)\n", s.name.c_str(), s.option.c_str());
+    return 0;
+  }
+};
+
+// ---- iss solve -----------------------------------------------------------------------------------
+
+struct SolveCommand {
+  CLI::App* cmd = nullptr;
+  std::string scene_path, solver = "ipopt-lbfgs", stages = all_stages(), overlap = "vector", out, frame = "auto";
+  iss::SolverOptions so;
+  iss::VerdictTolerances vt;
+  double perturb = 0.0;
+  std::uint64_t perturb_seed = 1;
+
+  void define(CLI::App& app) {
+    cmd = app.add_subcommand("solve", "Find the shape of a scene: elastica, twisted elastica, interlaced.");
+    cmd->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
+    cmd->add_option("--solver", solver, "back-end name (see `iss solvers`), or `all`")->capture_default_str();
+    cmd->add_option("--stages", stages, "stages to run, a prefix of " + all_stages())->capture_default_str();
+    cmd->add_option("--overlap", overlap, "overlap equations: vector (regular, 3 rows) or paper (the paper's pair)")
+        ->check(CLI::IsMember(words_of<iss::OverlapForm>()))
+        ->capture_default_str();
+    std::vector<std::string> frames = words_of<iss::Frame>();
+    frames.insert(frames.begin(), "auto");
+    cmd->add_option("--frame", frame, "parametrisation handed to the back-end: bishop (the paper's), reference "
+                                      "(frames transported in time, exact Hessians), or auto (reference for back-ends "
+                                      "that need a Hessian); the verdict is always computed in the Bishop one")
+        ->check(CLI::IsMember(frames))
+        ->capture_default_str();
+    cmd->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
+    cmd->add_option("--constraint-tol", so.constraint_tolerance, "the back-end's feasibility tolerance")
+        ->capture_default_str();
+    cmd->add_option("--max-iter", so.max_iterations, "iteration limit per subproblem")->capture_default_str();
+    cmd->add_option("--time-limit", so.time_limit_s, "wall-time limit per stage, s")->capture_default_str();
+    cmd->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs)")->capture_default_str();
+    cmd->add_option("--feasibility-tol", vt.feasibility, "verdict: largest violation, m or rad")->capture_default_str();
+    cmd->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
+    cmd->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
+                                  "FILE.<solver>.json)");
+    cmd->add_option("--perturb", perturb, "perturb every stage's start: interior vertices by up to AMP rest edge "
+                                          "lengths per coordinate, interior angles by up to AMP radians (stress tests; "
+                                          "clamps stay)")
+        ->check(CLI::Range(0.0, 10.0))
+        ->capture_default_str();
+    cmd->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
+        ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
+        ->capture_default_str();
+    cmd->add_flag("--verbose", so.verbose, "let the back-end print its own log");
+    cmd->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
+  }
+
+  int run() const {
+    iss::PipelineOptions po;
+    po.solver = so;
+    po.verdict = vt;
+    po.overlap = iss::parse_word<iss::OverlapForm>(overlap);  // CLI11 has checked the word
+    po.start_perturbation = perturb;
+    po.perturbation_seed = perturb_seed;
+    const auto last = last_stage_of(stages);
+    if (!last) {
+      std::cerr << "iss solve: --stages: '" << stages << "' is not a prefix of " << all_stages()
+                << " (each stage starts from the one before)\n";
+      return kExitBadInput;
+    }
+    po.last_stage = *last;
+    std::vector<const iss::SolverInfo*> chosen;
+    if (solver == "all") {
+      for (const auto& s : iss::all_solvers()) chosen.push_back(&s);
+    } else if (const auto* s = iss::find_solver(solver)) {
+      chosen.push_back(s);
+    } else {
+      std::cerr << "iss solve: --solver: " << iss::unknown_solver_message(solver) << " (or all, every back-end)\n";
+      return kExitBadInput;
+    }
+    const bool frame_auto = frame == "auto";  // else a word CLI11 has checked
+    const iss::Frame frame_given = frame_auto ? iss::Frame::Bishop : iss::parse_word<iss::Frame>(frame);
+    iss::Scene scene;
+    try {
+      scene = iss::read_scene_file(scene_path);
+    } catch (const std::exception& e) {
+      std::cerr << "iss solve: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+    bool all_ok = true;
+    std::vector<iss::PipelineResult> results;
+    for (const auto* s : chosen) {
+      std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
+                << ":\n";
+      po.frame = frame_auto ? iss::auto_frame(s->needs_hessian) : frame_given;
+      if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
+        std::cerr << "iss solve: --frame bishop: " << s->name
+                  << " needs exact Hessians, which only the reference frame provides\n";
+        return kExitBadInput;
+      }
+      iss::PipelineResult r;
+      try {
+        r = iss::run_pipeline(scene, s->name, s->solve, po);
+      } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
+        std::cerr << "iss solve: " << e.what() << "\n";
+        return kExitBadInput;
+      }
+      for (const auto& st : r.stages) print_stage_line(st);
+      const std::string path = out_path_for(out, s->name, chosen.size() > 1);
+      if (!path.empty()) {
+        try {
+          iss::write_file_atomically(path, iss::result_to_json(r).dump(1) + "\n");
+          std::cout << "  wrote " << path << "\n";
+        } catch (const std::exception& e) {
+          std::cerr << "iss solve: " << e.what() << "\n";
+          return kExitBadInput;
+        }
+      }
+      all_ok = all_ok && r.all_converged();
+      results.push_back(std::move(r));
+    }
+    if (results.size() > 1) print_comparison(results);
+    return all_ok ? kExitConverged : kExitNotConverged;
+  }
+};
+
+// ---- iss check -----------------------------------------------------------------------------------
+
+struct CheckCommand {
+  CLI::App* cmd = nullptr;
+  std::string scene_path, result_path;
+
+  void define(CLI::App& app) {
+    cmd = app.add_subcommand("check", "Recompute energies, violations and verdicts of a result from its "
+                                      "vertices and directors alone.");
+    cmd->add_option("SCENE", scene_path, "the iss-scene/1 file the result was solved from")->required();
+    cmd->add_option("RESULT", result_path, "iss-result/1 file")->required();
+    cmd->footer("Example:\n  iss check studies/scenes/case-study-v1.json r.json");
+  }
+
+  int run() const {
+    try {
+      const auto scene = iss::read_scene_file(scene_path);
+      const auto result = iss::read_result_file(result_path);
+      const auto rep = iss::check_result(scene, result);
+      for (const auto& l : rep.lines) std::cout << "  " << l << "\n";
+      for (const auto& m : rep.mismatches) std::cerr << result_path << ": " << m << "\n";
+      std::cout << (rep.ok() ? "check passed: " : "check FAILED: ") << result_path << "\n";
+      return rep.ok() ? 0 : kExitNotConverged;
+    } catch (const std::exception& e) {
+      std::cerr << "iss check: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+};
+
+// ---- iss study -----------------------------------------------------------------------------------
+
+struct StudyCommand {
+  CLI::App* cmd = nullptr;
+  std::string study_path, out_root = "results";
+  bool no_resume = false;
+
+  void define(CLI::App& app) {
+    cmd = app.add_subcommand("study", "Run a solver study: every scene x back-end x tolerance x edge count, "
+                                      "timed by the median of its repeats, into results/<study>/.");
+    cmd->add_option("STUDY", study_path, "iss-study/1 file")->required();
+    cmd->add_option("--out-root", out_root, "folder that receives <study>/")->capture_default_str();
+    cmd->add_flag("--no-resume", no_resume, "re-run finished runs instead of reusing them");
+    cmd->footer("Example:\n  iss study studies/case-study.json\nWrites runs.csv, histories.csv, summary.md, results/ "
+                "and runs/; an interrupted study keeps its finished runs and resumes from them.");
+  }
+
+  int run() const {
+    try {
+      const auto spec = iss::read_study_file(study_path);
+      const int failed = iss::run_study(spec, {out_root, !no_resume}, std::cerr);
+      std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
+                << out_root << "/" << spec.name << "/summary.md\n";
+      return 0;  // a back-end failing a case is a finding, written in the summary, not an error
+    } catch (const std::exception& e) {
+      std::cerr << "iss study: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+};
+
+// ---- iss reference-energies ----------------------------------------------------------------------
+
+struct ReferenceEnergiesCommand {
+  CLI::App* cmd = nullptr;
+  std::vector<std::string> scenes;
+  std::string solver = "newton", out;
+  double tolerance = 1e-10;
+
+  void define(CLI::App& app) {
+    cmd = app.add_subcommand("reference-energies",
+                             "Solve scenes with one back-end and write their stage energies: the CI regression "
+                             "reference (tests/data/reference-energies.json).");
+    cmd->add_option("SCENES", scenes, "iss-scene/1 files")->required();
+    cmd->add_option("--solver", solver, "back-end")->capture_default_str();
+    cmd->add_option("--tol", tolerance, "back-end tolerance")->capture_default_str();
+    cmd->add_option("--out", out, "output file")->required();
+    cmd->footer("Regenerate the committed reference when a change of energies is meant:\n"
+                "  build/iss reference-energies studies/scenes/case-study-*.json --out tests/data/reference-energies.json");
+  }
+
+  int run() const {
+    const auto* s = iss::find_solver(solver);
+    if (!s) {
+      std::cerr << "iss reference-energies: --solver: " << iss::unknown_solver_message(solver) << "\n";
+      return kExitBadInput;
+    }
+    nlohmann::json file = {{"format", "iss-reference-energies/1"}, {"solver", solver}, {"tolerance", tolerance},
+                           {"scenes", nlohmann::json::object()}};
+    bool ok = true;
+    for (const auto& path : scenes) {
+      try {
+        const auto scene = iss::read_scene_file(path);
+        iss::PipelineOptions po;
+        po.solver.tolerance = po.solver.constraint_tolerance = tolerance;
+        po.frame = iss::auto_frame(s->needs_hessian);
+        const auto r = iss::run_pipeline(scene, s->name, s->solve, po);
+        nlohmann::json stages = nlohmann::json::object();
+        for (const auto& st : r.stages) {
+          stages[iss::to_string(st.kind)] = {{"energy", st.energy.total()}, {"status", iss::to_string(st.status)}};
+          std::cout << fmt("%-28s %-10s %-12s %.15g J\n", scene.name.c_str(), iss::to_string(st.kind),
+                           iss::to_string(st.status), st.energy.total());
+          ok = ok && st.status == iss::StageStatus::Converged;
+        }
+        file["scenes"][scene.name] = {{"file", path}, {"stages", stages}};
+      } catch (const std::exception& e) {
+        std::cerr << "iss reference-energies: " << e.what() << "\n";
+        return kExitBadInput;
+      }
+    }
+    if (!ok) {
+      std::cerr << "iss reference-energies: a stage did not converge; the reference is not written\n";
+      return kExitNotConverged;
+    }
+    iss::write_file_atomically(out, file.dump(2) + "\n");
+    std::cout << "wrote " << out << "\n";
+    return 0;
+  }
+};
 
 }  // namespace
 
@@ -47,75 +335,16 @@ int main(int argc, char** argv) {
   app.footer("Exit codes: 0 every stage converged (or the check passed), 1 a stage did not converge (the result "
              "is still written) or the check found a mismatch, 2 bad input.");
 
-  auto* solvers_cmd = app.add_subcommand("solvers", "List the back-ends.");
-
-  auto* solve = app.add_subcommand("solve", "Find the shape of a scene: elastica, twisted elastica, interlaced.");
-  std::string scene_path, solver = "ipopt-lbfgs", stages = "elastica,twisted,interlaced", overlap = "vector", out,
-                                   frame = "auto";
-  iss::SolverOptions so;
-  iss::VerdictTolerances vt;
-  solve->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
-  solve->add_option("--solver", solver, "back-end name (see `iss solvers`), or `all`")->capture_default_str();
-  solve->add_option("--stages", stages, "stages to run, a prefix of elastica,twisted,interlaced")->capture_default_str();
-  solve->add_option("--overlap", overlap, "overlap equations: vector (regular, 3 rows) or paper (the paper's pair)")
-      ->check(CLI::IsMember({"vector", "paper"}))
-      ->capture_default_str();
-  solve->add_option("--frame", frame, "parametrisation handed to the back-end: bishop (the paper's), reference "
-                                      "(frames transported in time, exact Hessians), or auto (reference for back-ends "
-                                      "that need a Hessian); the verdict is always computed in the Bishop one")
-      ->check(CLI::IsMember({"auto", "bishop", "reference"}))
-      ->capture_default_str();
-  solve->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
-  solve->add_option("--constraint-tol", so.constraint_tolerance, "the back-end's feasibility tolerance")->capture_default_str();
-  solve->add_option("--max-iter", so.max_iterations, "iteration limit per subproblem")->capture_default_str();
-  solve->add_option("--time-limit", so.time_limit_s, "wall-time limit per stage, s")->capture_default_str();
-  solve->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs)")->capture_default_str();
-  solve->add_option("--feasibility-tol", vt.feasibility, "verdict: largest violation, m or rad")->capture_default_str();
-  solve->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
-  solve->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
-                                  "FILE.<solver>.json)");
-  double perturb = 0.0;
-  std::uint64_t perturb_seed = 1;
-  solve->add_option("--perturb", perturb, "perturb every stage's start: interior vertices by up to AMP rest edge "
-                                          "lengths per coordinate, interior angles by up to AMP radians (stress tests; "
-                                          "clamps stay)")
-      ->check(CLI::Range(0.0, 10.0))
-      ->capture_default_str();
-  solve->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
-      ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
-      ->capture_default_str();
-  solve->add_flag("--verbose", so.verbose, "let the back-end print its own log");
-  solve->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
-
-  auto* check = app.add_subcommand("check", "Recompute energies, violations and verdicts of a result from its "
-                                            "vertices and directors alone.");
-  std::string check_scene, check_result;
-  check->add_option("SCENE", check_scene, "the iss-scene/1 file the result was solved from")->required();
-  check->add_option("RESULT", check_result, "iss-result/1 file")->required();
-  check->footer("Example:\n  iss check studies/scenes/case-study-v1.json r.json");
-
-  auto* study = app.add_subcommand("study", "Run a solver study: every scene x back-end x tolerance x edge count, "
-                                            "timed by the median of its repeats, into results/<study>/.");
-  std::string study_path, out_root = "results";
-  bool no_resume = false;
-  study->add_option("STUDY", study_path, "iss-study/1 file")->required();
-  study->add_option("--out-root", out_root, "folder that receives <study>/")->capture_default_str();
-  study->add_flag("--no-resume", no_resume, "re-run finished runs instead of reusing them");
-  study->footer("Example:\n  iss study studies/case-study.json\nWrites runs.csv, histories.csv, summary.md, results/ "
-                "and runs/; an interrupted study keeps its finished runs and resumes from them.");
-
-  auto* refs = app.add_subcommand("reference-energies",
-                                   "Solve scenes with one back-end and write their stage energies: the CI regression "
-                                   "reference (tests/data/reference-energies.json).");
-  std::vector<std::string> ref_scenes;
-  std::string ref_solver = "newton", ref_out;
-  double ref_tol = 1e-10;
-  refs->add_option("SCENES", ref_scenes, "iss-scene/1 files")->required();
-  refs->add_option("--solver", ref_solver, "back-end")->capture_default_str();
-  refs->add_option("--tol", ref_tol, "back-end tolerance")->capture_default_str();
-  refs->add_option("--out", ref_out, "output file")->required();
-  refs->footer("Regenerate the committed reference when a change of energies is meant:\n"
-               "  build/iss reference-energies studies/scenes/case-study-*.json --out tests/data/reference-energies.json");
+  SolversCommand solvers;
+  SolveCommand solve;
+  CheckCommand check;
+  StudyCommand study;
+  ReferenceEnergiesCommand reference_energies;
+  solvers.define(app);
+  solve.define(app);
+  check.define(app);
+  study.define(app);
+  reference_energies.define(app);
 
   try {
     app.parse(argc, argv);
@@ -124,151 +353,9 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : kExitBadInput;
   }
 
-  if (solvers_cmd->parsed()) {
-    for (const auto& s : iss::all_solvers()) std::cout << fmt("%-14s %s\n", s.name.c_str(), s.description.c_str());
-    return 0;
-  }
-
-  if (check->parsed()) {
-    try {
-      const auto scene = iss::read_scene_file(check_scene);
-      const auto result = iss::read_result_file(check_result);
-      const auto rep = iss::check_result(scene, result);
-      for (const auto& l : rep.lines) std::cout << "  " << l << "\n";
-      for (const auto& m : rep.mismatches) std::cerr << check_result << ": " << m << "\n";
-      std::cout << (rep.ok() ? "check passed: " : "check FAILED: ") << check_result << "\n";
-      return rep.ok() ? 0 : kExitNotConverged;
-    } catch (const std::exception& e) {
-      std::cerr << "iss check: " << e.what() << "\n";
-      return kExitBadInput;
-    }
-  }
-
-  if (study->parsed()) {
-    try {
-      const auto spec = iss::read_study_file(study_path);
-      const int failed = iss::run_study(spec, {out_root, !no_resume}, std::cerr);
-      std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
-                << out_root << "/" << spec.name << "/summary.md\n";
-      return 0;  // a back-end failing a case is a finding, written in the summary, not an error
-    } catch (const iss::SceneError& e) {
-      std::cerr << "iss study: " << e.what() << "\n";
-      return kExitBadInput;
-    } catch (const std::exception& e) {
-      std::cerr << "iss study: " << e.what() << "\n";
-      return kExitBadInput;
-    }
-  }
-
-  if (refs->parsed()) {
-    const auto* s = iss::find_solver(ref_solver);
-    if (!s) {
-      std::cerr << "iss reference-energies: --solver: unknown back-end '" << ref_solver << "'\n";
-      return kExitBadInput;
-    }
-    nlohmann::json out = {{"format", "iss-reference-energies/1"}, {"solver", ref_solver}, {"tolerance", ref_tol},
-                          {"scenes", nlohmann::json::object()}};
-    bool ok = true;
-    for (const auto& path : ref_scenes) {
-      try {
-        const auto scene = iss::read_scene_file(path);
-        iss::PipelineOptions po;
-        po.solver.tolerance = po.solver.constraint_tolerance = ref_tol;
-        po.frame = s->needs_hessian ? iss::Frame::Reference : iss::Frame::Bishop;
-        const auto r = iss::run_pipeline(scene, s->name, s->solve, po);
-        nlohmann::json stages = nlohmann::json::object();
-        for (const auto& st : r.stages) {
-          stages[iss::stage_name(st.kind)] = {{"energy", st.energy.total()}, {"status", st.status}};
-          std::cout << fmt("%-28s %-10s %-12s %.15g J\n", scene.name.c_str(), iss::stage_name(st.kind),
-                           st.status.c_str(), st.energy.total());
-          ok = ok && st.status == "converged";
-        }
-        out["scenes"][scene.name] = {{"file", path}, {"stages", stages}};
-      } catch (const std::exception& e) {
-        std::cerr << "iss reference-energies: " << e.what() << "\n";
-        return kExitBadInput;
-      }
-    }
-    if (!ok) {
-      std::cerr << "iss reference-energies: a stage did not converge; the reference is not written\n";
-      return kExitNotConverged;
-    }
-    iss::write_file_atomically(ref_out, out.dump(2) + "\n");
-    std::cout << "wrote " << ref_out << "\n";
-    return 0;
-  }
-
-  // solve
-  iss::PipelineOptions po;
-  po.solver = so;
-  po.verdict = vt;
-  po.overlap = overlap == "paper" ? iss::OverlapForm::Paper : iss::OverlapForm::Vector;
-  po.start_perturbation = perturb;
-  po.perturbation_seed = perturb_seed;
-  if (stages == "elastica") po.last_stage = iss::StageKind::Elastica;
-  else if (stages == "elastica,twisted") po.last_stage = iss::StageKind::Twisted;
-  else if (stages == "elastica,twisted,interlaced") po.last_stage = iss::StageKind::Interlaced;
-  else {
-    std::cerr << "iss solve: --stages: '" << stages
-              << "' is not a prefix of elastica,twisted,interlaced (each stage starts from the one before)\n";
-    return kExitBadInput;
-  }
-  std::vector<const iss::SolverInfo*> chosen;
-  if (solver == "all") {
-    for (const auto& s : iss::all_solvers()) chosen.push_back(&s);
-  } else if (const auto* s = iss::find_solver(solver)) {
-    chosen.push_back(s);
-  } else {
-    std::cerr << "iss solve: --solver: unknown back-end '" << solver << "'; known: " << iss::solver_names() << ", all\n";
-    return kExitBadInput;
-  }
-  iss::Scene scene;
-  try {
-    scene = iss::read_scene_file(scene_path);
-  } catch (const std::exception& e) {
-    std::cerr << "iss solve: " << e.what() << "\n";
-    return kExitBadInput;
-  }
-  bool all_ok = true;
-  std::vector<iss::PipelineResult> results;
-  for (const auto* s : chosen) {
-    std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
-              << ":\n";
-    iss::PipelineResult r;
-    po.frame = frame == "reference" || (frame == "auto" && s->needs_hessian) ? iss::Frame::Reference : iss::Frame::Bishop;
-    if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
-      std::cerr << "iss solve: --frame bishop: " << s->name
-                << " needs exact Hessians, which only the reference frame provides\n";
-      return kExitBadInput;
-    }
-    try {
-      r = iss::run_pipeline(scene, s->name, s->solve, po);
-    } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
-      std::cerr << "iss solve: " << e.what() << "\n";
-      return kExitBadInput;
-    }
-    for (const auto& st : r.stages) print_stage_line(st);
-    const std::string path = out_path_for(out, s->name, chosen.size() > 1);
-    if (!path.empty()) {
-      try {
-        iss::write_file_atomically(path, iss::result_to_json(r).dump(1) + "\n");
-        std::cout << "  wrote " << path << "\n";
-      } catch (const std::exception& e) {
-        std::cerr << "iss solve: " << e.what() << "\n";
-        return kExitBadInput;
-      }
-    }
-    all_ok = all_ok && r.all_converged();
-    results.push_back(std::move(r));
-  }
-  if (results.size() > 1) {
-    std::cout << "\n" << fmt("%-14s %-11s %-14s %8s %10s %18s %10s %10s\n", "solver", "stage", "status", "iter",
-                             "evals", "energy (J)", "violation", "time (s)");
-    for (const auto& r : results)
-      for (const auto& st : r.stages)
-        std::cout << fmt("%-14s %-11s %-14s %8d %10ld %18.12g %10.2e %10.4f\n", r.solver.c_str(),
-                         iss::stage_name(st.kind), st.status.c_str(), st.iterations, st.evaluations.total(),
-                         st.energy.total(), st.max_violation, st.wall_time_s);
-  }
-  return all_ok ? kExitConverged : kExitNotConverged;
+  if (solvers.cmd->parsed()) return solvers.run();
+  if (check.cmd->parsed()) return check.run();
+  if (study.cmd->parsed()) return study.run();
+  if (reference_energies.cmd->parsed()) return reference_energies.run();
+  return solve.run();
 }

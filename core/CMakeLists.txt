@@ -16,6 +16,15 @@ add_library(iss_core STATIC
   check.cpp
   reference_stage_problem.cpp
 )
-# Public headers live in include/iss/ (#include "iss/problem.hpp").
-target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
-target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json GSL::gsl iss_cholmod)
+add_library(iss::core ALIAS iss_core)
+set_target_properties(iss_core PROPERTIES EXPORT_NAME core)
+# The public headers (include/iss/, #include "iss/problem.hpp") use C++20 (std::span, concepts).
+target_compile_features(iss_core PUBLIC cxx_std_20)
+target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                           $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+                                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Eigen and nlohmann::json appear in the public headers; SuiteSparse only in verdict.cpp.
+target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE iss::suitesparse)
+if(ISS_PRECOMPILE_HEADERS)
+  target_precompile_headers(iss_core PRIVATE <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp> <vector> <string>)
+endif()

@@ -24,7 +24,7 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
   for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
   for (size_t k = 0; k < r.stages.size(); ++k) {
     const auto& st = r.stages[k];
-    const std::string where = std::string("stages[") + std::to_string(k) + "] (" + stage_name(st.kind) + ")";
+    const std::string where = std::string("stages[") + std::to_string(k) + "] (" + to_string(st.kind) + ")";
     if (static_cast<int>(st.kind) != static_cast<int>(k) + 1) {
       bad(where + ": stages must come in the order elastica, twisted, interlaced");
       return rep;
@@ -72,11 +72,11 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
       bad(where + ": max constraint violation " + fmt(st.max_violation) + " in the file, recomputed " + fmt(a.max_violation));
     if (!close(a.verdict.kkt_residual, st.kkt_residual, 1e-6, 1e-12))
       bad(where + ": KKT residual " + fmt(st.kkt_residual) + " in the file, recomputed " + fmt(a.verdict.kkt_residual));
-    if ((st.status == "converged") != a.verdict.converged())
-      bad(where + ": status '" + st.status + "' but the recomputed verdict is " +
+    if ((st.status == StageStatus::Converged) != a.verdict.converged())
+      bad(where + ": status '" + to_string(st.status) + "' but the recomputed verdict is " +
           (a.verdict.converged() ? "converged" : "not converged"));
     std::ostringstream line;
-    line << stage_name(st.kind) << ": " << st.status << ", E = " << fmt(a.total.total()) << " J, violation "
+    line << to_string(st.kind) << ": " << to_string(st.status) << ", E = " << fmt(a.total.total()) << " J, violation "
          << a.max_violation << ", KKT " << a.verdict.kkt_residual;
     rep.lines.push_back(line.str());
     fixed_source = dofs_from_geometry(scene, st.geometry);

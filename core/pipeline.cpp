@@ -8,10 +8,8 @@
 
 namespace iss {
 
-const char* frame_name(Frame f) { return f == Frame::Bishop ? "bishop" : "reference"; }
-
 bool PipelineResult::all_converged() const {
-  return std::all_of(stages.begin(), stages.end(), [](const StageResult& s) { return s.status == "converged"; });
+  return std::all_of(stages.begin(), stages.end(), [](const StageResult& s) { return s.status == StageStatus::Converged; });
 }
 
 std::vector<std::vector<double>> dofs_from_geometry(const Scene& scene, const std::vector<StrandGeometry>& geometry) {
@@ -240,11 +238,11 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       std::string who;
       for (int s : groups[g]) who += (who.empty() ? "" : "+") + scene.strands[s].id;
       messages.push_back("strand " + who + ": " + sub.report.message);
-      if (opt.log) opt.log(std::string(stage_name(kind)) + " strand " + who + ": " + to_string(sub.report.exit));
+      if (opt.log) opt.log(std::string(to_string(kind)) + " strand " + who + ": " + to_string(sub.report.exit));
     }
     stage.wall_time_s = clock.seconds();
     stage.subproblems = static_cast<int>(groups.size());
-    stage.solver_exit = to_string(worst);
+    stage.solver_exit = worst;
     // One message when every subproblem said the same, else each with its strands.
     std::string first = messages.empty() ? "" : messages[0].substr(messages[0].find(": ") + 2);
     bool same = std::all_of(messages.begin(), messages.end(),
@@ -264,7 +262,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     }
     const auto a = assess_stage(kind, scene, fixed_src, geometry, overlaps, opt.overlap, opt.verdict);
     stage.status = stage_status(worst, a.verdict);
-    if (groups.empty() && a.verdict.converged()) stage.status = "converged";
+    if (groups.empty() && a.verdict.converged()) stage.status = StageStatus::Converged;
     stage.energy = a.total;
     stage.max_violation = a.max_violation;
     stage.kkt_residual = a.verdict.kkt_residual;

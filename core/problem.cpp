@@ -129,19 +129,6 @@ void ScaledProblem::unscale(std::span<double> x) const {
   for (size_t i = 0; i < sx_.size(); ++i) x[i] /= sx_[i];
 }
 
-const char* to_string(SolverExit e) {
-  switch (e) {
-    case SolverExit::Success: return "success";
-    case SolverExit::IterationLimit: return "max_iterations";
-    case SolverExit::TimeLimit: return "time_limit";
-    case SolverExit::Infeasible: return "infeasible";
-    case SolverExit::Diverged: return "diverged";
-    case SolverExit::Failure: return "failed";
-    case SolverExit::Refused: return "refused";
-  }
-  return "failed";
-}
-
 double max_violation(std::span<const double> c, std::span<const double> cl, std::span<const double> cu) {
   double v = 0.0;
   for (size_t k = 0; k < c.size(); ++k) {

@@ -57,8 +57,8 @@ json result_to_json(const PipelineResult& r) {
       hist.push_back({{"iteration", h.iteration}, {"energy", num(h.energy)}, {"max_constraint_violation", num(h.max_violation)},
                       {"time_s", h.time_s}, {"evaluations", h.evaluations}});
     const auto& e = s.evaluations;
-    stages.push_back({{"stage", stage_name(s.kind)},
-                      {"status", s.status},
+    stages.push_back({{"stage", to_string(s.kind)},
+                      {"status", to_string(s.status)},
                       {"iterations", s.iterations},
                       {"subproblems", s.subproblems},
                       {"largest_subproblem_iterations", s.largest_subproblem_iterations},
@@ -68,7 +68,7 @@ json result_to_json(const PipelineResult& r) {
                       {"energy", energy_json(s.energy)},
                       {"max_constraint_violation", num(s.max_violation)},
                       {"kkt_residual", num(s.kkt_residual)},
-                      {"solver_exit", s.solver_exit},
+                      {"solver_exit", to_string(s.solver_exit)},
                       {"solver_message", s.solver_message},
                       {"strands", strands},
                       {"overlaps", overlaps},
@@ -77,7 +77,7 @@ json result_to_json(const PipelineResult& r) {
   return {{"format", "iss-result/1"},
           {"scene", r.scene},
           {"solver", {{"name", r.solver}, {"options", opts}}},
-          {"formulation", {{"frame", frame_name(r.frame)}, {"overlap", overlap_form_name(r.overlap)}}},
+          {"formulation", {{"frame", to_string(r.frame)}, {"overlap", to_string(r.overlap)}}},
           {"stages", stages}};
 }
 
@@ -123,6 +123,12 @@ struct Reader {
     if (!j.is_array() || j.size() != 3) fail(path, "expected an array of 3 numbers");
     return Vec3(num(j[0], path + "[0]"), num(j[1], path + "[1]"), num(j[2], path + "[2]"));
   }
+  template <WordEnum E>
+  E word(const json& j, const std::string& path) const {
+    const std::string w = str(j, path);
+    if (const auto v = from_string<E>(w)) return *v;
+    fail(path, "unknown " + std::string(EnumWords<E>::what) + " '" + w + "' (expected " + expected_words<E>() + ")");
+  }
   RodEnergy energy(const json& j, const std::string& path) const {
     return {num(at(j, "bending", path), path + ".bending"), num(at(j, "twisting", path), path + ".twisting")};
   }
@@ -144,21 +150,15 @@ LoadedResult read_result_file(const std::string& path) {
   LoadedResult r;
   r.scene = rd.str(rd.at(j, "scene", "$"), "scene");
   r.solver = rd.str(rd.at(rd.at(j, "solver", "$"), "name", "solver"), "solver.name");
-  const std::string ov = rd.str(rd.at(rd.at(j, "formulation", "$"), "overlap", "formulation"), "formulation.overlap");
-  if (ov != "vector" && ov != "paper") rd.fail("formulation.overlap", "expected \"vector\" or \"paper\"");
-  r.overlap = ov == "paper" ? OverlapForm::Paper : OverlapForm::Vector;
+  r.overlap = rd.word<OverlapForm>(rd.at(rd.at(j, "formulation", "$"), "overlap", "formulation"), "formulation.overlap");
   const json& stages = rd.at(j, "stages", "$");
   if (!stages.is_array()) rd.fail("stages", "expected an array");
   for (size_t k = 0; k < stages.size(); ++k) {
     const std::string p = "stages[" + std::to_string(k) + "]";
     const json& s = stages[k];
     LoadedStage ls;
-    const std::string name = rd.str(rd.at(s, "stage", p), p + ".stage");
-    if (name == "elastica") ls.kind = StageKind::Elastica;
-    else if (name == "twisted") ls.kind = StageKind::Twisted;
-    else if (name == "interlaced") ls.kind = StageKind::Interlaced;
-    else rd.fail(p + ".stage", "unknown stage '" + name + "'");
-    ls.status = rd.str(rd.at(s, "status", p), p + ".status");
+    ls.kind = rd.word<StageKind>(rd.at(s, "stage", p), p + ".stage");
+    ls.status = rd.word<StageStatus>(rd.at(s, "status", p), p + ".status");
     ls.energy = rd.energy(rd.at(s, "energy", p), p + ".energy");
     ls.max_violation = rd.num(rd.at(s, "max_constraint_violation", p), p + ".max_constraint_violation");
     ls.kkt_residual = rd.num(rd.at(s, "kkt_residual", p), p + ".kkt_residual");

@@ -318,13 +318,9 @@ class Validator {
     if (j.contains("torsion")) {
       const std::string p = child(path, "torsion");
       const std::string t = string(j["torsion"], p);
-      if (t == "thin-strip") {
-        m.torsion = TorsionModel::ThinStrip;
-      } else if (t == "saint-venant") {
-        m.torsion = TorsionModel::SaintVenant;
-      } else {
-        fail(p, "unknown torsion model " + json_quote(t) + "; expected \"thin-strip\" or \"saint-venant\"");
-      }
+      const auto torsion = from_string<TorsionModel>(t);
+      if (!torsion) fail(p, "unknown torsion model " + json_quote(t) + "; expected " + expected_words<TorsionModel>());
+      m.torsion = *torsion;
     }
     return m;
   }

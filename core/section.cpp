@@ -21,6 +21,5 @@ SectionStiffness rectangular_section(const Material& m) {
   return {E * t * b * b * b / 12.0, E * b * t * t * t / 12.0, shear_modulus(m) * torsion_constant(m)};
 }
 
-const char* to_string(TorsionModel t) { return t == TorsionModel::ThinStrip ? "thin-strip" : "saint-venant"; }
 
 }  // namespace iss

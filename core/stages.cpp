@@ -7,17 +7,6 @@
 
 namespace iss {
 
-const char* stage_name(StageKind k) {
-  switch (k) {
-    case StageKind::Elastica: return "elastica";
-    case StageKind::Twisted: return "twisted";
-    case StageKind::Interlaced: return "interlaced";
-  }
-  return "?";
-}
-
-const char* overlap_form_name(OverlapForm f) { return f == OverlapForm::Vector ? "vector" : "paper"; }
-
 Vec3 strand_plane_normal(const StrandSpec& s) { return Vec3::UnitZ().cross(s.end - s.start).normalized(); }
 
 BishopRod make_rod(const StrandSpec& s) {

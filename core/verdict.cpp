@@ -126,15 +126,15 @@ Verdict assess_point(Problem& p, std::span<const double> x, const VerdictToleran
   return v;
 }
 
-std::string stage_status(SolverExit exit, const Verdict& v) {
-  if (v.converged()) return "converged";
-  if (!v.finite) return "diverged";
+StageStatus stage_status(SolverExit exit, const Verdict& v) {
+  if (v.converged()) return StageStatus::Converged;
+  if (!v.finite) return StageStatus::Diverged;
   switch (exit) {
-    case SolverExit::IterationLimit: return "max_iterations";
-    case SolverExit::TimeLimit: return "time_limit";
-    case SolverExit::Infeasible: return "infeasible";
-    case SolverExit::Diverged: return "diverged";
-    default: return "failed";
+    case SolverExit::IterationLimit: return StageStatus::MaxIterations;
+    case SolverExit::TimeLimit: return StageStatus::TimeLimit;
+    case SolverExit::Infeasible: return StageStatus::Infeasible;
+    case SolverExit::Diverged: return StageStatus::Diverged;
+    default: return StageStatus::Failed;
   }
 }
 

@@ -49,10 +49,16 @@
 // rho_0 is clamped to [1e-8, 1e8]; rho never exceeds rho_max = 1e12 (extra "rho_max").
 #include "iss/solvers/augmented_lagrangian.hpp"
 
+#include "iss/solvers/config.hpp"
+
+#if ISS_WITH_CERES
 #include <ceres/ceres.h>
+#endif
+#if ISS_WITH_GSL
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_multimin.h>
 #include <gsl/gsl_vector.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -141,6 +147,7 @@ class InnerSolver {
                                double gradient_tolerance, int max_iterations, double seconds_left) = 0;
 };
 
+#if ISS_WITH_CERES
 // -- Ceres --
 
 // Evaluates every residual row and its Jacobian once per point, for all row cost functions.
@@ -383,6 +390,9 @@ class CeresInner final : public InnerSolver {
   bool penalty_only_ = false;
 };
 
+#endif  // ISS_WITH_CERES
+
+#if ISS_WITH_GSL
 // -- GSL --
 
 class GslErrorHandlerOff {
@@ -576,6 +586,8 @@ class GslInner final : public InnerSolver {
   bool have_values_ = false, have_grad_ = false, values_ok_ = false, grad_ok_ = false, nonfinite_ = false;
   std::string error_;
 };
+
+#endif  // ISS_WITH_GSL
 
 // ---- The outer loop --------------------------------------------------------------------------------
 
@@ -854,6 +866,7 @@ SolverReport guarded(Problem& p, const char* who, Body body) {
   }
 }
 
+#if ISS_WITH_CERES
 SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObserver& obs, Mode mode) {
   const char* who = mode == Mode::Penalty ? "ceres-penalty" : "ceres-al";
   return guarded(p, who, [&] {
@@ -875,9 +888,11 @@ SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObse
     return run_outer(p, o, obs, cl, inner, mode);
   });
 }
+#endif  // ISS_WITH_CERES
 
 }  // namespace
 
+#if ISS_WITH_CERES
 SolverReport solve_with_ceres_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return solve_ceres(p, o, obs, Mode::AugmentedLagrangian);
 }
@@ -885,7 +900,9 @@ SolverReport solve_with_ceres_al(Problem& p, const SolverOptions& o, const Itera
 SolverReport solve_with_ceres_penalty(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return solve_ceres(p, o, obs, Mode::Penalty);
 }
+#endif  // ISS_WITH_CERES
 
+#if ISS_WITH_GSL
 SolverReport solve_with_gsl_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return guarded(p, "gsl-al", [&] {
     std::vector<double> cl;
@@ -900,5 +917,6 @@ SolverReport solve_with_gsl_al(Problem& p, const SolverOptions& o, const Iterati
     return run_outer(p, o, obs, cl, inner, Mode::AugmentedLagrangian);
   });
 }
+#endif  // ISS_WITH_GSL
 
 }  // namespace iss

@@ -1,10 +1,27 @@
-list(APPEND CMAKE_MODULE_PATH /usr/lib/cmake/Catch2)
+list(APPEND CMAKE_MODULE_PATH ${Catch2_DIR})
 include(Catch)
-# Every tests/test_*.cpp is part of the suite.
+# Every tests/test_*.cpp is part of the suite, less the files of the back-ends this build leaves out;
+# the test cases elsewhere that need one carry its tag (backends.hpp), hidden when it is absent.
 file(GLOB ISS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+if(NOT ISS_WITH_IPOPT)
+  list(REMOVE_ITEM ISS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_ipopt.cpp)
+endif()
+if(NOT ISS_WITH_NLOPT)
+  list(REMOVE_ITEM ISS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_nlopt.cpp)
+endif()
+if(NOT ISS_WITH_CERES AND NOT ISS_WITH_GSL)
+  list(REMOVE_ITEM ISS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_augmented_lagrangian.cpp)
+endif()
 add_executable(iss_tests main.cpp ${ISS_TEST_SOURCES})
-target_link_libraries(iss_tests PRIVATE iss_core iss_solvers iss_studies Catch2::Catch2 GSL::gsl)
+# GSL for the exact elastica's elliptic integrals (case_study.hpp), whatever ISS_WITH_GSL says.
+target_link_libraries(iss_tests PRIVATE iss_solvers iss_studies Catch2::Catch2 GSL::gsl)
 target_compile_definitions(iss_tests PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(ISS_PRECOMPILE_HEADERS)
+  # main.cpp defines CATCH_CONFIG_MAIN before its include, so it must not see a precompiled Catch.
+  target_precompile_headers(iss_tests PRIVATE <catch2/catch.hpp> <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp>
+                                              <vector> <string>)
+  set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+endif()
 catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The study scripts' own numerics (Richardson extrapolation, elliptic integrals), with the system
@@ -13,4 +30,28 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME "accuracy.py: elliptic integrals, case-study elasticas and Richardson extrapolation"
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/figures/test_accuracy.py)
+endif()
+
+# The installed package as another project sees it: this build installed into build/test-install,
+# then tests/consumer configured with find_package(iss CONFIG REQUIRED), built, and run on a scene.
+# (Not under the sanitizers: the consumer is built without them.)
+if(NOT ISS_SANITIZE)
+  set(ISS_TEST_PREFIX ${CMAKE_BINARY_DIR}/test-install)
+  add_test(NAME "package: cmake --install into build/test-install"
+           COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DPREFIX=${ISS_TEST_PREFIX}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/install.cmake)
+  set(consumer_options -DCMAKE_PREFIX_PATH=${ISS_TEST_PREFIX} -DCMAKE_BUILD_TYPE=Release
+                       -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER})
+  if(CMAKE_CXX_COMPILER_LAUNCHER)
+    list(APPEND consumer_options -DCMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER})
+  endif()
+  add_test(NAME "package: tests/consumer finds the installed iss, builds and solves case-study-v1 with newton"
+           COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test ${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                   ${CMAKE_BINARY_DIR}/consumer --build-generator ${CMAKE_GENERATOR} --build-noclean
+                   --build-options ${consumer_options}
+                   --test-command iss_consumer ${PROJECT_SOURCE_DIR}/studies/scenes/case-study-v1.json)
+  set_tests_properties("package: cmake --install into build/test-install" PROPERTIES
+                       FIXTURES_SETUP iss_installed LABELS package)
+  set_tests_properties("package: tests/consumer finds the installed iss, builds and solves case-study-v1 with newton"
+                       PROPERTIES FIXTURES_REQUIRED iss_installed LABELS package)
 endif()

@@ -4,6 +4,7 @@
 
 #include <map>
 
+#include "backends.hpp"
 #include "case_study.hpp"
 #include "iss/pipeline.hpp"
 #include "iss/solvers/registry.hpp"
@@ -29,7 +30,7 @@ PipelineResult solve(const Scene& sc, const std::string& name, StageKind last) {
   PipelineOptions po;
   po.solver = budget(name);
   po.last_stage = last;
-  po.frame = s->needs_hessian ? Frame::Reference : Frame::Bishop;
+  po.frame = auto_frame(s->needs_hessian);
   return run_pipeline(sc, name, s->solve, po);
 }
 
@@ -57,18 +58,18 @@ TEST_CASE("stage I: the back-ends that reach the exact elastica do so to 1e-7 at
   // Measured findings (closing note of the back-ends issue): within their study budgets these five
   // reach the exact energy; ipopt-lbfgs (quasi-Newton on a 625:1 stiffness ratio), nlopt-auglag
   // (its inner L-BFGS fails from the feasible start) and gsl-al do not, and the verdict says so.
-  for (const std::string name : {"newton", "ipopt-exact", "nlopt-slsqp", "ceres-al", "ceres-penalty"}) {
+  for (const std::string& name : built({"newton", "ipopt-exact", "nlopt-slsqp", "ceres-al", "ceres-penalty"})) {
     const auto r = solve(sc, name, StageKind::Elastica);
     const auto& st = r.stages[0];
-    INFO(name << ": " << st.status << ", E " << st.energy.total() << ", " << st.solver_message);
+    INFO(name << ": " << to_string(st.status) << ", E " << st.energy.total() << ", " << st.solver_message);
     CHECK(std::abs(st.energy.total() - exact) <= 1e-7 * exact);
     CHECK(st.max_violation <= 1e-9);
   }
-  for (const std::string name : {"ipopt-lbfgs", "nlopt-auglag", "gsl-al"}) {
+  for (const std::string& name : built({"ipopt-lbfgs", "nlopt-auglag", "gsl-al"})) {
     const auto r = solve(sc, name, StageKind::Elastica);
     const auto& st = r.stages[0];
-    INFO(name << ": " << st.status << ", E " << st.energy.total() << ", " << st.solver_message);
-    CHECK(st.status != "converged");
+    INFO(name << ": " << to_string(st.status) << ", E " << st.energy.total() << ", " << st.solver_message);
+    CHECK(st.status != StageStatus::Converged);
     CHECK(std::abs(st.energy.total() - exact) > 1e-7 * exact);
   }
 }
@@ -79,10 +80,10 @@ TEST_CASE("stages II and III of variant 1: converged back-ends agree to 1e-6 or 
   std::map<std::string, PipelineResult> runs;
   for (const auto& s : all_solvers()) runs[s.name] = solve(sc, s.name, StageKind::Interlaced);
   // The accurate pair must converge everywhere.
-  for (const std::string name : {"newton", "ipopt-exact"})
+  for (const std::string& name : built({"newton", "ipopt-exact"}))
     for (const auto& st : runs[name].stages) {
-      INFO(name << " " << stage_name(st.kind));
-      CHECK(st.status == "converged");
+      INFO(name << " " << to_string(st.kind));
+      CHECK(st.status == StageStatus::Converged);
     }
   for (int k : {1, 2}) {
     for (const auto& [a, ra] : runs)
@@ -90,15 +91,15 @@ TEST_CASE("stages II and III of variant 1: converged back-ends agree to 1e-6 or 
         if (a >= b) continue;
         const auto& sa = ra.stages[k];
         const auto& sb = rb.stages[k];
-        if (sa.status != "converged" || sb.status != "converged") continue;
+        if (sa.status != StageStatus::Converged || sb.status != StageStatus::Converged) continue;
         const double dE = std::abs(sa.energy.total() - sb.energy.total()) / std::abs(sb.energy.total());
         const double dx = max_vertex_distance(sa, sb);
-        INFO(stage_name(sa.kind) << ": " << a << " " << sa.energy.total() << " J, " << b << " " << sb.energy.total()
+        INFO(to_string(sa.kind) << ": " << a << " " << sa.energy.total() << " J, " << b << " " << sb.energy.total()
                                  << " J, largest vertex distance " << dx << " m");
         // Either the same equilibrium (energies to 1e-6) or visibly different shapes.
         CHECK((dE <= 1e-6 || dx > 1e-3));
         if (dE <= 1e-6) CHECK(dx < 1e-3);
-        WARN(stage_name(sa.kind) << ": " << a << " vs " << b << ": relative energy difference " << dE
+        WARN(to_string(sa.kind) << ": " << a << " vs " << b << ": relative energy difference " << dE
                                  << ", largest vertex distance " << dx << " m");
       }
   }

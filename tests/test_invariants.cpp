@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "backends.hpp"
 #include "iss/check.hpp"
 #include "iss/solvers/registry.hpp"
 #include "iss/result_io.hpp"
@@ -34,7 +35,7 @@ PipelineResult run(const Scene& sc, const std::string& solver, int max_iter, dou
   PipelineOptions po;
   po.solver.max_iterations = max_iter;
   po.solver.time_limit_s = time_limit_s;
-  po.frame = s->needs_hessian ? Frame::Reference : Frame::Bishop;  // what `iss solve --frame auto` does
+  po.frame = auto_frame(s->needs_hessian);  // what `iss solve --frame auto` does
   return run_pipeline(sc, solver, s->solve, po);
 }
 
@@ -122,7 +123,13 @@ struct Backend {
   double time_limit_s;
 };
 // The two exact-Hessian back-ends with their normal budget, and one cheap budgeted one.
-const std::vector<Backend> kBackends = {{"newton", 200, 30}, {"ipopt-exact", 500, 30}, {"ipopt-lbfgs", 60, 30}};
+// (Those of them this build has.)
+const std::vector<Backend> kBackends = [] {
+  std::vector<Backend> out;
+  for (const Backend& b : {Backend{"newton", 200, 30}, Backend{"ipopt-exact", 500, 30}, Backend{"ipopt-lbfgs", 60, 30}})
+    if (find_solver(b.name) != nullptr) out.push_back(b);
+  return out;
+}();
 
 }  // namespace
 
@@ -145,9 +152,9 @@ TEST_CASE("every run of the stress subset: finite, honest, repeatable", "[stress
         CHECK(rep.ok());
         const VerdictTolerances tol;
         for (const auto& st : r.stages) {
-          INFO(stage_name(st.kind) << ": " << st.status << " viol " << st.max_violation << " kkt " << st.kkt_residual);
+          INFO(to_string(st.kind) << ": " << to_string(st.status) << " viol " << st.max_violation << " kkt " << st.kkt_residual);
           CHECK(std::isfinite(st.energy.total()));
-          if (st.status == "converged") {
+          if (st.status == StageStatus::Converged) {
             CHECK(st.max_violation <= tol.feasibility);
             CHECK(st.kkt_residual <= tol.optimality);
           }
@@ -167,7 +174,7 @@ TEST_CASE("a run stopped after 2 iterations still gives a complete, honest resul
       const auto r = run(sc, b.name, 2, 30);
       REQUIRE(r.stages.size() == 3);
       // Two iterations cannot solve stage I of the case study from the flat strand.
-      CHECK(r.stages[0].status != "converged");
+      CHECK(r.stages[0].status != StageStatus::Converged);
       CHECK(!r.all_converged());
       for (const auto& st : r.stages) CHECK(st.iterations <= 2 * std::max(1, st.subproblems));
       const json j = result_to_json(r);
@@ -190,10 +197,10 @@ TEST_CASE("a run with a tiny time limit stops on it (or is already converged)", 
       const auto r = run(sc, b.name, 3000, 1e-6);
       REQUIRE(r.stages.size() == 3);
       for (const auto& st : r.stages) {
-        INFO(stage_name(st.kind) << ": " << st.status << " after " << st.iterations << " iterations: " << st.solver_message);
-        CHECK((st.status == "time_limit" || st.status == "converged"));
+        INFO(to_string(st.kind) << ": " << to_string(st.status) << " after " << st.iterations << " iterations: " << st.solver_message);
+        CHECK((st.status == StageStatus::TimeLimit || st.status == StageStatus::Converged));
         // One iteration's worth at most past a limit that is already spent when the stage starts.
-        if (st.status == "time_limit") CHECK(st.iterations <= std::max(1, st.subproblems));
+        if (st.status == StageStatus::TimeLimit) CHECK(st.iterations <= std::max(1, st.subproblems));
       }
       const auto rep = recheck(sc, r);
       for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);
@@ -209,7 +216,7 @@ TEST_CASE("unit scaling of the model: the same shape in millimetres and MPa has 
   const Scene mm = read_scene_file(stress_scene("units-mm"));
   const auto rm = run(m, "newton", 200, 30);
   for (const auto& st : rm.stages) {
-    REQUIRE(st.status == "converged");
+    REQUIRE(st.status == StageStatus::Converged);
     for (size_t s = 0; s < st.strands.size(); ++s) {
       StrandGeometry g{st.strands[s].vertices, st.strands[s].directors, 0, {}};
       for (auto& v : g.vertices) v *= 1e3;
@@ -217,7 +224,7 @@ TEST_CASE("unit scaling of the model: the same shape in millimetres and MPa has 
       g.rest_edge_length = rod.parameters().rest_edge_length;
       g.stiffness = rod.parameters().stiffness;
       const auto E = geometry_energy(g);
-      INFO(stage_name(st.kind) << " strand " << st.strands[s].id);
+      INFO(to_string(st.kind) << " strand " << st.strands[s].id);
       CHECK(E.bending == Approx(1e3 * st.strands[s].energy.bending).epsilon(1e-12));
       // A rounding-level twist (planar stage I) is compared on the scale of the bending energy.
       CHECK(E.twisting == Approx(1e3 * st.strands[s].energy.twisting).epsilon(1e-12).margin(1e-12 * E.bending));
@@ -231,7 +238,7 @@ TEST_CASE("stage II ends on the director the scene asks for, not on its opposite
   for (const char* stem : {"twist-180", "twist-135", "twist-m90", "twist-270"}) {
     const Scene sc = read_scene_file(stress_scene(stem));
     const auto& spec = sc.strands[0];
-    for (const char* solver : {"newton", "ipopt-exact"}) {
+    for (const std::string& solver : iss::test::built({"newton", "ipopt-exact"})) {
       DYNAMIC_SECTION(stem << " with " << solver) {
         const auto r = run(sc, solver, 200, 30);
         const auto& st = r.stages[1];
@@ -240,9 +247,9 @@ TEST_CASE("stage II ends on the director the scene asks for, not on its opposite
         const Vec3 tn = (v[n] - v[n - 1]).normalized();
         const Vec3 want = target_director(spec, tn, spec.twist_end_deg);
         const double off = std::abs(signed_angle(want, st.strands[0].directors[n - 1], tn));
-        INFO(st.status << " after " << st.iterations << " iterations, E " << st.energy.total() << " J; end director "
+        INFO(to_string(st.status) << " after " << st.iterations << " iterations, E " << st.energy.total() << " J; end director "
                        << off * 180 / 3.141592653589793 << " degrees from the one asked for");
-        if (st.status == "converged") CHECK(off <= 1e-6);
+        if (st.status == StageStatus::Converged) CHECK(off <= 1e-6);
       }
     }
   }

@@ -9,9 +9,9 @@
 #include <thread>
 #include <vector>
 
-#include "fd.hpp"
-#include "iss/solvers/ipopt_solver.hpp"
 #include "iss/problem.hpp"
+#include "iss/solvers/ipopt_solver.hpp"
+#include "problems.hpp"
 
 namespace {
 
@@ -21,178 +21,7 @@ using iss::SolverOptions;
 using iss::SolverReport;
 using iss::SparsityEntry;
 using std::span;
-
-// Dense helpers for the derivative self-checks of the test problems below.
-std::vector<double> dense_jacobian(Problem& p, const std::vector<double>& x) {
-  const int n = p.num_variables(), m = p.num_constraints();
-  const auto& s = p.jacobian_structure();
-  std::vector<double> v(s.size()), J(static_cast<size_t>(m) * n, 0.0);
-  p.jacobian_values(x, v);
-  for (size_t k = 0; k < s.size(); ++k) J[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
-  return J;
-}
-
-// Full symmetric Hessian of the Lagrangian, from the lower-triangle triplets.
-std::vector<double> dense_hessian(Problem& p, const std::vector<double>& x, double of, const std::vector<double>& l) {
-  const int n = p.num_variables();
-  const auto& s = p.hessian_structure();
-  std::vector<double> v(s.size()), H(static_cast<size_t>(n) * n, 0.0);
-  p.hessian_values(x, of, l, v);
-  for (size_t k = 0; k < s.size(); ++k) {
-    H[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
-    if (s[k].row != s[k].col) H[static_cast<size_t>(s[k].col) * n + s[k].row] += v[k];
-  }
-  return H;
-}
-
-// Checks gradient, Jacobian and Hessian of the Lagrangian of a test problem against central differences.
-void check_derivatives(Problem& p, const std::vector<double>& x, const std::vector<double>& lambda) {
-  const int n = p.num_variables(), m = p.num_constraints();
-  std::vector<double> g(n);
-  p.gradient(x, g);
-  CHECK(iss::test::fd_relative_error([&](span<const double> y, span<double> out) { out[0] = p.energy(y); }, x, 1, g) <
-        1e-7);
-  if (m > 0)
-    CHECK(iss::test::fd_relative_error([&](span<const double> y, span<double> out) { p.constraints(y, out); }, x, m,
-                                       dense_jacobian(p, x)) < 1e-7);
-  if (p.has_hessian()) {
-    const double of = 0.7;
-    auto grad_lagrangian = [&](span<const double> y, span<double> out) {
-      std::vector<double> yv(y.begin(), y.end()), gy(n);
-      p.gradient(yv, gy);
-      const auto J = dense_jacobian(p, yv);
-      for (int i = 0; i < n; ++i) {
-        out[i] = of * gy[i];
-        for (int k = 0; k < m; ++k) out[i] += lambda[k] * J[static_cast<size_t>(k) * n + i];
-      }
-    };
-    CHECK(iss::test::fd_relative_error(grad_lagrangian, x, n, dense_hessian(p, x, of, lambda)) < 1e-7);
-  }
-}
-
-// minimise c.x on the unit sphere |x|^2 = 1: x* = -c/|c|, f* = -|c|.
-class SphereLinear : public Problem {
- public:
-  std::vector<double> c{1.0, -2.0, 3.0, 0.5, -1.0};
-  int num_variables() const override { return 5; }
-  int num_constraints() const override { return 1; }
-  void start_point(span<double> x) const override {
-    const double x0[5] = {-0.5, 0.5, -0.5, 0.0, 0.5};
-    std::copy(x0, x0 + 5, x.begin());
-  }
-  double energy(span<const double> x) override {
-    double f = 0;
-    for (int i = 0; i < 5; ++i) f += c[i] * x[i];
-    return f;
-  }
-  void gradient(span<const double>, span<double> g) override { std::copy(c.begin(), c.end(), g.begin()); }
-  void constraints(span<const double> x, span<double> r) override {
-    r[0] = -1.0;
-    for (int i = 0; i < 5; ++i) r[0] += x[i] * x[i];
-  }
-  const std::vector<SparsityEntry>& jacobian_structure() const override { return jac_; }
-  void jacobian_values(span<const double> x, span<double> v) override {
-    for (int i = 0; i < 5; ++i) v[i] = 2 * x[i];
-  }
-  bool has_hessian() const override { return true; }
-  const std::vector<SparsityEntry>& hessian_structure() const override { return hess_; }
-  void hessian_values(span<const double>, double, span<const double> l, span<double> v) override {
-    for (int i = 0; i < 5; ++i) v[i] = 2 * l[0];
-  }
-
- private:
-  std::vector<SparsityEntry> jac_{{0, 0}, {0, 1}, {0, 2}, {0, 3}, {0, 4}};
-  std::vector<SparsityEntry> hess_{{0, 0}, {1, 1}, {2, 2}, {3, 3}, {4, 4}};
-};
-
-// Hock-Schittkowski 39: minimise -x1 s.t. x2 - x1^3 - x3^2 = 0, x1^2 - x2 - x4^2 = 0,
-// start (2, 2, 2, 2); optimum x* = (1, 1, 0, 0), f* = -1.
-class HS39 : public Problem {
- public:
-  int num_variables() const override { return 4; }
-  int num_constraints() const override { return 2; }
-  void start_point(span<double> x) const override { std::fill(x.begin(), x.end(), 2.0); }
-  double energy(span<const double> x) override { return -x[0]; }
-  void gradient(span<const double>, span<double> g) override {
-    g[0] = -1;
-    g[1] = g[2] = g[3] = 0;
-  }
-  void constraints(span<const double> x, span<double> c) override {
-    c[0] = x[1] - x[0] * x[0] * x[0] - x[2] * x[2];
-    c[1] = x[0] * x[0] - x[1] - x[3] * x[3];
-  }
-  const std::vector<SparsityEntry>& jacobian_structure() const override { return jac_; }
-  void jacobian_values(span<const double> x, span<double> v) override {
-    v[0] = -3 * x[0] * x[0], v[1] = 1, v[2] = -2 * x[2];
-    v[3] = 2 * x[0], v[4] = -1, v[5] = -2 * x[3];
-  }
-  bool has_hessian() const override { return true; }
-  const std::vector<SparsityEntry>& hessian_structure() const override { return hess_; }
-  void hessian_values(span<const double> x, double, span<const double> l, span<double> v) override {
-    v[0] = -6 * x[0] * l[0] + 2 * l[1];
-    v[1] = -2 * l[0];
-    v[2] = -2 * l[1];
-  }
-
- private:
-  std::vector<SparsityEntry> jac_{{0, 0}, {0, 1}, {0, 2}, {1, 0}, {1, 1}, {1, 3}};
-  std::vector<SparsityEntry> hess_{{0, 0}, {2, 2}, {3, 3}};
-};
-
-// Hock-Schittkowski 71: bounds 1 <= x <= 5, an inequality x1 x2 x3 x4 >= 25 and an equality
-// |x|^2 = 40; start (1, 5, 5, 1); optimum x* = (1, 4.74299963, 3.82114998, 1.37940829),
-// f* = 17.0140173 (the published digits).
-class HS71 : public Problem {
- public:
-  int num_variables() const override { return 4; }
-  int num_constraints() const override { return 2; }
-  void start_point(span<double> x) const override {
-    x[0] = 1, x[1] = 5, x[2] = 5, x[3] = 1;
-  }
-  void variable_bounds(span<double> lo, span<double> hi) const override {
-    std::fill(lo.begin(), lo.end(), 1.0);
-    std::fill(hi.begin(), hi.end(), 5.0);
-  }
-  void constraint_bounds(span<double> cl, span<double> cu) const override {
-    cl[0] = 25, cu[0] = std::numeric_limits<double>::infinity();
-    cl[1] = cu[1] = 40;
-  }
-  double energy(span<const double> x) override { return x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]; }
-  void gradient(span<const double> x, span<double> g) override {
-    g[0] = x[3] * (2 * x[0] + x[1] + x[2]);
-    g[1] = x[0] * x[3];
-    g[2] = x[0] * x[3] + 1;
-    g[3] = x[0] * (x[0] + x[1] + x[2]);
-  }
-  void constraints(span<const double> x, span<double> c) override {
-    c[0] = x[0] * x[1] * x[2] * x[3];
-    c[1] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3];
-  }
-  const std::vector<SparsityEntry>& jacobian_structure() const override { return jac_; }
-  void jacobian_values(span<const double> x, span<double> v) override {
-    v[0] = x[1] * x[2] * x[3], v[1] = x[0] * x[2] * x[3], v[2] = x[0] * x[1] * x[3], v[3] = x[0] * x[1] * x[2];
-    for (int i = 0; i < 4; ++i) v[4 + i] = 2 * x[i];
-  }
-  bool has_hessian() const override { return true; }
-  const std::vector<SparsityEntry>& hessian_structure() const override { return hess_; }
-  void hessian_values(span<const double> x, double of, span<const double> l, span<double> v) override {
-    // order: (0,0) (1,0) (1,1) (2,0) (2,1) (2,2) (3,0) (3,1) (3,2) (3,3)
-    v[0] = of * 2 * x[3] + 2 * l[1];
-    v[1] = of * x[3] + l[0] * x[2] * x[3];
-    v[2] = 2 * l[1];
-    v[3] = of * x[3] + l[0] * x[1] * x[3];
-    v[4] = l[0] * x[0] * x[3];
-    v[5] = 2 * l[1];
-    v[6] = of * (2 * x[0] + x[1] + x[2]) + l[0] * x[1] * x[2];
-    v[7] = of * x[0] + l[0] * x[0] * x[2];
-    v[8] = of * x[0] + l[0] * x[0] * x[1];
-    v[9] = 2 * l[1];
-  }
-
- private:
-  std::vector<SparsityEntry> jac_{{0, 0}, {0, 1}, {0, 2}, {0, 3}, {1, 0}, {1, 1}, {1, 2}, {1, 3}};
-  std::vector<SparsityEntry> hess_{{0, 0}, {1, 0}, {1, 1}, {2, 0}, {2, 1}, {2, 2}, {3, 0}, {3, 1}, {3, 2}, {3, 3}};
-};
+using namespace iss::test;
 
 // HS39 with its Hessian of the Lagrangian multiplied by a wrong factor.
 class ScaledHessianHS39 : public HS39 {
@@ -205,28 +34,6 @@ class ScaledHessianHS39 : public HS39 {
 
  private:
   double scale_;
-};
-
-// Inconsistent equalities x1 = 1 and x1 = 2, objective |x|^2.
-class Inconsistent : public Problem {
- public:
-  int num_variables() const override { return 2; }
-  int num_constraints() const override { return 2; }
-  void start_point(span<double> x) const override { x[0] = 0.3, x[1] = -0.4; }
-  double energy(span<const double> x) override { return x[0] * x[0] + x[1] * x[1]; }
-  void gradient(span<const double> x, span<double> g) override { g[0] = 2 * x[0], g[1] = 2 * x[1]; }
-  void constraints(span<const double> x, span<double> c) override { c[0] = x[0] - 1, c[1] = x[0] - 2; }
-  const std::vector<SparsityEntry>& jacobian_structure() const override { return jac_; }
-  void jacobian_values(span<const double>, span<double> v) override { v[0] = v[1] = 1; }
-  bool has_hessian() const override { return true; }
-  const std::vector<SparsityEntry>& hessian_structure() const override { return hess_; }
-  void hessian_values(span<const double>, double of, span<const double>, span<double> v) override {
-    v[0] = v[1] = 2 * of;
-  }
-
- private:
-  std::vector<SparsityEntry> jac_{{0, 0}, {1, 0}};
-  std::vector<SparsityEntry> hess_{{0, 0}, {1, 1}};
 };
 
 // Unconstrained extended Rosenbrock in 20 variables from (-1.2, 1, -1.2, 1, ...), with every energy
@@ -277,13 +84,10 @@ class ThrowingHS39 : public HS39 {
   int calls_ = 0;
 };
 
-double max_violation_at(Problem& p, const std::vector<double>& x) {
-  const int m = p.num_constraints();
-  std::vector<double> c(m), cl(m), cu(m);
-  p.constraints(x, c);
-  p.constraint_bounds(cl, cu);
-  return iss::max_violation(c, cl, cu);
-}
+// The five-variable sphere of these tests: c = (1, -2, 3, 0.5, -1).
+LinearOnSphere sphere5() { return LinearOnSphere({1.0, -2.0, 3.0, 0.5, -1.0}, {-0.5, 0.5, -0.5, 0.0, 0.5}); }
+
+double max_violation_at(Problem& p, const std::vector<double>& x) { return constraint_violation(p, x); }
 
 std::vector<double> start_of(const Problem& p) {
   std::vector<double> x(p.num_variables());
@@ -304,32 +108,18 @@ SolverOptions tight() {
 
 }  // namespace
 
-TEST_CASE("test problems have correct derivatives", "[ipopt]") {
-  SphereLinear sphere;
-  HS39 hs39;
-  HS71 hs71;
-  Inconsistent inc;
-  check_derivatives(sphere, {0.3, -0.2, 0.9, 0.1, 0.4}, {1.3});
-  check_derivatives(hs39, {1.3, 0.7, -0.4, 0.6}, {-0.8, 1.7});
-  check_derivatives(hs71, {1.2, 4.1, 3.3, 1.9}, {0.6, -1.1});
-  check_derivatives(inc, {0.3, -0.4}, {0.5, -0.2});
-}
-
 TEST_CASE("ipopt solves equality-constrained problems with known optima in both modes", "[ipopt]") {
   const bool exact = GENERATE(true, false);
   CAPTURE(exact);
 
   SECTION("linear objective on the unit sphere") {
-    SphereLinear p;
+    LinearOnSphere p = sphere5();
     const SolverReport r = iss::solve_with_ipopt(p, tight(), {}, exact);
     REQUIRE(r.exit == SolverExit::Success);
     CHECK(r.message == "Optimal Solution Found.");
-    double norm_c = 0;
-    for (double ci : p.c) norm_c += ci * ci;
-    norm_c = std::sqrt(norm_c);
     REQUIRE(r.x.size() == 5);
-    for (int i = 0; i < 5; ++i) CHECK(r.x[i] == Approx(-p.c[i] / norm_c).margin(1e-8));
-    CHECK(p.energy(r.x) == Approx(-norm_c).margin(1e-8));
+    for (int i = 0; i < 5; ++i) CHECK(r.x[i] == Approx(p.x_star[i]).margin(1e-8));
+    CHECK(p.energy(r.x) == Approx(p.f_star).margin(1e-8));
     CHECK(max_violation_at(p, r.x) <= 1e-8);
   }
 
@@ -337,9 +127,8 @@ TEST_CASE("ipopt solves equality-constrained problems with known optima in both 
     HS39 p;
     const SolverReport r = iss::solve_with_ipopt(p, tight(), {}, exact);
     REQUIRE(r.exit == SolverExit::Success);
-    const double xs[4] = {1, 1, 0, 0};
     REQUIRE(r.x.size() == 4);
-    for (int i = 0; i < 4; ++i) CHECK(r.x[i] == Approx(xs[i]).margin(1e-8));
+    for (int i = 0; i < 4; ++i) CHECK(r.x[i] == Approx(p.x_star[i]).margin(1e-8));
     CHECK(max_violation_at(p, r.x) <= 1e-8);
   }
 }
@@ -357,14 +146,13 @@ TEST_CASE("ipopt honours variable bounds and inequality constraints (HS71)", "[i
   if (!relaxed) o.extra = {{"bound_relax_factor", "0"}};
   const SolverReport r = iss::solve_with_ipopt(p, o, {}, exact);
   REQUIRE(r.exit == SolverExit::Success);
-  const double xs[4] = {1.0, 4.74299963, 3.82114998, 1.37940829};
   for (int i = 0; i < 4; ++i) {
-    CHECK(r.x[i] == Approx(xs[i]).margin(1e-6));
+    CHECK(r.x[i] == Approx(p.x_star[i]).margin(1e-6));
     CHECK(r.x[i] >= 1.0);
     CHECK(r.x[i] <= 5.0);
   }
   CHECK(r.x[0] == Approx(1.0).margin(1e-8));  // the active lower bound
-  CHECK(p.energy(r.x) == Approx(17.0140173).margin(1e-6));
+  CHECK(p.energy(r.x) == Approx(p.f_star).margin(1e-6));
   if (relaxed)
     CHECK(max_violation_at(p, r.x) <= 4e-8);
   else
@@ -462,7 +250,7 @@ TEST_CASE("the history and the observer see the same non-decreasing records", "[
 
 TEST_CASE("an infeasible problem does not report Success", "[ipopt]") {
   const bool exact = GENERATE(true, false);
-  Inconsistent p;
+  InconsistentPair p({0.3, -0.4});
   const SolverReport r = iss::solve_with_ipopt(p, tight(), {}, exact);
   CAPTURE(exact, r.message, iss::to_string(r.exit));
   CHECK(r.exit != SolverExit::Success);

@@ -696,8 +696,8 @@ TEST_CASE("newton's iteration counts on the seven case-study scenes stay bounded
     const int bound[3] = {b.elastica, b.twisted, b.interlaced};
     for (int k = 0; k < 3; ++k) {
       const auto& st = r.stages[k];
-      INFO(b.file << " " << stage_name(st.kind) << ": " << st.iterations << " iterations; " << st.solver_message);
-      CHECK(st.status == "converged");
+      INFO(b.file << " " << to_string(st.kind) << ": " << st.iterations << " iterations; " << st.solver_message);
+      CHECK(st.status == StageStatus::Converged);
       CHECK(st.iterations <= bound[k]);
       // The largest subproblem: between the mean and the sum, the whole count for one subproblem; each
       // strand of stages I and II within the issue's 20.

@@ -10,104 +10,23 @@
 #include <thread>
 #include <vector>
 
-#include "iss/solvers/nlopt_solvers.hpp"
 #include "iss/problem.hpp"
+#include "iss/solvers/nlopt_solvers.hpp"
+#include "problems.hpp"
 
 using namespace iss;
+using namespace iss::test;
 
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// A small problem with a dense Jacobian; subclasses give f, grad f, c and the dense Jacobian.
-class SmallProblem : public Problem {
- public:
-  SmallProblem(int n, int m, std::vector<double> x0) : n_(n), m_(m), x0_(std::move(x0)) {
-    for (int r = 0; r < m_; ++r)
-      for (int c = 0; c < n_; ++c) structure_.push_back({r, c});
-  }
-  int num_variables() const override { return n_; }
-  int num_constraints() const override { return m_; }
-  void start_point(std::span<double> x) const override { std::copy(x0_.begin(), x0_.end(), x.begin()); }
-  const std::vector<SparsityEntry>& jacobian_structure() const override { return structure_; }
-  void jacobian_values(std::span<const double> x, std::span<double> v) override {
-    std::vector<double> J(static_cast<size_t>(n_) * m_, 0.0);
-    dense_jacobian(x, J);
-    std::copy(J.begin(), J.end(), v.begin());
-  }
-  virtual void dense_jacobian(std::span<const double> x, std::vector<double>& J) = 0;  // row-major m x n
-
- private:
-  int n_, m_;
-  std::vector<double> x0_;
-  std::vector<SparsityEntry> structure_;
-};
-
-// min c.x on the unit sphere: x* = -c/|c|, f* = -|c|.  c = (1, -2, 2), |c| = 3.
-class LinearOnSphere : public SmallProblem {
- public:
-  LinearOnSphere() : SmallProblem(3, 1, {0.5, 0.5, 0.5}) {}
-  double energy(std::span<const double> x) override { return x[0] - 2 * x[1] + 2 * x[2]; }
-  void gradient(std::span<const double>, std::span<double> g) override { g[0] = 1, g[1] = -2, g[2] = 2; }
-  void constraints(std::span<const double> x, std::span<double> c) override {
-    c[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] - 1;
-  }
-  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
-    for (int i = 0; i < 3; ++i) J[i] = 2 * x[i];
-  }
-};
-
-// Hock-Schittkowski 6: min (1 - x1)^2 s.t. 10 (x2 - x1^2) = 0, x0 = (-1.2, 1); x* = (1, 1), f* = 0.
-class HS6 : public SmallProblem {
- public:
-  HS6() : SmallProblem(2, 1, {-1.2, 1.0}) {}
-  double energy(std::span<const double> x) override { return (1 - x[0]) * (1 - x[0]); }
-  void gradient(std::span<const double> x, std::span<double> g) override { g[0] = -2 * (1 - x[0]), g[1] = 0; }
-  void constraints(std::span<const double> x, std::span<double> c) override { c[0] = 10 * (x[1] - x[0] * x[0]); }
-  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override { J[0] = -20 * x[0], J[1] = 10; }
-};
-
-// Hock-Schittkowski 7: min ln(1 + x1^2) - x2 s.t. (1 + x1^2)^2 + x2^2 - 4 = 0, x0 = (2, 2);
-// x* = (0, sqrt 3), f* = -sqrt 3.
-class HS7 : public SmallProblem {
- public:
-  HS7() : SmallProblem(2, 1, {2.0, 2.0}) {}
-  double energy(std::span<const double> x) override { return std::log(1 + x[0] * x[0]) - x[1]; }
-  void gradient(std::span<const double> x, std::span<double> g) override {
-    g[0] = 2 * x[0] / (1 + x[0] * x[0]), g[1] = -1;
-  }
-  void constraints(std::span<const double> x, std::span<double> c) override {
-    const double a = 1 + x[0] * x[0];
-    c[0] = a * a + x[1] * x[1] - 4;
-  }
-  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
-    J[0] = 4 * x[0] * (1 + x[0] * x[0]), J[1] = 2 * x[1];
-  }
-};
-
-// Hock-Schittkowski 39: min -x1 s.t. x2 - x1^3 - x3^2 = 0, x1^2 - x2 - x4^2 = 0, x0 = (2, 2, 2, 2);
-// x* = (1, 1, 0, 0), f* = -1.
-class HS39 : public SmallProblem {
- public:
-  HS39() : SmallProblem(4, 2, {2.0, 2.0, 2.0, 2.0}) {}
-  double energy(std::span<const double> x) override { return -x[0]; }
-  void gradient(std::span<const double>, std::span<double> g) override { g[0] = -1, g[1] = g[2] = g[3] = 0; }
-  void constraints(std::span<const double> x, std::span<double> c) override {
-    c[0] = x[1] - x[0] * x[0] * x[0] - x[2] * x[2];
-    c[1] = x[0] * x[0] - x[1] - x[3] * x[3];
-  }
-  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
-    J[0] = -3 * x[0] * x[0], J[1] = 1, J[2] = -2 * x[2], J[3] = 0;
-    J[4] = 2 * x[0], J[5] = -1, J[6] = 0, J[7] = -2 * x[3];
-  }
-};
 
 // Inequalities and bounds: min (x1 - 2)^2 + (x2 - 1)^2 s.t. -1 <= x1 + x2 <= 2 (upper side active),
 // x1^2 + x2^2 >= 0.5 (inactive), x2 >= 0.7 (bound, active). KKT with multipliers 1.4 (sum) and 0.8
 // (bound): x* = (1.3, 0.7), f* = 0.58.
 class RangeAndBound : public SmallProblem {
  public:
-  RangeAndBound() : SmallProblem(2, 2, {0.0, 1.0}) {}
+  RangeAndBound() : SmallProblem({0.0, 1.0}, 2, dense_structure(2, 2), {}) {}
   void variable_bounds(std::span<double> lo, std::span<double> hi) const override {
     lo[0] = -kInf, lo[1] = 0.7, hi[0] = hi[1] = kInf;
   }
@@ -120,7 +39,7 @@ class RangeAndBound : public SmallProblem {
     c[0] = x[0] + x[1];
     c[1] = x[0] * x[0] + x[1] * x[1];
   }
-  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
+  void jacobian_values(std::span<const double> x, std::span<double> J) override {
     J[0] = 1, J[1] = 1, J[2] = 2 * x[0], J[3] = 2 * x[1];
   }
 };
@@ -131,7 +50,7 @@ class RangeAndBound : public SmallProblem {
 // x* = (6/sqrt 5, 3/sqrt 5, 0), f* = (3 - sqrt 5)^2.
 class EqualityAndLowerSide : public SmallProblem {
  public:
-  EqualityAndLowerSide() : SmallProblem(3, 2, {1.0, 0.5, 1.0}) {}
+  EqualityAndLowerSide() : SmallProblem({1.0, 0.5, 1.0}, 2, dense_structure(2, 3), {}) {}
   void constraint_bounds(std::span<double> cl, std::span<double> cu) const override {
     cl[0] = cu[0] = 0, cl[1] = 9, cu[1] = 20;
   }
@@ -145,19 +64,9 @@ class EqualityAndLowerSide : public SmallProblem {
     c[0] = x[2] - x[0] + 2 * x[1];
     c[1] = x[0] * x[0] + x[1] * x[1];
   }
-  void dense_jacobian(std::span<const double> x, std::vector<double>& J) override {
+  void jacobian_values(std::span<const double> x, std::span<double> J) override {
     J[0] = -1, J[1] = 2, J[2] = 1, J[3] = 2 * x[0], J[4] = 2 * x[1], J[5] = 0;
   }
-};
-
-// x1 = 1 and x1 = 2 at once: no feasible point; the least violation is 1/2, at x1 = 1.5.
-class InfeasiblePair : public SmallProblem {
- public:
-  InfeasiblePair() : SmallProblem(2, 2, {0.0, 0.0}) {}
-  double energy(std::span<const double> x) override { return x[0] * x[0] + x[1] * x[1]; }
-  void gradient(std::span<const double> x, std::span<double> g) override { g[0] = 2 * x[0], g[1] = 2 * x[1]; }
-  void constraints(std::span<const double> x, std::span<double> c) override { c[0] = x[0] - 1, c[1] = x[0] - 2; }
-  void dense_jacobian(std::span<const double>, std::vector<double>& J) override { J = {1, 0, 1, 0}; }
 };
 
 // k points in space, each on its unit sphere, each minimising c.p with c = (1, -2, 2): every point
@@ -287,23 +196,23 @@ void check_optimum(Problem& p, const std::vector<double>& xstar, double fstar) {
 }  // namespace
 
 TEST_CASE("NLopt back-ends find the minimum of a linear function on the unit sphere", "[nlopt]") {
-  LinearOnSphere p;
-  check_optimum(p, {-1.0 / 3, 2.0 / 3, -2.0 / 3}, -3.0);
+  LinearOnSphere p({1.0, -2.0, 2.0}, {0.5, 0.5, 0.5});
+  check_optimum(p, p.x_star, p.f_star);
 }
 
 TEST_CASE("NLopt back-ends solve Hock-Schittkowski 6", "[nlopt]") {
   HS6 p;
-  check_optimum(p, {1.0, 1.0}, 0.0);
+  check_optimum(p, p.x_star, p.f_star);
 }
 
 TEST_CASE("NLopt back-ends solve Hock-Schittkowski 7", "[nlopt]") {
   HS7 p;
-  check_optimum(p, {0.0, std::sqrt(3.0)}, -std::sqrt(3.0));
+  check_optimum(p, p.x_star, p.f_star);
 }
 
 TEST_CASE("NLopt back-ends solve Hock-Schittkowski 39", "[nlopt]") {
   HS39 p;
-  check_optimum(p, {1.0, 1.0, 0.0, 0.0}, -1.0);
+  check_optimum(p, p.x_star, p.f_star);
 }
 
 TEST_CASE("NLopt back-ends handle two-sided and one-sided inequality rows and variable bounds", "[nlopt]") {
@@ -392,7 +301,7 @@ TEST_CASE("NLopt back-ends stop on the time limit with TimeLimit", "[nlopt]") {
 }
 
 TEST_CASE("NLopt back-ends do not return an infeasible pair of equalities as feasible", "[nlopt]") {
-  InfeasiblePair p;
+  InconsistentPair p({0.0, 0.0});
   for (const auto& b : kBackends) {
     INFO(b.name);
     const SolverReport r = b.solve(p, defaults(), nullptr);

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "backends.hpp"
 #include "case_study.hpp"
 #include "iss/solvers/registry.hpp"
 #include "iss/result_io.hpp"
@@ -59,7 +60,7 @@ TEST_CASE("perturb_start: the same seed gives the same bits, another seed anothe
     perturb_start(kind, rod, b, 0.1, 7, 0);
     perturb_start(kind, rod, c, 0.1, 8, 0);
     perturb_start(kind, rod, d, 0.1, 7, 1);  // another strand of the same scene draws other numbers
-    INFO(stage_name(kind));
+    INFO(to_string(kind));
     CHECK(same_bits(a, b));
     CHECK(!same_bits(a, q0));
     CHECK(!same_bits(a, c));
@@ -100,7 +101,7 @@ TEST_CASE("perturb_start: clamped vertices and end-edge angles are left alone, t
       const auto q0 = stage_start(kind, sc.strands[s], rod);
       auto q = q0;
       perturb_start(kind, rod, q, amp, 3, static_cast<int>(s));
-      INFO(stage_name(kind) << " strand " << s);
+      INFO(to_string(kind) << " strand " << s);
       const std::vector<int> clamped =
           kind == StageKind::Elastica ? std::vector<int>{0, n} : std::vector<int>{0, 1, n - 1, n};
       for (int i = 0; i <= n; ++i) {
@@ -145,7 +146,7 @@ TEST_CASE("start perturbation 0 is bit-identical to no perturbation, whatever th
   const auto zero = run_pipeline(sc, "newton", s->solve, po);
   REQUIRE(plain.stages.size() == zero.stages.size());
   for (size_t k = 0; k < plain.stages.size(); ++k) {
-    INFO(stage_name(plain.stages[k].kind));
+    INFO(to_string(plain.stages[k].kind));
     CHECK(plain.stages[k].iterations == zero.stages[k].iterations);
     for (size_t r = 0; r < sc.strands.size(); ++r) {
       CHECK(same_bits(plain.stages[k].strands[r].vertices, zero.stages[k].strands[r].vertices));
@@ -167,7 +168,7 @@ TEST_CASE("start perturbation 0 is bit-identical to no perturbation, whatever th
 TEST_CASE("newton (stages I, II) and ipopt-exact (all stages) converge on case-study v1 from starts perturbed by 0.02",
           "[perturbation]") {
   const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v1.json");
-  for (const std::string solver : {"newton", "ipopt-exact"}) {
+  for (const std::string& solver : built({"newton", "ipopt-exact"})) {
     const auto* s = find_solver(solver);
     REQUIRE(s != nullptr);
     PipelineOptions po = newton_options();
@@ -180,8 +181,8 @@ TEST_CASE("newton (stages I, II) and ipopt-exact (all stages) converge on case-s
       REQUIRE(r.stages.size() == plain.stages.size());
       for (size_t k = 0; k < r.stages.size(); ++k) {
         const auto& st = r.stages[k];
-        INFO(solver << " seed " << seed << " " << stage_name(st.kind) << ": " << st.solver_message);
-        CHECK(st.status == "converged");
+        INFO(solver << " seed " << seed << " " << to_string(st.kind) << ": " << st.solver_message);
+        CHECK(st.status == StageStatus::Converged);
         // The clamps are kept: stage I's supports are the scene's, whatever the start.
         for (size_t i = 0; i < sc.strands.size(); ++i) {
           CHECK((st.strands[i].vertices.front() - sc.strands[i].start).norm() <= 1e-12);
@@ -212,7 +213,7 @@ TEST_CASE("newton converges on stage III of case-study v1 from starts perturbed 
     const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
     REQUIRE(r.stages.size() == 3);
     INFO("seed " << seed << ": " << r.stages[2].solver_message);
-    CHECK(r.stages[2].status == "converged");
+    CHECK(r.stages[2].status == StageStatus::Converged);
     // The equilibrium of the unperturbed start (tests/data/reference-energies.json).
     CHECK(r.stages[2].energy.total() == Approx(110.5740815244).epsilon(1e-9));
   }
@@ -291,9 +292,9 @@ TEST_CASE("newton converges from the kinked starts it used to fail on, starting 
     const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
     REQUIRE(r.stages.size() == 3);
     for (const auto& st : r.stages) {
-      INFO(c.scene << " at " << c.amplitude << ", seed " << c.seed << ", " << stage_name(st.kind) << ": "
+      INFO(c.scene << " at " << c.amplitude << ", seed " << c.seed << ", " << to_string(st.kind) << ": "
                    << st.solver_message);
-      CHECK(st.status == "converged");
+      CHECK(st.status == StageStatus::Converged);
       CHECK(st.solver_message.find("started from zero multipliers") != std::string::npos);
     }
   }

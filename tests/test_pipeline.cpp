@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <numbers>
 
+#include "backends.hpp"
 #include "case_study.hpp"
 #include "iss/check.hpp"
 #include "iss/solvers/registry.hpp"
@@ -55,13 +56,13 @@ void check_clamps_and_end_directors(const Scene& sc, const StageResult& first, c
     double worst = 0;
     for (int j = 1; j < n - 1; ++j) worst = std::max(worst, std::abs((v[j + 1] - v[j]).norm() - st.strands[s].rest_edge_length));
     CHECK(worst <= st.max_violation * 1.000001 + 1e-15);
-    if (st.status == "converged") CHECK(worst <= 1e-9);
+    if (st.status == StageStatus::Converged) CHECK(worst <= 1e-9);
   }
 }
 
 }  // namespace
 
-TEST_CASE("ipopt-lbfgs pipeline on variant 1: every status is the verdict of its own point", "[pipeline]") {
+TEST_CASE("ipopt-lbfgs pipeline on variant 1: every status is the verdict of its own point", "[pipeline]" ISS_NEEDS_IPOPT) {
   const Scene sc = case_study_scene();
   const auto r = run(sc, "ipopt-lbfgs", 150);
   REQUIRE(r.stages.size() == 3);
@@ -70,7 +71,7 @@ TEST_CASE("ipopt-lbfgs pipeline on variant 1: every status is the verdict of its
   for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);
   CHECK(rep.ok());
   for (const auto& st : r.stages) {
-    INFO(stage_name(st.kind) << " " << st.status << " " << st.solver_message);
+    INFO(to_string(st.kind) << " " << to_string(st.status) << " " << st.solver_message);
     CHECK(std::isfinite(st.energy.total()));
     CHECK(!st.history.empty());
     CHECK(st.iterations > 0);
@@ -81,16 +82,16 @@ TEST_CASE("ipopt-lbfgs pipeline on variant 1: every status is the verdict of its
   check_clamps_and_end_directors(sc, r.stages[0], r.stages[2]);
 }
 
-TEST_CASE("a run stopped early is not converged, and says why", "[pipeline][verdict]") {
+TEST_CASE("a run stopped early is not converged, and says why", "[pipeline][verdict]" ISS_NEEDS_IPOPT) {
   const Scene sc = case_study_scene();
   const auto r = run(sc, "ipopt-lbfgs", 3);
   for (const auto& st : r.stages) {
-    INFO(stage_name(st.kind));
-    CHECK(st.status == "max_iterations");
+    INFO(to_string(st.kind));
+    CHECK(st.status == StageStatus::MaxIterations);
   }
 }
 
-TEST_CASE("stage III with the paper's overlap pair runs and reports its verdict", "[pipeline]") {
+TEST_CASE("stage III with the paper's overlap pair runs and reports its verdict", "[pipeline]" ISS_NEEDS_IPOPT) {
   const Scene sc = case_study_scene();
   const auto r = run(sc, "ipopt-lbfgs", 100, OverlapForm::Paper);
   REQUIRE(r.stages.size() == 3);
@@ -101,7 +102,7 @@ TEST_CASE("stage III with the paper's overlap pair runs and reports its verdict"
   CHECK(r.stages[2].overlaps.size() == 2);
 }
 
-TEST_CASE("iss check catches a tampered energy, a moved vertex and a false status", "[pipeline][check]") {
+TEST_CASE("iss check catches a tampered energy, a moved vertex and a false status", "[pipeline][check]" ISS_NEEDS_IPOPT) {
   const Scene sc = case_study_scene();
   const auto r = run(sc, "ipopt-lbfgs", 40);
   auto good = round_trip(r);
@@ -113,7 +114,7 @@ TEST_CASE("iss check catches a tampered energy, a moved vertex and a false statu
   v.stages[2].geometry[0].vertices[7].z() += 1e-4;
   CHECK_FALSE(check_result(sc, v).ok());
   auto s = good;
-  s.stages[0].status = s.stages[0].status == "converged" ? "failed" : "converged";
+  s.stages[0].status = s.stages[0].status == StageStatus::Converged ? StageStatus::Failed : StageStatus::Converged;
   CHECK_FALSE(check_result(sc, s).ok());
   auto c = good;  // a clamp moved in stage II
   c.stages[1].geometry[1].vertices[1].x() += 1e-6;
@@ -122,13 +123,13 @@ TEST_CASE("iss check catches a tampered energy, a moved vertex and a false statu
 
 TEST_CASE("stage I of the accurate back-ends equals the independent planar elastica to 1e-8", "[pipeline][exact]") {
   const Scene sc = case_study_scene();
-  for (const std::string solver : {"newton", "ipopt-exact"}) {
+  for (const std::string& solver : built({"newton", "ipopt-exact"})) {
     PipelineOptions po;
     po.last_stage = StageKind::Elastica;
     po.frame = Frame::Reference;
     const auto r = run_pipeline(sc, solver, find_solver(solver)->solve, po);
     REQUIRE(r.stages.size() == 1);
-    CHECK(r.stages[0].status == "converged");
+    CHECK(r.stages[0].status == StageStatus::Converged);
     for (size_t s = 0; s < 3; ++s) {
       const auto& spec = sc.strands[s];
       const auto ref = planar_elastica(spec.edges, rectangular_section(spec.material).B2, spec.length, spec.span());
@@ -138,7 +139,7 @@ TEST_CASE("stage I of the accurate back-ends equals the independent planar elast
   }
 }
 
-TEST_CASE("stage I energies of the pipeline converge to the continuum elastica at second order", "[pipeline][exact]") {
+TEST_CASE("stage I energies of the pipeline converge to the continuum elastica at second order", "[pipeline][exact]" ISS_NEEDS_IPOPT) {
   // The solved discrete elastica (not the planar reference) at 20, 40, 80, 160 edges: the error
   // against GSL's elliptic-integral value falls by 4 +- 0.3 per doubling. The verdict's relative KKT
   // residual has a rounding floor of about eps * (B1 / e-bar^3) * |x| / |g|, which grows like n^3 and
@@ -160,8 +161,8 @@ TEST_CASE("stage I energies of the pipeline converge to the continuum elastica a
       const auto r = run_pipeline(one, "ipopt-exact", find_solver("ipopt-exact")->solve, po);
       const auto& st = r.stages[0];
       const double err = st.energy.total() - continuum_elastica_energy(rectangular_section(spec.material).B2, spec.length, spec.span());
-      INFO("strand " << spec.id << " edges " << n << " error " << err << " status " << st.status << " kkt " << st.kkt_residual);
-      if (n <= 40) CHECK(st.status == "converged");
+      INFO("strand " << spec.id << " edges " << n << " error " << err << " status " << to_string(st.status) << " kkt " << st.kkt_residual);
+      if (n <= 40) CHECK(st.status == StageStatus::Converged);
       CHECK(st.max_violation <= 1e-10);
       CHECK(st.kkt_residual <= 1e-6);
       CHECK(err > 0);
@@ -174,13 +175,13 @@ TEST_CASE("stage I energies of the pipeline converge to the continuum elastica a
 TEST_CASE("newton and ipopt-exact converge on every stage of variant 1 in both parametrisations of the overlaps",
           "[pipeline]") {
   const Scene sc = case_study_scene();
-  for (const std::string solver : {"newton", "ipopt-exact"}) {
+  for (const std::string& solver : built({"newton", "ipopt-exact"})) {
     PipelineOptions po;
     po.frame = Frame::Reference;
     const auto r = run_pipeline(sc, solver, find_solver(solver)->solve, po);
     for (const auto& st : r.stages) {
-      INFO(solver << " " << stage_name(st.kind) << ": " << st.solver_message);
-      CHECK(st.status == "converged");
+      INFO(solver << " " << to_string(st.kind) << ": " << st.solver_message);
+      CHECK(st.status == StageStatus::Converged);
       CHECK(st.max_violation <= 1e-10);
       CHECK(st.kkt_residual <= 1e-9);
     }

@@ -49,7 +49,7 @@ TEST_CASE("reference-frame stage: same energy and constraints as the Bishop stag
     for (auto& v : x) v += U(rng);
     const auto qb = rp.bishop_full_point(x);
     const auto xb = bp.reduced_point(qb);
-    INFO(stage_name(k));
+    INFO(to_string(k));
     // Energy of the same geometry in the Bishop parametrisation (full vector: in stage I the first
     // angle is fixed in both problems, and only on the plane n0 . t^0 = 0 do the two fixed frames of
     // edge 0 coincide, so the reduced Bishop point is the same geometry only there).
@@ -82,7 +82,7 @@ TEST_CASE("reference-frame stage: gradient, Jacobian and Hessian of the Lagrangi
       for (auto& v : x) v += U(rng);
       std::vector<double> lambda(m);
       for (auto& l : lambda) l = 100 * U(rng);
-      INFO(stage_name(k) << " " << overlap_form_name(f));
+      INFO(to_string(k) << " " << to_string(f));
       // Gradient.
       std::vector<double> g(n);
       p.gradient(x, g);

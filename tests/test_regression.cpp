@@ -28,13 +28,13 @@ TEST_CASE("case-study energies match the committed reference to 1e-7, and iss ch
     REQUIRE(sc.name == name);
     PipelineOptions po;
     po.solver.tolerance = po.solver.constraint_tolerance = ref["tolerance"].get<double>();
-    po.frame = solver->needs_hessian ? Frame::Reference : Frame::Bishop;
+    po.frame = auto_frame(solver->needs_hessian);
     const auto r = run_pipeline(sc, solver->name, solver->solve, po);
     REQUIRE(r.stages.size() == entry["stages"].size());
     for (const auto& st : r.stages) {
-      const double E = entry["stages"][stage_name(st.kind)]["energy"].get<double>();
-      INFO(name << " " << stage_name(st.kind) << ": " << st.energy.total() << " J against " << E << " J");
-      CHECK(st.status == "converged");
+      const double E = entry["stages"][to_string(st.kind)]["energy"].get<double>();
+      INFO(name << " " << to_string(st.kind) << ": " << st.energy.total() << " J against " << E << " J");
+      CHECK(st.status == StageStatus::Converged);
       CHECK(std::abs(st.energy.total() - E) <= 1e-7 * std::abs(E));
     }
     const auto path = (std::filesystem::temp_directory_path() / ("iss-regression-" + name + ".json")).string();

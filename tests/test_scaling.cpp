@@ -2,6 +2,7 @@
 // constraints, the stage problems' suggested scales, and newton's iterates in metres and millimetres.
 #include <catch2/catch.hpp>
 
+#include "backends.hpp"
 #include "case_study.hpp"
 #include "fd.hpp"
 #include "iss/pipeline.hpp"
@@ -181,16 +182,16 @@ TEST_CASE("newton takes the same iterates on the case study in metres and in mil
     for (size_t k = 0; k < 3; ++k) {
       const auto& a = rm.stages[k];
       const auto& b = rmm.stages[k];
-      INFO(stage_name(a.kind) << ": " << a.iterations << " against " << b.iterations << " iterations");
-      CHECK(a.status == "converged");
-      CHECK(b.status == "converged");
+      INFO(to_string(a.kind) << ": " << a.iterations << " against " << b.iterations << " iterations");
+      CHECK(a.status == StageStatus::Converged);
+      CHECK(b.status == StageStatus::Converged);
       CHECK(b.energy.total() == Approx(1e3 * a.energy.total()).epsilon(1e-9));
       CHECK(std::abs(a.iterations - b.iterations) <= a.subproblems);
     }
   }
 }
 
-TEST_CASE("ipopt-exact, given the same scales, takes as many iterations in metres as in millimetres", "[scaling][units]") {
+TEST_CASE("ipopt-exact, given the same scales, takes as many iterations in metres as in millimetres", "[scaling][units]" ISS_NEEDS_IPOPT) {
   const Scene m = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/stress/scenes/units-m.json");
   const Scene mm = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/stress/scenes/units-mm.json");
   PipelineOptions po;
@@ -201,9 +202,9 @@ TEST_CASE("ipopt-exact, given the same scales, takes as many iterations in metre
   REQUIRE(rm.stages.size() == 3);
   REQUIRE(rmm.stages.size() == 3);
   for (size_t k = 0; k < 3; ++k) {
-    INFO(stage_name(rm.stages[k].kind) << ": " << rm.stages[k].iterations << " against " << rmm.stages[k].iterations);
-    CHECK(rm.stages[k].status == "converged");
-    CHECK(rmm.stages[k].status == "converged");
+    INFO(to_string(rm.stages[k].kind) << ": " << rm.stages[k].iterations << " against " << rmm.stages[k].iterations);
+    CHECK(rm.stages[k].status == StageStatus::Converged);
+    CHECK(rmm.stages[k].status == StageStatus::Converged);
     CHECK(rmm.stages[k].energy.total() == Approx(1e3 * rm.stages[k].energy.total()).epsilon(1e-9));
     CHECK(std::abs(rm.stages[k].iterations - rmm.stages[k].iterations) <= rm.stages[k].subproblems);
   }

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "backends.hpp"
 #include "case_study.hpp"
 #include "iss/pipeline.hpp"
 #include "iss/reference_stage_problem.hpp"
@@ -89,15 +90,15 @@ ReducedCurvature stage_iii_reduced_curvature(const Scene& sc, const PipelineResu
 TEST_CASE("newton's stage III equilibria of the case study are strict local minima", "[stability][newton]") {
   for (const char* name : {"case-study-v1", "case-study-v2", "case-study-order-1-3-2"}) {
     const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + name + ".json");
-    for (const char* solver : {"newton", "ipopt-exact"}) {
+    for (const std::string& solver : iss::test::built({"newton", "ipopt-exact"})) {
       PipelineOptions po;
       po.frame = Frame::Reference;
       const auto r = run_pipeline(sc, solver, find_solver(solver)->solve, po);
       REQUIRE(r.stages.size() == 3);
-      REQUIRE(r.stages[2].status == "converged");
+      REQUIRE(r.stages[2].status == StageStatus::Converged);
       const auto c = stage_iii_reduced_curvature(sc, r);
       std::printf("%s, %s: stage III energy %.10f J, reduced Hessian (%d directions) eigenvalues %.3e .. %.3e\n",
-                  name, solver, r.stages[2].energy.total(), c.dimension, c.smallest, c.largest);
+                  name, solver.c_str(), r.stages[2].energy.total(), c.dimension, c.smallest, c.largest);
       CHECK(c.dimension > 0);
       if (std::string(solver) == "newton") CHECK(c.smallest > 1e-8 * c.largest);
     }

@@ -67,7 +67,7 @@ TEST_CASE("stage problems' reduced Jacobians match finite differences in every s
       auto p = make_stage(k, sc, {0, 1, 2}, q, q, k == StageKind::Interlaced ? ov : std::vector<SceneOverlap>{}, f);
       std::vector<double> x(p.num_variables());
       p.start_point(x);
-      INFO(stage_name(k) << " " << overlap_form_name(f));
+      INFO(to_string(k) << " " << to_string(f));
       CHECK(reduced_jacobian_error(p, x) <= 1e-6);
       // and the reduced gradient
       std::vector<double> g(x.size());
@@ -138,8 +138,8 @@ TEST_CASE("verdict: the exact planar elastica passes, a perturbed copy fails", "
   const auto vt = assess_point(p, xt);
   CHECK(vt.feasible);
   CHECK_FALSE(vt.stationary);
-  CHECK(stage_status(SolverExit::Success, vt) == "failed");
-  CHECK(stage_status(SolverExit::IterationLimit, vt) == "max_iterations");
+  CHECK(stage_status(SolverExit::Success, vt) == StageStatus::Failed);
+  CHECK(stage_status(SolverExit::IterationLimit, vt) == StageStatus::MaxIterations);
 }
 
 // The verdict solves its least squares block by block (one per connected group of constraint rows);
@@ -170,7 +170,7 @@ TEST_CASE("verdict: block-wise least squares equals the whole-matrix one", "[sta
       const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
       const Eigen::VectorXd ref = gv + At * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(At).solve(-gv);
       const double scale = std::max(1.0, gv.lpNorm<Eigen::Infinity>());
-      INFO(stage_name(k) << " " << overlap_form_name(f) << ": |r| " << ref.lpNorm<Eigen::Infinity>() << ", |g| " << scale);
+      INFO(to_string(k) << " " << to_string(f) << ": |r| " << ref.lpNorm<Eigen::Infinity>() << ", |g| " << scale);
       REQUIRE(ref.lpNorm<Eigen::Infinity>() > 1e-6 * scale);
       const std::vector<bool> equality(m, true);
       for (long limit : {kDenseLeastSquaresLimit, 0L}) {  // 0: every block through SuiteSparseQR

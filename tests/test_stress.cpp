@@ -15,6 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "backends.hpp"
 #include "iss/scene.hpp"
 
 using namespace iss;
@@ -159,9 +160,9 @@ TEST_CASE("an absurd but valid scene (E = 1e308) ends within its budgets, honest
   text.replace(text.find(e), e.size(), "\"E\": 1e308");
   const std::string scene = (dir / "E-1e308.json").string();
   std::ofstream(scene) << text;
-  for (const char* solver : {"newton", "ipopt-exact"}) {
+  for (const std::string& solver : iss::test::built({"newton", "ipopt-exact"})) {
     DYNAMIC_SECTION(solver) {
-      const fs::path out = dir / (std::string(solver) + ".json");
+      const fs::path out = dir / (solver + ".json");
       const std::string cmd = "timeout 20 " + quoted(iss_binary()) + " solve " + quoted(scene) + " --solver " + solver +
                               " --max-iter 5 --time-limit 2 --out " + quoted(out.string()) + " >/dev/null 2>&1";
       const int rc = std::system(cmd.c_str());

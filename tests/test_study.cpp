@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "backends.hpp"
 #include "iss/scene.hpp"
 #include "study.hpp"
 
@@ -31,7 +32,7 @@ std::vector<double> starts(const fs::path& runs, const std::string& label, int e
 }  // namespace
 
 TEST_CASE("study: the back-ends of one problem take their repeats in turn, and resume re-runs only what is missing",
-          "[study]") {
+          "[study]" ISS_NEEDS_IPOPT) {
   const fs::path dir = fs::temp_directory_path() / ("iss-study-" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -102,6 +103,17 @@ TEST_CASE("study: every committed study file and its scenes read", "[study]") {
   CHECK(files.size() >= 9);  // six in studies/, three in studies/stress/ today
   for (const auto& f : files) {
     INFO(f.string());
+    // A study that names a back-end this build leaves out is refused, and says which option builds it.
+    std::string absent;
+    for (const auto& s : read_json(f).at("solvers")) {
+      const std::string name = s.is_string() ? s.get<std::string>() : s.at("name").get<std::string>();
+      for (const auto& a : absent_solvers())
+        if (a.name == name && absent.empty()) absent = a.name;
+    }
+    if (!absent.empty()) {
+      CHECK_THROWS_WITH(read_study_file(f.string()), Catch::Contains("'" + absent + "' is not part of this build"));
+      continue;
+    }
     StudySpec spec;
     REQUIRE_NOTHROW(spec = read_study_file(f.string()));
     CHECK(!spec.solvers.empty());

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "iss/free_energy.hpp"
+#include "iss/stage_status.hpp"
 #include "iss/stages.hpp"
 #include "iss/verdict.hpp"
 
@@ -15,7 +16,15 @@ namespace iss {
 
 // The parametrisation a back-end is handed. The verdict is always computed in the Bishop one.
 enum class Frame { Bishop, Reference };
-const char* frame_name(Frame f);  // bishop, reference
+template <>
+struct EnumWords<Frame> {
+  static constexpr const char* what = "frame";
+  static constexpr std::array<std::pair<Frame, const char*>, 2> words{
+      {{Frame::Bishop, "bishop"}, {Frame::Reference, "reference"}}};
+};
+// What `--frame auto` (and a study's default) hands a back-end: reference frames when it needs exact
+// Hessians, which only they provide; the paper's Bishop frames otherwise.
+inline Frame auto_frame(bool needs_hessian) { return needs_hessian ? Frame::Reference : Frame::Bishop; }
 
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
@@ -47,9 +56,9 @@ struct OverlapResult {
 
 struct StageResult {
   StageKind kind = StageKind::Elastica;
-  std::string status;          // the verdict (verdict.hpp)
-  std::string solver_message;  // the back-end's own words
-  std::string solver_exit;     // the back-end's own claim (success, max_iterations, ...)
+  StageStatus status = StageStatus::Failed;      // the verdict (verdict.hpp)
+  std::string solver_message;                    // the back-end's own words
+  SolverExit solver_exit = SolverExit::Failure;  // the back-end's own claim: the first subproblem's other than Success
   int iterations = 0;  // summed over the subproblems
   int subproblems = 0;
   int largest_subproblem_iterations = 0;  // the most any one subproblem (strand, component) took

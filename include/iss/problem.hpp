@@ -14,6 +14,8 @@
 #include <utility>
 #include <vector>
 
+#include "iss/enum_words.hpp"
+
 namespace iss {
 
 struct SparsityEntry {
@@ -173,7 +175,19 @@ struct SolverOptions {
 
 // How a back-end says it stopped. The workbench's status (verdict.hpp) is computed separately.
 enum class SolverExit { Success, IterationLimit, TimeLimit, Infeasible, Diverged, Failure, Refused };
-const char* to_string(SolverExit e);
+template <>
+struct EnumWords<SolverExit> {
+  static constexpr const char* what = "solver exit";
+  static constexpr std::array<std::pair<SolverExit, const char*>, 7> words{{
+      {SolverExit::Success, "success"},
+      {SolverExit::IterationLimit, "max_iterations"},
+      {SolverExit::TimeLimit, "time_limit"},
+      {SolverExit::Infeasible, "infeasible"},
+      {SolverExit::Diverged, "diverged"},
+      {SolverExit::Failure, "failed"},
+      {SolverExit::Refused, "refused"},
+  }};
+};
 
 struct SolverReport {
   std::vector<double> x;  // the returned point (always the back-end's final iterate)

@@ -16,7 +16,7 @@ void write_file_atomically(const std::string& path, const std::string& content);
 // One stage as read from a result file.
 struct LoadedStage {
   StageKind kind = StageKind::Elastica;
-  std::string status;
+  StageStatus status = StageStatus::Failed;
   RodEnergy energy;
   double max_violation = 0, kkt_residual = 0;
   std::vector<std::string> ids;

@@ -2,9 +2,17 @@
 // Rectangular cross-section stiffness of a thin panel (model.md, "Curvature, twist, stiffness").
 #include <string>
 
+#include "iss/enum_words.hpp"
+
 namespace iss {
 
 enum class TorsionModel { ThinStrip, SaintVenant };
+template <>
+struct EnumWords<TorsionModel> {
+  static constexpr const char* what = "torsion model";
+  static constexpr std::array<std::pair<TorsionModel, const char*>, 2> words{
+      {{TorsionModel::ThinStrip, "thin-strip"}, {TorsionModel::SaintVenant, "saint-venant"}}};
+};
 
 struct Material {
   double youngs_modulus = 8.0e9;  // E, Pa
@@ -24,7 +32,5 @@ double shear_modulus(const Material& m);
 // Torsion constant J: thin strip b t^3 / 3, or the Saint-Venant rectangle series' usual closed form.
 double torsion_constant(const Material& m);
 SectionStiffness rectangular_section(const Material& m);
-
-const char* to_string(TorsionModel t);
 
 }  // namespace iss

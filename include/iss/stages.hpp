@@ -5,15 +5,27 @@
 #include <string>
 #include <vector>
 
+#include "iss/enum_words.hpp"
 #include "iss/scene.hpp"
 #include "iss/stage_problem.hpp"
 
 namespace iss {
 
 enum class StageKind { Elastica = 1, Twisted = 2, Interlaced = 3 };
-const char* stage_name(StageKind k);  // elastica, twisted, interlaced
+template <>
+struct EnumWords<StageKind> {
+  static constexpr const char* what = "stage";
+  static constexpr std::array<std::pair<StageKind, const char*>, 3> words{
+      {{StageKind::Elastica, "elastica"}, {StageKind::Twisted, "twisted"}, {StageKind::Interlaced, "interlaced"}}};
+};
+// The overlap equations of stage III: the regular vector form (3 rows) or the paper's pair.
 enum class OverlapForm { Vector, Paper };
-const char* overlap_form_name(OverlapForm f);  // vector, paper
+template <>
+struct EnumWords<OverlapForm> {
+  static constexpr const char* what = "overlap form";
+  static constexpr std::array<std::pair<OverlapForm, const char*>, 2> words{
+      {{OverlapForm::Vector, "vector"}, {OverlapForm::Paper, "paper"}}};
+};
 
 // n0 = normalize(z x (x-bar_n - x-bar_0)): horizontal, perpendicular to the chord.
 Vec3 strand_plane_normal(const StrandSpec& s);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "iss/problem.hpp"
+#include "iss/stage_status.hpp"
 
 namespace iss {
 
@@ -38,9 +39,8 @@ std::vector<double> stationarity_residual(int n, const std::vector<SparsityEntry
                                           const std::vector<bool>& equality_row,
                                           long dense_limit = kDenseLeastSquaresLimit);
 
-// Status words of the result format: converged, max_iterations, time_limit, infeasible, diverged, failed.
-// converged iff the verdict holds; otherwise the solver's limit or failure, and a solver that claims
-// success without the verdict is `failed`.
-std::string stage_status(SolverExit exit, const Verdict& v);
+// Converged iff the verdict holds; otherwise the solver's limit or failure, and a solver that claims
+// success without the verdict is Failed.
+StageStatus stage_status(SolverExit exit, const Verdict& v);
 
 }  // namespace iss

@@ -42,6 +42,14 @@ int positive_int(const json& j, const std::string& file, const std::string& path
   return j.get<int>();
 }
 
+// One of an enum's words (enum_words.hpp).
+template <WordEnum E>
+E word(const json& j, const std::string& file, const std::string& path) {
+  if (j.is_string())
+    if (const auto v = from_string<E>(j.get<std::string>())) return *v;
+  fail(file, path, "expected a " + std::string(EnumWords<E>::what) + ": " + expected_words<E>());
+}
+
 // Numbers of result files; null stands for a non-finite value (result_io.cpp).
 double jnum(const json& j) { return j.is_null() ? std::numeric_limits<double>::quiet_NaN() : j.get<double>(); }
 
@@ -103,7 +111,7 @@ struct RunKey {
   std::string id() const {
     std::ostringstream o;
     o << scene_name << "__" << solver->label << "__tol" << std::setprecision(3) << tolerance << "__n"
-      << (edges == 0 ? std::string("scene") : std::to_string(edges)) << "__" << overlap_form_name(overlap);
+      << (edges == 0 ? std::string("scene") : std::to_string(edges)) << "__" << to_string(overlap);
     if (perturbation != 0.0) o << "__p" << perturbation << "__s" << seed;
     return o.str();
   }
@@ -170,9 +178,10 @@ StudySpec read_study_file(const std::string& path) {
       only_keys(e, {"name", "label", "options", "frame", "repeats"}, path, p);
       if (e.contains("repeats")) sv.repeats = positive_int(e["repeats"], path, p + ".repeats");
       if (e.contains("frame")) {
-        if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference")
-          fail(path, p + ".frame", "expected \"auto\", \"bishop\" or \"reference\"");
-        sv.frame = e["frame"];
+        const json& f = e["frame"];
+        if (!f.is_string() || (f != "auto" && !from_string<Frame>(f.get<std::string>())))
+          fail(path, p + ".frame", "expected \"auto\", " + expected_words<Frame>());
+        if (f != "auto") sv.frame = from_string<Frame>(f.get<std::string>());
       }
       if (!e.contains("name") || !e["name"].is_string()) fail(path, p + ".name", "expected a back-end name");
       sv.name = e["name"];
@@ -196,8 +205,8 @@ StudySpec read_study_file(const std::string& path) {
     } else {
       fail(path, p, "expected a back-end name or {name, label, options}");
     }
-    if (!find_solver(sv.name)) fail(path, p + ".name", "unknown back-end '" + sv.name + "'; known: " + solver_names());
-    if (find_solver(sv.name)->needs_hessian && sv.frame == "bishop")
+    if (!find_solver(sv.name)) fail(path, p + ".name", unknown_solver_message(sv.name));
+    if (find_solver(sv.name)->needs_hessian && sv.frame == Frame::Bishop)
       fail(path, p + ".frame", sv.name + " needs exact Hessians, which only the reference frame provides");
     if (sv.label.empty()) sv.label = sv.name;
     if (!labels.insert(sv.label).second) fail(path, p + ".label", "label '" + sv.label + "' used twice");
@@ -227,10 +236,7 @@ StudySpec read_study_file(const std::string& path) {
   if (j.contains("overlaps")) {
     if (!j["overlaps"].is_array() || j["overlaps"].empty()) fail(path, "overlaps", "expected a non-empty array");
     for (size_t k = 0; k < j["overlaps"].size(); ++k) {
-      const auto& e = j["overlaps"][k];
-      if (e == "vector") s.overlaps.push_back(OverlapForm::Vector);
-      else if (e == "paper") s.overlaps.push_back(OverlapForm::Paper);
-      else fail(path, "overlaps[" + std::to_string(k) + "]", "expected \"vector\" or \"paper\"");
+      s.overlaps.push_back(word<OverlapForm>(j["overlaps"][k], path, "overlaps[" + std::to_string(k) + "]"));
     }
   } else {
     s.overlaps = {OverlapForm::Vector};
@@ -264,13 +270,7 @@ StudySpec read_study_file(const std::string& path) {
     s.seeds = {1};
   }
   if (j.contains("repeats")) s.repeats = positive_int(j["repeats"], path, "repeats");
-  if (j.contains("stages")) {
-    const auto& e = j["stages"];
-    if (e == "elastica") s.last_stage = StageKind::Elastica;
-    else if (e == "twisted") s.last_stage = StageKind::Twisted;
-    else if (e == "interlaced") s.last_stage = StageKind::Interlaced;
-    else fail(path, "stages", "expected the last stage: \"elastica\", \"twisted\" or \"interlaced\"");
-  }
+  if (j.contains("stages")) s.last_stage = word<StageKind>(j["stages"], path, "stages");  // the last stage run
   if (j.contains("verdict")) {
     const auto& v = j["verdict"];
     if (!v.is_object()) fail(path, "verdict", "expected an object");
@@ -292,31 +292,20 @@ StudySpec read_study_file(const std::string& path) {
 
 namespace {
 
-struct Row {
-  std::string run, scene, label, solver, options, overlap, stage, status, solver_exit, message;
-  double tolerance = 0, perturbation = 0;
-  std::uint64_t seed = 1;
-  int edges = 0, iterations = 0, largest_subproblem_iterations = 0, repeats = 0;
-  long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
-  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
-  double energy_error = NAN;
-  std::string reference_run;
-  json history;
+// Where a study keeps its files, results/<study>/: every run's result file, and its meta file,
+// whose presence marks the run as finished; runs.csv, histories.csv and summary.md beside them.
+struct StudyFiles {
+  fs::path root;
+  fs::path result(const std::string& run) const { return root / "results" / (run + ".json"); }
+  fs::path meta(const std::string& run) const { return root / "runs" / (run + ".json"); }
+  bool finished(const std::string& run) const { return fs::exists(result(run)) && fs::exists(meta(run)); }
 };
 
-}  // namespace
+// ---- Enumerate -----------------------------------------------------------------------------------
 
-int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& progress) {
-  // Read every scene first: a bad file stops the study before anything runs.
-  std::vector<Scene> scenes;
-  for (const auto& p : spec.scenes) scenes.push_back(read_scene_file(p));
-  const fs::path out = fs::path(opt.output_root) / spec.name;
-  fs::create_directories(out / "results");
-  fs::create_directories(out / "runs");
-  // A run's result file, and its meta file, whose presence marks the run as finished.
-  const auto result_file = [&](const std::string& id) { return out / "results" / (id + ".json"); };
-  const auto meta_file = [&](const std::string& id) { return out / "runs" / (id + ".json"); };
-
+// Every run of the study in the order it runs. The back-end loop is innermost, so that the runs of
+// one problem (RunKey::same_problem) are consecutive.
+std::vector<RunKey> enumerate_runs(const StudySpec& spec, const std::vector<Scene>& scenes) {
   std::vector<RunKey> keys;
   for (size_t s = 0; s < scenes.size(); ++s)
     for (int n : spec.edges)
@@ -327,120 +316,168 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
             for (size_t k = 0; k < (amp == 0.0 ? size_t{1} : spec.seeds.size()); ++k)
               for (const auto& sv : spec.solvers)
                 keys.push_back({spec.scenes[s], scenes[s].name, n, f, tol, &sv, amp, amp == 0.0 ? 1 : spec.seeds[k]});
+  return keys;
+}
 
-  Stopwatch clock;
-  int done = 0, fresh = 0;
-  double fresh_time = 0;
-  auto bar = [&](const std::string& what) {
-    const int total = static_cast<int>(keys.size());
-    const double per = fresh > 0 ? fresh_time / fresh : 0.0;
-    const double eta = per * (total - done);
-    progress << "\r[" << std::setw(4) << done << "/" << total << "] " << std::setw(3) << (100 * done / total) << "%  "
-             << "elapsed " << duration(clock.seconds()) << "  ETA " << (fresh > 0 ? duration(eta) : std::string("?:??"))
-             << "  " << std::left << std::setw(60) << what.substr(0, 60) << std::right << std::flush;
-  };
-  // A pending run: its inputs, and what its repeats have given so far.
-  struct PendingRun {
-    const RunKey* key = nullptr;
-    Scene scene;
-    PipelineOptions po;
-    const SolverInfo* info = nullptr;
-    int repeats = 1;
-    PipelineResult last;
-    std::vector<std::vector<double>> times;  // [stage][repeat]
-    double seconds = 0;                      // wall time of its repeats, for the progress bar's ETA
-    std::vector<double> starts;              // when each repeat began, in seconds since the study's start
-  };
-  auto prepare = [&](const RunKey& key) {
-    PendingRun p;
-    p.key = &key;
-    p.scene = scenes[std::find(spec.scenes.begin(), spec.scenes.end(), key.scene_path) - spec.scenes.begin()];
-    p.info = find_solver(key.solver->name);
-    p.repeats = key.solver->repeats > 0 ? key.solver->repeats : spec.repeats;
-    if (key.edges > 0)
-      for (auto& st : p.scene.strands) st.edges = key.edges;
-    p.po.last_stage = spec.last_stage;
-    p.po.overlap = key.overlap;
-    p.po.verdict = spec.verdict;
-    p.po.solver = key.solver->options;
-    p.po.solver.tolerance = p.po.solver.constraint_tolerance = key.tolerance;
-    p.po.start_perturbation = key.perturbation;
-    p.po.perturbation_seed = key.seed;
-    p.po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && p.info->needs_hessian)
-                     ? Frame::Reference
-                     : Frame::Bishop;
-    return p;
-  };
-  auto finish = [&](PendingRun& p) {
-    const RunKey& key = *p.key;
-    const std::string id = key.id();
-    json meta = {{"run", id},
-                 {"scene", key.scene_name},
-                 {"scene_file", key.scene_path},
-                 {"solver", key.solver->name},
-                 {"label", key.solver->label},
-                 {"options", options_text(key.solver->options)},
-                 {"tolerance", key.tolerance},
-                 {"edges", key.edges == 0 ? p.scene.strands.front().edges : key.edges},
-                 {"overlap", overlap_form_name(key.overlap)},
-                 {"perturbation", key.perturbation},
-                 {"seed", key.seed},
-                 {"frame", frame_name(p.po.frame)},
-                 {"repeats", p.repeats},
-                 {"wall_times_s", p.times},
-                 {"repeat_starts_s", p.starts}};
-    // The result first, then the meta file that marks the run as finished (resume looks for both).
-    write_file_atomically(result_file(id).string(), result_to_json(p.last).dump(1) + "\n");
-    write_file_atomically(meta_file(id).string(), meta.dump(1) + "\n");
-    ++done, ++fresh;
-    fresh_time += p.seconds;
-  };
-  // Runs that differ only in the back-end are consecutive in `keys` (the solver loop is innermost).
-  // Their repeats go round-robin, one repeat of each back-end in turn, so that a slow phase of the
-  // machine falls on every back-end of the group alike instead of on one back-end's repeats, and
-  // the timing ratios within a scene stay comparable. Each run is written once its last repeat ends.
-  int not_converged = 0;
+// ---- Execute -------------------------------------------------------------------------------------
+
+// "[  12/ 140]   8%  elapsed 0:42  ETA 7:15  <run>", redrawn in place.
+class ProgressBar {
+ public:
+  ProgressBar(std::ostream& out, int total) : out_(out), total_(total) {}
+  void skipped() { ++done_; }
+  void finished(double seconds) { ++done_, ++fresh_, fresh_seconds_ += seconds; }
+  void show(const std::string& what) const {
+    const double eta = fresh_ > 0 ? fresh_seconds_ / fresh_ * (total_ - done_) : 0.0;
+    out_ << "\r[" << std::setw(4) << done_ << "/" << total_ << "] " << std::setw(3) << (100 * done_ / total_) << "%  "
+         << "elapsed " << duration(clock_.seconds()) << "  ETA " << (fresh_ > 0 ? duration(eta) : std::string("?:??"))
+         << "  " << std::left << std::setw(60) << what.substr(0, 60) << std::right << std::flush;
+  }
+  double seconds() const { return clock_.seconds(); }
+
+ private:
+  std::ostream& out_;
+  int total_, done_ = 0, fresh_ = 0;
+  double fresh_seconds_ = 0;  // wall time of the runs made in this invocation, for the ETA
+  Stopwatch clock_;
+};
+
+// A run to make: its inputs, and what its repeats have given so far.
+struct PendingRun {
+  const RunKey* key = nullptr;
+  Scene scene;
+  PipelineOptions po;
+  const SolverInfo* info = nullptr;
+  int repeats = 1;
+  PipelineResult last;
+  std::vector<std::vector<double>> times;  // [stage][repeat]
+  double seconds = 0;                      // wall time of its repeats, for the progress bar's ETA
+  std::vector<double> starts;              // when each repeat began, in seconds since the study's start
+};
+
+PendingRun prepare_run(const StudySpec& spec, const std::vector<Scene>& scenes, const RunKey& key) {
+  PendingRun p;
+  p.key = &key;
+  p.scene = scenes[std::find(spec.scenes.begin(), spec.scenes.end(), key.scene_path) - spec.scenes.begin()];
+  p.info = find_solver(key.solver->name);
+  p.repeats = key.solver->repeats > 0 ? key.solver->repeats : spec.repeats;
+  if (key.edges > 0)
+    for (auto& st : p.scene.strands) st.edges = key.edges;
+  p.po.last_stage = spec.last_stage;
+  p.po.overlap = key.overlap;
+  p.po.verdict = spec.verdict;
+  p.po.solver = key.solver->options;
+  p.po.solver.tolerance = p.po.solver.constraint_tolerance = key.tolerance;
+  p.po.start_perturbation = key.perturbation;
+  p.po.perturbation_seed = key.seed;
+  p.po.frame = key.solver->frame.value_or(auto_frame(p.info->needs_hessian));
+  return p;
+}
+
+// The result first, then the meta file that marks the run as finished (resume looks for both).
+void write_run(const PendingRun& p, const StudyFiles& files) {
+  const RunKey& key = *p.key;
+  const std::string id = key.id();
+  const json meta = {{"run", id},
+                     {"scene", key.scene_name},
+                     {"scene_file", key.scene_path},
+                     {"solver", key.solver->name},
+                     {"label", key.solver->label},
+                     {"options", options_text(key.solver->options)},
+                     {"tolerance", key.tolerance},
+                     {"edges", key.edges == 0 ? p.scene.strands.front().edges : key.edges},
+                     {"overlap", to_string(key.overlap)},
+                     {"perturbation", key.perturbation},
+                     {"seed", key.seed},
+                     {"frame", to_string(p.po.frame)},
+                     {"repeats", p.repeats},
+                     {"wall_times_s", p.times},
+                     {"repeat_starts_s", p.starts}};
+  write_file_atomically(files.result(id).string(), result_to_json(p.last).dump(1) + "\n");
+  write_file_atomically(files.meta(id).string(), meta.dump(1) + "\n");
+}
+
+// Makes every run that is not finished (every run, without resume). Runs that differ only in the
+// back-end go round-robin, one repeat of each back-end in turn, so that a slow phase of the machine
+// falls on every back-end of the problem alike instead of on one back-end's repeats, and the timing
+// ratios within a problem stay comparable. Each run is written once its last repeat ends.
+void execute_runs(const StudySpec& spec, const std::vector<Scene>& scenes, const std::vector<RunKey>& keys,
+                  const StudyFiles& files, bool resume, std::ostream& progress) {
+  ProgressBar bar(progress, static_cast<int>(keys.size()));
   for (size_t g = 0; g < keys.size();) {
     size_t g_end = g + 1;
     while (g_end < keys.size() && keys[g_end].same_problem(keys[g])) ++g_end;
     std::vector<PendingRun> pending;
     for (size_t k = g; k < g_end; ++k) {
-      const std::string id = keys[k].id();
-      if (opt.resume && fs::exists(result_file(id)) && fs::exists(meta_file(id))) {
-        ++done;
-        bar(id);
+      if (resume && files.finished(keys[k].id())) {
+        bar.skipped();
+        bar.show(keys[k].id());
         continue;
       }
-      pending.push_back(prepare(keys[k]));
+      pending.push_back(prepare_run(spec, scenes, keys[k]));
     }
     int most = 0;
     for (const auto& p : pending) most = std::max(most, p.repeats);
     for (int r = 0; r < most; ++r)
       for (auto& p : pending) {
         if (r >= p.repeats) continue;
-        bar(p.key->id());
-        p.starts.push_back(clock.seconds());
+        bar.show(p.key->id());
+        p.starts.push_back(bar.seconds());
         Stopwatch repeat_clock;
         p.last = run_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po);
         p.times.resize(p.last.stages.size());
         for (size_t s = 0; s < p.last.stages.size(); ++s) p.times[s].push_back(p.last.stages[s].wall_time_s);
         p.seconds += repeat_clock.seconds();
-        if (r + 1 == p.repeats) finish(p);
+        if (r + 1 == p.repeats) {
+          write_run(p, files);
+          bar.finished(p.seconds);
+        }
       }
     g = g_end;
   }
-  bar("done");
+  bar.show("done");
   progress << "\n";
+}
 
-  // Collect every finished run from disk (this run's and resumed ones alike).
+// ---- Collect -------------------------------------------------------------------------------------
+
+// One stage of one finished run: a line of runs.csv.
+struct Row {
+  std::string run, scene, label, solver, options, message;
+  OverlapForm overlap = OverlapForm::Vector;
+  StageKind stage = StageKind::Elastica;
+  StageStatus status = StageStatus::Failed;
+  SolverExit solver_exit = SolverExit::Failure;
+  double tolerance = 0, perturbation = 0;
+  std::uint64_t seed = 1;
+  int edges = 0, iterations = 0, largest_subproblem_iterations = 0, repeats = 0;
+  long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
+  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
+  double energy_error = NAN;  // relative to the reference energy of its problem and stage, when there is one
+  std::string reference_run;
+  json history;
+};
+
+// An enum's word read back from a run's files (written by this runner, or by an earlier version).
+template <WordEnum E>
+E file_word(const json& j, const fs::path& file, const std::string& field) {
+  try {
+    return parse_word<E>(j.get<std::string>());
+  } catch (const std::exception& e) {
+    fail(file.string(), field, e.what());
+  }
+}
+
+// Every stage of every run, read back from its files (this invocation's runs and resumed ones alike).
+std::vector<Row> collect_rows(const std::vector<RunKey>& keys, const StudyFiles& files) {
   std::vector<Row> rows;
   for (const auto& key : keys) {
     const std::string id = key.id();
-    std::ifstream rf(result_file(id)), mf(meta_file(id));
+    std::ifstream rf(files.result(id)), mf(files.meta(id));
     const json res = json::parse(rf), meta = json::parse(mf);
-    bool run_ok = true;
     for (size_t s = 0; s < res["stages"].size(); ++s) {
       const json& st = res["stages"][s];
+      const std::string at = "stages[" + std::to_string(s) + "]";
       Row r;
       r.run = id;
       r.scene = meta["scene"];
@@ -449,14 +486,14 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.options = meta["options"];
       r.tolerance = meta["tolerance"];
       r.edges = meta["edges"];
-      r.overlap = meta["overlap"];
+      r.overlap = file_word<OverlapForm>(meta["overlap"], files.meta(id), "overlap");
       // Runs finished before perturbations existed have neither key: unperturbed, seed 1.
       r.perturbation = meta.value("perturbation", 0.0);
       r.seed = meta.value("seed", std::uint64_t{1});
       r.repeats = meta["repeats"];
-      r.stage = st["stage"];
-      r.status = st["status"];
-      r.solver_exit = st["solver_exit"];
+      r.stage = file_word<StageKind>(st["stage"], files.result(id), at + ".stage");
+      r.status = file_word<StageStatus>(st["status"], files.result(id), at + ".status");
+      r.solver_exit = file_word<SolverExit>(st["solver_exit"], files.result(id), at + ".solver_exit");
       r.message = st["solver_message"];
       r.iterations = st["iterations"];
       // Results written before the field existed lack it: 0, "not recorded".
@@ -472,123 +509,182 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.violation = jnum(st["max_constraint_violation"]);
       r.kkt = jnum(st["kkt_residual"]);
       r.history = st["history"];
-      run_ok = run_ok && r.status == "converged";
       rows.push_back(std::move(r));
     }
-    if (!run_ok) ++not_converged;
   }
-  // Reference energy of each (scene, edges, overlap, stage): the lowest converged energy among the
-  // reference back-ends; without any, the lowest converged energy of any back-end (flagged).
-  std::map<std::string, std::pair<double, std::string>> ref;
-  auto group = [](const Row& r) { return r.scene + "|" + std::to_string(r.edges) + "|" + r.overlap + "|" + r.stage; };
-  for (int pass = 0; pass < 2; ++pass)
-    for (const auto& r : rows) {
-      if (r.status != "converged") continue;
-      const bool is_ref = std::find(spec.reference_solvers.begin(), spec.reference_solvers.end(), r.label) !=
-                          spec.reference_solvers.end();
-      if (pass == 0 && !is_ref) continue;
-      if (pass == 1 && ref.count(group(r)) && ref[group(r)].second.rfind("(any) ", 0) != 0) continue;
-      auto it = ref.find(group(r));
-      const std::string who = (pass == 0 ? "" : "(any) ") + r.run;
-      if (it == ref.end() || r.energy < it->second.first) ref[group(r)] = {r.energy, who};
-    }
-  for (auto& r : rows) {
-    auto it = ref.find(group(r));
-    if (it == ref.end()) continue;
-    r.energy_error = std::abs(r.energy - it->second.first) / std::max(std::abs(it->second.first), 1e-300);
-    r.reference_run = it->second.second;
-  }
+  return rows;
+}
 
-  {
-    std::ostringstream c;
-    c << std::setprecision(17);
-    c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
-         "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
-         "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
-         "largest_subproblem_iterations\n";
-    for (const auto& r : rows)
-      c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
-        << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.perturbation << "," << r.seed << ","
-        << r.stage << "," << r.status << ","
-        << r.solver_exit << "," << r.iterations << "," << r.ev_f << "," << r.ev_g << "," << r.ev_c << "," << r.ev_j
-        << "," << r.ev_h << "," << r.repeats << "," << r.time_median << "," << r.time_min << "," << r.time_max << ","
-        << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
-        << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
-        << r.largest_subproblem_iterations << "\n";
-    write_file_atomically((out / "runs.csv").string(), c.str());
-  }
-  {
-    std::ostringstream c;
-    c << std::setprecision(17);
-    c << "run,scene,label,tolerance,edges,overlap,perturbation,seed,stage,iteration,energy,energy_error,max_violation,"
-         "time_s,evaluations\n";
+// Runs with a stage that did not converge.
+int count_unconverged_runs(const std::vector<Row>& rows) {
+  std::set<std::string> bad;
+  for (const auto& r : rows)
+    if (r.status != StageStatus::Converged) bad.insert(r.run);
+  return static_cast<int>(bad.size());
+}
+
+// ---- Reference energies --------------------------------------------------------------------------
+
+// The problems whose energies compare: one scene at one edge count and overlap form, one stage.
+struct ReferenceKey {
+  std::string scene;
+  int edges = 0;
+  OverlapForm overlap = OverlapForm::Vector;
+  StageKind stage = StageKind::Elastica;
+  auto operator<=>(const ReferenceKey&) const = default;
+};
+ReferenceKey reference_key(const Row& r) { return {r.scene, r.edges, r.overlap, r.stage}; }
+
+struct ReferenceEnergy {
+  double energy = 0;
+  std::string run;
+  bool from_reference_solver = false;  // else the lowest converged energy of any back-end, flagged "(any)"
+  std::string source() const { return (from_reference_solver ? "" : "(any) ") + run; }
+};
+using ReferenceEnergies = std::map<ReferenceKey, ReferenceEnergy>;
+
+// The lowest converged energy of each problem and stage among the study's reference back-ends;
+// without any, the lowest converged energy of any back-end.
+ReferenceEnergies reference_energies(const StudySpec& spec, const std::vector<Row>& rows) {
+  const auto is_reference = [&](const Row& r) {
+    return std::find(spec.reference_solvers.begin(), spec.reference_solvers.end(), r.label) !=
+           spec.reference_solvers.end();
+  };
+  ReferenceEnergies ref;
+  for (const bool reference_pass : {true, false})
     for (const auto& r : rows) {
-      auto it = ref.find(group(r));
-      for (const auto& h : r.history) {
-        const double e = jnum(h["energy"]);
-        c << r.run << "," << r.scene << "," << r.label << "," << r.tolerance << "," << r.edges << "," << r.overlap
-          << "," << r.perturbation << "," << r.seed << "," << r.stage << "," << h["iteration"].get<int>() << "," << e << ","
-          << (it == ref.end() ? std::string("") : fmt_g(std::abs(e - it->second.first) / std::abs(it->second.first), 17))
-          << "," << jnum(h["max_constraint_violation"]) << "," << h["time_s"].get<double>() << ","
-          << h["evaluations"].get<long>() << "\n";
-      }
+      if (r.status != StageStatus::Converged || (reference_pass && !is_reference(r))) continue;
+      const ReferenceKey key = reference_key(r);
+      const auto it = ref.find(key);
+      if (!reference_pass && it != ref.end() && it->second.from_reference_solver) continue;
+      if (it == ref.end() || r.energy < it->second.energy) ref[key] = {r.energy, r.run, reference_pass};
     }
-    write_file_atomically((out / "histories.csv").string(), c.str());
+  return ref;
+}
+
+void attach_energy_errors(std::vector<Row>& rows, const ReferenceEnergies& ref) {
+  for (auto& r : rows) {
+    const auto it = ref.find(reference_key(r));
+    if (it == ref.end()) continue;
+    r.energy_error = std::abs(r.energy - it->second.energy) / std::max(std::abs(it->second.energy), 1e-300);
+    r.reference_run = it->second.source();
   }
-  {
-    std::ostringstream m;
-    // Studies without perturbations keep their tables as they were.
-    const bool perturbed = std::any_of(spec.perturbations.begin(), spec.perturbations.end(), [](double a) { return a != 0; });
-    m << "# Study `" << spec.name << "`\n\n"
-      << "From `" << spec.file << "`: " << scenes.size() << " scene(s), " << spec.solvers.size() << " back-end(s), "
-      << spec.tolerances.size() << " tolerance(s), " << spec.edges.size() << " edge count(s), "
-      << spec.overlaps.size() << " overlap form(s)"
-      << (perturbed ? ", " + std::to_string(spec.perturbations.size()) + " start perturbation(s) x " +
-                          std::to_string(spec.seeds.size()) + " seed(s)"
-                    : std::string())
-      << "; " << keys.size() << " runs, each timed by the median of its "
-      << "repeats (column `repeats` of runs.csv; study default " << spec.repeats << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
-      << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
-      << "reference of each scene and stage (table at the end).\n\n"
-      << "Linear-algebra libraries of the process that wrote this summary: " << linear_algebra_libraries() << ".\n\n";
-    for (const std::string stage : {"elastica", "twisted", "interlaced"}) {
-      bool any = std::any_of(rows.begin(), rows.end(), [&](const Row& r) { return r.stage == stage; });
-      if (!any) continue;
-      m << "## Stage " << stage << "\n\n"
-        << "| scene | back-end | tol | edges | overlap | " << (perturbed ? "perturbation | seed | " : "")
-        << "status | energy (J) | energy error | violation | KKT | iterations | evaluations | time (s) |\n"
-        << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|\n";
-      for (const auto& r : rows) {
-        if (r.stage != stage) continue;
-        m << "| " << r.scene << " | " << r.label << " | " << fmt_g(r.tolerance, 2) << " | " << r.edges << " | "
-          << r.overlap << " | "
-          << (perturbed ? fmt_g(r.perturbation, 3) + " | " + (r.perturbation == 0 ? std::string("-") : std::to_string(r.seed)) + " | "
-                        : std::string())
-          << r.status << " | " << fmt_g(r.energy, 12) << " | "
-          << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
-          << fmt_g(r.violation, 2) << " | " << fmt_g(r.kkt, 2) << " | " << r.iterations << " | "
-          << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";
-      }
-      m << "\n";
+}
+
+// ---- Write ---------------------------------------------------------------------------------------
+
+void write_runs_csv(const fs::path& file, const std::vector<Row>& rows) {
+  std::ostringstream c;
+  c << std::setprecision(17);
+  c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
+       "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
+       "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
+       "largest_subproblem_iterations\n";
+  for (const auto& r : rows)
+    c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
+      << r.tolerance << "," << r.edges << "," << to_string(r.overlap) << "," << r.perturbation << "," << r.seed << ","
+      << to_string(r.stage) << "," << to_string(r.status) << "," << to_string(r.solver_exit) << "," << r.iterations
+      << "," << r.ev_f << "," << r.ev_g << "," << r.ev_c << "," << r.ev_j << "," << r.ev_h << "," << r.repeats << ","
+      << r.time_median << "," << r.time_min << "," << r.time_max << "," << r.energy << ","
+      << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
+      << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
+      << r.largest_subproblem_iterations << "\n";
+  write_file_atomically(file.string(), c.str());
+}
+
+// One line per iteration of every run; the column names are documented in docs/studies.md and read
+// by studies/figures/make_figures.py.
+void write_histories_csv(const fs::path& file, const std::vector<Row>& rows, const ReferenceEnergies& ref) {
+  std::ostringstream c;
+  c << std::setprecision(17);
+  c << "run,scene,label,tolerance,edges,overlap,perturbation,seed,stage,iteration,energy,energy_error,max_violation,"
+       "time_s,evaluations\n";
+  for (const auto& r : rows) {
+    const auto it = ref.find(reference_key(r));
+    for (const auto& h : r.history) {
+      const double e = jnum(h["energy"]);
+      c << r.run << "," << r.scene << "," << r.label << "," << r.tolerance << "," << r.edges << ","
+        << to_string(r.overlap) << "," << r.perturbation << "," << r.seed << "," << to_string(r.stage) << ","
+        << h["iteration"].get<int>() << "," << e << ","
+        << (it == ref.end() ? std::string("") : fmt_g(std::abs(e - it->second.energy) / std::abs(it->second.energy), 17))
+        << "," << jnum(h["max_constraint_violation"]) << "," << h["time_s"].get<double>() << ","
+        << h["evaluations"].get<long>() << "\n";
     }
-    m << "## Success rate per back-end\n\n| back-end | stages converged | of |\n|---|---|---|\n";
-    for (const auto& sv : spec.solvers) {
-      int ok = 0, all = 0;
-      for (const auto& r : rows)
-        if (r.label == sv.label) ++all, ok += r.status == "converged";
-      m << "| " << sv.label << " | " << ok << " | " << all << " |\n";
-    }
-    m << "\n## Reference energies\n\n| scene | edges | overlap | stage | energy (J) | from run |\n|---|---|---|---|---|---|\n";
-    for (const auto& [g, v] : ref) {
-      std::vector<std::string> parts;
-      std::stringstream ss(g);
-      for (std::string p; std::getline(ss, p, '|');) parts.push_back(p);
-      m << "| " << parts[0] << " | " << parts[1] << " | " << parts[2] << " | " << parts[3] << " | "
-        << fmt_g(v.first, 15) << " | " << v.second << " |\n";
-    }
-    write_file_atomically((out / "summary.md").string(), m.str());
   }
-  return not_converged;
+  write_file_atomically(file.string(), c.str());
+}
+
+void write_summary(const fs::path& file, const StudySpec& spec, size_t num_runs, const std::vector<Row>& rows,
+                   const ReferenceEnergies& ref) {
+  std::ostringstream m;
+  // Studies without perturbations keep their tables as they were.
+  const bool perturbed = std::any_of(spec.perturbations.begin(), spec.perturbations.end(), [](double a) { return a != 0; });
+  m << "# Study `" << spec.name << "`\n\n"
+    << "From `" << spec.file << "`: " << spec.scenes.size() << " scene(s), " << spec.solvers.size() << " back-end(s), "
+    << spec.tolerances.size() << " tolerance(s), " << spec.edges.size() << " edge count(s), "
+    << spec.overlaps.size() << " overlap form(s)"
+    << (perturbed ? ", " + std::to_string(spec.perturbations.size()) + " start perturbation(s) x " +
+                        std::to_string(spec.seeds.size()) + " seed(s)"
+                  : std::string())
+    << "; " << num_runs << " runs, each timed by the median of its "
+    << "repeats (column `repeats` of runs.csv; study default " << spec.repeats
+    << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
+    << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
+    << "reference of each scene and stage (table at the end).\n\n"
+    << "Linear-algebra libraries of the process that wrote this summary: " << linear_algebra_libraries() << ".\n\n";
+  for (const auto& [stage, stage_word] : EnumWords<StageKind>::words) {
+    if (std::none_of(rows.begin(), rows.end(), [&](const Row& r) { return r.stage == stage; })) continue;
+    m << "## Stage " << stage_word << "\n\n"
+      << "| scene | back-end | tol | edges | overlap | " << (perturbed ? "perturbation | seed | " : "")
+      << "status | energy (J) | energy error | violation | KKT | iterations | evaluations | time (s) |\n"
+      << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|\n";
+    for (const auto& r : rows) {
+      if (r.stage != stage) continue;
+      m << "| " << r.scene << " | " << r.label << " | " << fmt_g(r.tolerance, 2) << " | " << r.edges << " | "
+        << to_string(r.overlap) << " | "
+        << (perturbed ? fmt_g(r.perturbation, 3) + " | " +
+                            (r.perturbation == 0 ? std::string("-") : std::to_string(r.seed)) + " | "
+                      : std::string())
+        << to_string(r.status) << " | " << fmt_g(r.energy, 12) << " | "
+        << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
+        << fmt_g(r.violation, 2) << " | " << fmt_g(r.kkt, 2) << " | " << r.iterations << " | "
+        << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";
+    }
+    m << "\n";
+  }
+  m << "## Success rate per back-end\n\n| back-end | stages converged | of |\n|---|---|---|\n";
+  for (const auto& sv : spec.solvers) {
+    int ok = 0, all = 0;
+    for (const auto& r : rows)
+      if (r.label == sv.label) ++all, ok += r.status == StageStatus::Converged;
+    m << "| " << sv.label << " | " << ok << " | " << all << " |\n";
+  }
+  m << "\n## Reference energies\n\n| scene | edges | overlap | stage | energy (J) | from run |\n|---|---|---|---|---|---|\n";
+  for (const auto& [key, e] : ref)
+    m << "| " << key.scene << " | " << key.edges << " | " << to_string(key.overlap) << " | " << to_string(key.stage)
+      << " | " << fmt_g(e.energy, 15) << " | " << e.source() << " |\n";
+  write_file_atomically(file.string(), m.str());
+}
+
+}  // namespace
+
+int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& progress) {
+  // Read every scene first: a bad file stops the study before anything runs.
+  std::vector<Scene> scenes;
+  for (const auto& p : spec.scenes) scenes.push_back(read_scene_file(p));
+  const StudyFiles files{fs::path(opt.output_root) / spec.name};
+  fs::create_directories(files.root / "results");
+  fs::create_directories(files.root / "runs");
+
+  const std::vector<RunKey> keys = enumerate_runs(spec, scenes);
+  execute_runs(spec, scenes, keys, files, opt.resume, progress);
+  std::vector<Row> rows = collect_rows(keys, files);
+  const ReferenceEnergies ref = reference_energies(spec, rows);
+  attach_energy_errors(rows, ref);
+  write_runs_csv(files.root / "runs.csv", rows);
+  write_histories_csv(files.root / "histories.csv", rows, ref);
+  write_summary(files.root / "summary.md", spec, keys.size(), rows, ref);
+  return count_unconverged_runs(rows);
 }
 
 }  // namespace iss

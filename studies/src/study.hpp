@@ -3,6 +3,7 @@
 // x overlap forms x start perturbations x seeds, each run repeated and timed by its median, written to results/<study>/.
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,7 +15,7 @@ struct StudySolver {
   std::string name;   // registry name
   std::string label;  // unique label in the study (defaults to name)
   SolverOptions options;
-  std::string frame = "auto";  // bishop, reference, or auto (reference when the back-end needs Hessians)
+  std::optional<Frame> frame;  // none: "auto" (auto_frame: reference when the back-end needs Hessians)
   int repeats = 0;             // 0: the study's
 };
 

@@ -1,0 +1,155 @@
+// The shared test problems (problems.hpp) are what they say: derivatives against central
+// differences, and the stated optima feasible and stationary (KKT with least-squares multipliers).
+#include <catch2/catch.hpp>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <initializer_list>
+#include <span>
+#include <vector>
+
+#include "fd.hpp"
+#include "problems.hpp"
+
+using namespace iss;
+using namespace iss::test;
+using std::span;
+
+namespace {
+
+std::vector<double> dense_jacobian(Problem& p, const std::vector<double>& x) {
+  const int n = p.num_variables(), m = p.num_constraints();
+  const auto& s = p.jacobian_structure();
+  std::vector<double> v(s.size()), J(static_cast<size_t>(m) * n, 0.0);
+  p.jacobian_values(x, v);
+  for (size_t k = 0; k < s.size(); ++k) J[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
+  return J;
+}
+
+// Full symmetric Hessian of the Lagrangian, from the lower-triangle triplets.
+std::vector<double> dense_hessian(Problem& p, const std::vector<double>& x, double of, const std::vector<double>& l) {
+  const int n = p.num_variables();
+  const auto& s = p.hessian_structure();
+  std::vector<double> v(s.size()), H(static_cast<size_t>(n) * n, 0.0);
+  p.hessian_values(x, of, l, v);
+  for (size_t k = 0; k < s.size(); ++k) {
+    H[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
+    if (s[k].row != s[k].col) H[static_cast<size_t>(s[k].col) * n + s[k].row] += v[k];
+  }
+  return H;
+}
+
+// Checks gradient, Jacobian and Hessian of the Lagrangian of a test problem against central differences.
+void check_derivatives(Problem& p, const std::vector<double>& x, const std::vector<double>& lambda) {
+  const int n = p.num_variables(), m = p.num_constraints();
+  std::vector<double> g(n);
+  p.gradient(x, g);
+  CHECK(fd_relative_error([&](span<const double> y, span<double> out) { out[0] = p.energy(y); }, x, 1, g) <
+        1e-7);
+  if (m > 0)
+    CHECK(fd_relative_error([&](span<const double> y, span<double> out) { p.constraints(y, out); }, x, m,
+                                       dense_jacobian(p, x)) < 1e-7);
+  if (p.has_hessian()) {
+    const double of = 0.7;
+    auto grad_lagrangian = [&](span<const double> y, span<double> out) {
+      std::vector<double> yv(y.begin(), y.end()), gy(n);
+      p.gradient(yv, gy);
+      const auto J = dense_jacobian(p, yv);
+      for (int i = 0; i < n; ++i) {
+        out[i] = of * gy[i];
+        for (int k = 0; k < m; ++k) out[i] += lambda[k] * J[static_cast<size_t>(k) * n + i];
+      }
+    };
+    CHECK(fd_relative_error(grad_lagrangian, x, n, dense_hessian(p, x, of, lambda)) < 1e-7);
+  }
+}
+
+// Residual form: f = 1/2 |r|^2 and its Jacobian against central differences.
+void check_residuals(Problem& p, const std::vector<double>& x) {
+  const int n = p.num_variables(), me = p.num_energy_residuals();
+  REQUIRE(me > 0);
+  std::vector<double> r(me);
+  p.energy_residuals(x, r);
+  double half = 0;
+  for (double ri : r) half += 0.5 * ri * ri;
+  CHECK(half == Approx(p.energy(x)).epsilon(1e-14));
+  const auto& s = p.energy_residual_jacobian_structure();
+  std::vector<double> v(s.size()), J(static_cast<size_t>(me) * n, 0.0);
+  p.energy_residual_jacobian_values(x, v);
+  for (size_t k = 0; k < s.size(); ++k) J[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
+  CHECK(fd_relative_error([&](span<const double> y, span<double> out) { p.energy_residuals(y, out); }, x, me, J) < 1e-7);
+}
+
+// At x*: feasible to `tol`, and g + J^T lambda + mu e_bounds = 0 (to `tol` relative to |g|) for the
+// least-squares multipliers of the active rows and active variable bounds.
+void check_kkt(Problem& p, const std::vector<double>& x, const std::vector<int>& active_rows,
+               const std::vector<int>& active_bounds = {}, double tol = 1e-12) {
+  const int n = p.num_variables();
+  CHECK(constraint_violation(p, x) <= tol);
+  std::vector<double> g(n);
+  p.gradient(x, g);
+  const auto J = dense_jacobian(p, x);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, active_rows.size() + active_bounds.size());
+  for (size_t a = 0; a < active_rows.size(); ++a)
+    for (int i = 0; i < n; ++i) A(i, a) = J[static_cast<size_t>(active_rows[a]) * n + i];
+  for (size_t b = 0; b < active_bounds.size(); ++b) A(active_bounds[b], active_rows.size() + b) = 1.0;
+  const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
+  const Eigen::VectorXd lambda = A.completeOrthogonalDecomposition().solve(-gv);
+  CHECK((gv + A * lambda).lpNorm<Eigen::Infinity>() <= tol * std::max(1.0, gv.lpNorm<Eigen::Infinity>()));
+}
+
+}  // namespace
+
+TEST_CASE("test problems: derivatives against central differences", "[problems]") {
+  HS6 hs6;
+  HS7 hs7;
+  HS39 hs39;
+  HS71 hs71;
+  LinearOnSphere sphere({1.0, -2.0, 3.0, 0.5, -1.0}, {-0.5, 0.5, -0.5, 0.0, 0.5});
+  InconsistentPair inc({0.3, -0.4});
+  check_derivatives(hs6, {-0.7, 1.3}, {0.9});
+  check_derivatives(hs7, {0.6, 1.4}, {-0.3});
+  check_derivatives(hs39, {1.3, 0.7, -0.4, 0.6}, {-0.8, 1.7});
+  check_derivatives(hs71, {1.2, 4.1, 3.3, 1.9}, {0.6, -1.1});
+  check_derivatives(sphere, {0.3, -0.2, 0.9, 0.1, 0.4}, {1.3});
+  check_derivatives(inc, {0.3, -0.4}, {0.5, -0.2});
+  check_residuals(hs6, {-0.7, 1.3});
+  SphereProjection::Variant split;
+  split.split_entry = true;
+  SphereProjection projection({0.9, -0.5, 0.7, 0.3}, {0.5, 0.5, 0.5, 0.5}, split);
+  CirclePairs circles({1.3, 0.4, -0.2, 0.9}, {1, 0, 0, 1});
+  SpherePlane plane({0.8, -0.3, 0.6, 0.1}, {0.2, 0.2, 0.2, 0.2}, 0.5);
+  for (DistanceEnergy* p : std::initializer_list<DistanceEnergy*>{&projection, &circles, &plane}) {
+    check_derivatives(*p, {0.3, -0.6, 0.2, 0.7}, {1.1, -0.4});
+    check_residuals(*p, {0.3, -0.6, 0.2, 0.7});
+  }
+  LinearOnCircle lc;
+  check_derivatives(lc, {0.4, -1.1}, {0.7});
+}
+
+TEST_CASE("test problems: the stated optima are feasible and stationary", "[problems]") {
+  HS6 hs6;
+  HS7 hs7;
+  HS39 hs39;
+  HS71 hs71;
+  LinearOnSphere sphere({1.0, -2.0, 2.0}, {0.5, 0.5, 0.5});
+  CHECK(sphere.f_star == -3.0);
+  check_kkt(hs6, hs6.x_star, {0});
+  check_kkt(hs7, hs7.x_star, {0}, {}, 1e-15);
+  check_kkt(hs39, hs39.x_star, {0, 1});
+  check_kkt(sphere, sphere.x_star, {0}, {}, 1e-15);
+  CHECK(hs6.energy(hs6.x_star) == hs6.f_star);
+  CHECK(hs7.energy(hs7.x_star) == Approx(hs7.f_star).epsilon(1e-15));
+  CHECK(hs39.energy(hs39.x_star) == hs39.f_star);
+  // HS71 to its eight published digits: both rows and the lower bound of x1 active.
+  CHECK(hs71.energy(hs71.x_star) == Approx(hs71.f_star).epsilon(1e-8));
+  check_kkt(hs71, hs71.x_star, {0, 1}, {0}, 1e-6);
+  SphereProjection projection({0.9, -0.5, 0.7, 0.3, -0.4}, {0.5, 0.5, 0.5, 0.5, 0.5}, {});
+  CirclePairs circles({1.3, 0.4, -0.2, 0.9}, {1, 0, 0, 1});
+  SpherePlane plane({0.8, -0.3, 0.6, 0.1}, {0.2, 0.2, 0.2, 0.2}, 0.5);
+  check_kkt(projection, projection.optimum(), {0}, {}, 1e-15);
+  check_kkt(circles, circles.optimum(), {0, 1}, {}, 1e-15);
+  check_kkt(plane, plane.optimum(), {0, 1}, {}, 1e-14);
+  LinearOnCircle lc;
+  check_kkt(lc, {-1.0, -1.0}, {0}, {}, 1e-15);
+}
