@@ -8,3 +8,9 @@ target_compile_definitions(bench_pipeline PRIVATE ISS_SOURCE_DIR="${PROJECT_SOUR
 add_executable(bench_reference bench_reference.cpp)
 target_link_libraries(bench_reference PRIVATE iss_core benchmark::benchmark)
 target_compile_definitions(bench_reference PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The augmented-Lagrangian back-ends on the small problems of their tests (tests/problems.hpp).
+if(ISS_WITH_CERES OR ISS_WITH_GSL)
+  add_executable(bench_auglag bench_auglag.cpp)
+  target_link_libraries(bench_auglag PRIVATE iss_solvers benchmark::benchmark)
+  target_include_directories(bench_auglag PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+endif()

@@ -1,7 +1,8 @@
 // Exact-Hessian cost of the reference-frame (time-parallel) parametrisation: one strand's energy,
-// gradient and Hessian (energy_gradient_hessian) and the whole Lagrangian Hessian of the case
-// study's interlaced stage (ReferenceStageProblem::hessian_values), the Newton solver's hot spot;
-// also that stage's set-up, gradient + Jacobian, and the verdict (assess_point) on its Bishop form.
+// gradient and Hessian (energy_gradient_hessian) against its energy and gradient alone, 21 ... 21 000
+// edges, and the whole Lagrangian Hessian of the case study's interlaced stage
+// (ReferenceStageProblem::hessian_values), the Newton solver's hot spot; also that stage's set-up,
+// gradient + Jacobian, and the verdict (assess_point) on its Bishop form.
 // Counter "per_stencil": time per interior-vertex stencil (11 DOFs).
 //   build/bench_reference --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -65,7 +66,21 @@ void BM_EnergyGradientHessian(benchmark::State& state) {
   }
   per_stencil(state, n - 1);
 }
-BENCHMARK(BM_EnergyGradientHessian)->Arg(21)->Arg(210)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_EnergyGradientHessian)->Arg(21)->Arg(210)->Arg(2100)->Arg(21000)->Unit(benchmark::kMicrosecond);
+
+// The same without the Hessian: what a first-order back-end pays per iterate.
+void BM_EnergyGradient(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const Strand s = make_strand(n);
+  std::vector<double> g(s.rod.num_dofs());
+  for (auto _ : state) {
+    auto E = iss::energy_and_gradient(s.rod, s.q, g);
+    benchmark::DoNotOptimize(E);
+    benchmark::DoNotOptimize(g.data());
+  }
+  per_stencil(state, n - 1);
+}
+BENCHMARK(BM_EnergyGradient)->Arg(21)->Arg(210)->Arg(2100)->Arg(21000)->Unit(benchmark::kMicrosecond);
 
 // A stage of the case study (3 strands of `edges` edges; interlaced by default, with vector overlaps)
 // from its twisted start.

@@ -234,7 +234,7 @@ TEST_CASE("unit scaling of the model: the same shape in millimetres and MPa has 
 
 TEST_CASE("stage II ends on the director the scene asks for, not on its opposite", "[stress]") {
   // The end-frame constraint (t x d) . m1 = 0 is also satisfied by m1 = -d, so a twist of a + 180
-  // degrees can be "converged" on the director of a: the end director must be checked as a vector.
+  // degrees could be "converged" on the director of a: the end director is checked as a vector.
   for (const char* stem : {"twist-180", "twist-135", "twist-m90", "twist-270"}) {
     const Scene sc = read_scene_file(stress_scene(stem));
     const auto& spec = sc.strands[0];
@@ -249,7 +249,9 @@ TEST_CASE("stage II ends on the director the scene asks for, not on its opposite
         const double off = std::abs(signed_angle(want, st.strands[0].directors[n - 1], tn));
         INFO(to_string(st.status) << " after " << st.iterations << " iterations, E " << st.energy.total() << " J; end director "
                        << off * 180 / 3.141592653589793 << " degrees from the one asked for");
-        if (st.status == StageStatus::Converged) CHECK(off <= 1e-6);
+        // Both exact-Hessian back-ends converge on each of these twists (within 80 iterations).
+        REQUIRE(st.status == StageStatus::Converged);
+        CHECK(off <= 1e-6);
       }
     }
   }

@@ -3,9 +3,6 @@
 // sparsity, conversions.
 #include <catch2/catch.hpp>
 
-#include <chrono>
-#include <cstdio>
-#include <ctime>
 #include <numbers>
 #include <set>
 
@@ -439,32 +436,6 @@ TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod
       CHECK(same(overlap_paper(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_paper_constraint(o))) <= 1e-12);
       CHECK(same(overlap_vector(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_vector_constraint(o))) <= 1e-12);
     }
-  }
-}
-
-TEST_CASE("reference-frame energy, gradient and Hessian timing", "[.][timing]") {
-  // Report only: no assertion on speed.
-  for (int n : {21, 210, 2100, 21000}) {
-    const Case c = make_case(n, 9);
-    std::vector<double> g(c.rod.num_dofs()), h(c.rod.hessian_structure().size());
-    const int reps = std::max(3, 200000 / n);
-    double sink = 0;
-    // Wall time and process CPU time (the machine may be shared), per call.
-    auto t0 = std::chrono::steady_clock::now();
-    std::clock_t c0 = std::clock();
-    for (int r = 0; r < reps; ++r) sink += energy_gradient_hessian(c.rod, c.q, g, h).total();
-    auto t1 = std::chrono::steady_clock::now();
-    std::clock_t c1 = std::clock();
-    for (int r = 0; r < reps; ++r) sink += energy_and_gradient(c.rod, c.q, g).total();
-    auto t2 = std::chrono::steady_clock::now();
-    std::clock_t c2 = std::clock();
-    const double egh = std::chrono::duration<double>(t1 - t0).count() / reps;
-    const double eg = std::chrono::duration<double>(t2 - t1).count() / reps;
-    const double egh_cpu = double(c1 - c0) / CLOCKS_PER_SEC / reps, eg_cpu = double(c2 - c1) / CLOCKS_PER_SEC / reps;
-    std::printf("[reference-rod timing] edges %6d: energy+gradient+Hessian %9.3f ms wall, %9.3f ms cpu "
-                "(%.2f us/edge cpu); energy+gradient %8.3f ms wall, %8.3f ms cpu; Hessian nnz %zu\n",
-                n, 1e3 * egh, 1e3 * egh_cpu, 1e6 * egh_cpu / n, 1e3 * eg, 1e3 * eg_cpu, h.size());
-    CHECK(std::isfinite(sink));
   }
 }
 

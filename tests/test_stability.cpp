@@ -7,7 +7,6 @@
 
 #include <Eigen/Dense>
 
-#include <cstdio>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -85,9 +84,11 @@ ReducedCurvature stage_iii_reduced_curvature(const Scene& sc, const PipelineResu
 }  // namespace
 
 // Newton only accepts steps of a KKT matrix with the right inertia and stops with no Hessian shift, so
-// the point it returns must be a strict local minimum; ipopt-exact's may be either, and on variant 2
-// the two back-ends stop at different equilibria (README): the printout says what each one is.
-TEST_CASE("newton's stage III equilibria of the case study are strict local minima", "[stability][newton]") {
+// the point it returns must be a strict local minimum. ipopt-exact's could be a saddle in general; on
+// these scenes it is a strict minimum too, including variant 2, where the two back-ends stop at
+// different equilibria (README, "Stage III has several equilibria", rests on this).
+TEST_CASE("the stage III equilibria of newton and ipopt-exact on the case study are strict local minima",
+          "[stability][newton]") {
   for (const char* name : {"case-study-v1", "case-study-v2", "case-study-order-1-3-2"}) {
     const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + name + ".json");
     for (const std::string& solver : iss::test::built({"newton", "ipopt-exact"})) {
@@ -97,10 +98,10 @@ TEST_CASE("newton's stage III equilibria of the case study are strict local mini
       REQUIRE(r.stages.size() == 3);
       REQUIRE(r.stages[2].status == StageStatus::Converged);
       const auto c = stage_iii_reduced_curvature(sc, r);
-      std::printf("%s, %s: stage III energy %.10f J, reduced Hessian (%d directions) eigenvalues %.3e .. %.3e\n",
-                  name, solver.c_str(), r.stages[2].energy.total(), c.dimension, c.smallest, c.largest);
+      INFO(name << ", " << solver << ": stage III energy " << r.stages[2].energy.total() << " J, reduced Hessian ("
+                << c.dimension << " directions) eigenvalues " << c.smallest << " .. " << c.largest);
       CHECK(c.dimension > 0);
-      if (std::string(solver) == "newton") CHECK(c.smallest > 1e-8 * c.largest);
+      CHECK(c.smallest > 1e-8 * c.largest);
     }
   }
 }
