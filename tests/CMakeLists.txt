@@ -24,12 +24,15 @@ if(ISS_PRECOMPILE_HEADERS)
 endif()
 catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
-# The study scripts' own numerics (Richardson extrapolation, elliptic integrals), with the system
-# Python and its standard library only, so the suite needs no virtual environment.
+# The study scripts' own numerics (Richardson extrapolation, elliptic integrals) and their reader of
+# the study tables, with the system Python and its standard library only, so the suite needs no
+# virtual environment.
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME "accuracy.py: elliptic integrals, case-study elasticas and Richardson extrapolation"
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/figures/test_accuracy.py)
+  add_test(NAME "study_csv.py: reads the header rows of docs/studies.md and refuses others"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/figures/test_study_csv.py)
 endif()
 
 # The installed package as another project sees it: this build installed into build/test-install,

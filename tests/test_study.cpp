@@ -23,6 +23,21 @@ nlohmann::json read_json(const fs::path& p) {
   return nlohmann::json::parse(f);
 }
 
+std::string first_line(const fs::path& p) {
+  std::ifstream f(p);
+  std::string line;
+  std::getline(f, line);
+  return line;
+}
+
+// The header row docs/studies.md gives for `table` (runs.csv, histories.csv).
+std::string documented_header(const std::string& table) {
+  std::ifstream f(fs::path(ISS_SOURCE_DIR) / "docs" / "studies.md");
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind(table + ": ", 0) == 0) return line.substr(table.size() + 2);
+  return "(docs/studies.md gives no header row for " + table + ")";
+}
+
 std::vector<double> starts(const fs::path& runs, const std::string& label, int edges) {
   const std::string id = "single-strand__" + label + "__tol1e-08__n" + std::to_string(edges) + "__vector";
   const auto meta = read_json(runs / (id + ".json"));
@@ -119,4 +134,24 @@ TEST_CASE("study: every committed study file and its scenes read", "[study]") {
     CHECK(!spec.solvers.empty());
     for (const auto& sc : spec.scenes) CHECK_NOTHROW(read_scene_file(sc));
   }
+}
+
+TEST_CASE("study: runs.csv and histories.csv carry the header rows of docs/studies.md", "[study]") {
+  const fs::path dir = fs::temp_directory_path() / ("iss-study-columns-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path study = dir / "c.json";
+  {
+    std::ofstream f(study);
+    f << R"({"format": "iss-study/1", "name": "c", "scenes": [")" << ISS_SOURCE_DIR
+      << R"(/studies/scenes/single-strand.json"], "solvers": ["newton"], "edges": [8], "stages": "elastica"})";
+  }
+  StudyRunOptions ro;
+  ro.output_root = dir.string();
+  ro.resume = false;
+  std::ostringstream progress;
+  REQUIRE(run_study(read_study_file(study.string()), ro, progress) == 0);
+  CHECK(first_line(dir / "c" / "runs.csv") == documented_header("runs.csv"));
+  CHECK(first_line(dir / "c" / "histories.csv") == documented_header("histories.csv"));
+  fs::remove_all(dir);
 }

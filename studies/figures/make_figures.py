@@ -13,7 +13,6 @@ and time-to-target.md (time to reach relative energy errors 1e-2 ... 1e-8), and 
 every final shape in results/<study>/meshes/.
 """
 import argparse
-import csv
 import json
 import math
 import os
@@ -27,6 +26,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from study_csv import StudyTableError, read_histories, read_runs  # noqa: E402
+
 STAGES = ["elastica", "twisted", "interlaced"]
 TARGETS = [1e-2, 1e-4, 1e-6, 1e-8]
 # A history point counts towards a target energy error only once it is also this feasible (m or rad).
@@ -34,11 +36,6 @@ TARGET_FEASIBILITY = 1e-6
 FLOOR = 1e-17  # plotted in place of an exact zero on log axes
 STRAND_COLOURS = ["#c0392b", "#2471a3", "#229954", "#b7950b", "#7d3c98", "#ca6f1e"]
 DPI = 300
-
-
-def read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def fnum(s):
@@ -66,8 +63,8 @@ def label_style(labels):
 
 
 # --------------------------------------------------------------------------------------------------
-def convergence_figures(study_dir, out_dir, scene):
-    hist = [h for h in read_csv(os.path.join(study_dir, "histories.csv")) if h["scene"] == scene]
+def convergence_figures(histories, out_dir, scene):
+    hist = [h for h in histories if h["scene"] == scene]
     if not hist:
         return []
     labels = labels_in_order(hist)
@@ -110,11 +107,9 @@ def convergence_figures(study_dir, out_dir, scene):
 
 
 # --------------------------------------------------------------------------------------------------
-def time_to_target(study_dir, out_dir):
-    hist = read_csv(os.path.join(study_dir, "histories.csv"))
-    runs = read_csv(os.path.join(study_dir, "runs.csv"))
+def time_to_target(runs, histories, out_dir):
     by = defaultdict(list)
-    for h in hist:
+    for h in histories:
         by[(h["run"], h["stage"])].append(h)
     lines = [
         "# Time to reach a relative energy error",
@@ -141,8 +136,7 @@ def time_to_target(study_dir, out_dir):
 
 
 # --------------------------------------------------------------------------------------------------
-def performance_profiles(study_dir, out_dir, feasibility=1e-9, energy_tol=1e-6):
-    runs = read_csv(os.path.join(study_dir, "runs.csv"))
+def performance_profiles(runs, out_dir, feasibility=1e-9, energy_tol=1e-6):
     labels = labels_in_order(runs)
     colour = label_style(labels)
     problems = defaultdict(dict)
@@ -192,7 +186,7 @@ def performance_profiles(study_dir, out_dir, feasibility=1e-9, energy_tol=1e-6):
 
 # --------------------------------------------------------------------------------------------------
 def work_precision(wp_dir, out_dir):
-    runs = read_csv(os.path.join(wp_dir, "runs.csv"))
+    runs = read_runs(wp_dir)
     labels = labels_in_order(runs)
     colour = label_style(labels)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), sharey=True)
@@ -393,14 +387,12 @@ def write_meshes(study_dir, scenes):
 
 
 # --------------------------------------------------------------------------------------------------
-def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exact="ipopt-exact", target=1e-6):
+def newton_benchmark(runs, histories, out_dir, fast="newton", slow="ipopt-lbfgs", exact="ipopt-exact", target=1e-6):
     """Ratios measured in one study run: newton's time to converge against ipopt-lbfgs's time to reach
     a relative energy error of `target` (or its whole budget: then a lower bound) and against
     ipopt-exact's time to converge."""
-    runs = read_csv(os.path.join(study_dir, "runs.csv"))
-    hist = read_csv(os.path.join(study_dir, "histories.csv"))
     by_run = defaultdict(list)
-    for h in hist:
+    for h in histories:
         by_run[(h["run"], h["stage"])].append(h)
     table = {}
     for r in runs:
@@ -468,7 +460,7 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
 
 
 def scaling_figure(scaling_dir, out_dir, label="newton"):
-    runs = [r for r in read_csv(os.path.join(scaling_dir, "runs.csv")) if r["label"] == label]
+    runs = [r for r in read_runs(scaling_dir) if r["label"] == label]
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     lines = ["# Cost per Newton iteration against size", "",
              "| stage | edges | status | iterations | time (s) | time per iteration (s) | KKT residual |",
@@ -515,7 +507,11 @@ def main():
     out_dir = os.path.join(args.study_dir, "figures")
     os.makedirs(out_dir, exist_ok=True)
     scenes = {}
-    runs = read_csv(os.path.join(args.study_dir, "runs.csv"))
+    try:
+        runs = read_runs(args.study_dir)
+        histories = read_histories(args.study_dir)  # every iteration of every run: read once
+    except (OSError, StudyTableError) as e:
+        sys.exit(f"make_figures: {e}")
     for meta in sorted(os.listdir(os.path.join(args.study_dir, "runs"))):
         with open(os.path.join(args.study_dir, "runs", meta)) as f:
             m = json.load(f)
@@ -525,15 +521,15 @@ def main():
     if not runs:
         sys.exit(f"{args.study_dir}/runs.csv: no runs")
     made = []
-    made += convergence_figures(args.study_dir, out_dir, args.scene)
-    made += performance_profiles(args.study_dir, out_dir)
-    time_to_target(args.study_dir, out_dir)
+    made += convergence_figures(histories, out_dir, args.scene)
+    made += performance_profiles(runs, out_dir)
+    time_to_target(runs, histories, out_dir)
     preferred = args.prefer.split(",")
     made += figure3(args.study_dir, out_dir, scenes, preferred)
     made += figure4(args.study_dir, out_dir, scenes, preferred)
     if args.work_precision:
         made += work_precision(args.work_precision, out_dir)
-    newton_benchmark(args.study_dir, out_dir)
+    newton_benchmark(runs, histories, out_dir)
     if args.scaling:
         made += scaling_figure(args.scaling, os.path.join(args.scaling, "figures"))
     meshes = write_meshes(args.study_dir, scenes)

@@ -573,13 +573,21 @@ void attach_energy_errors(std::vector<Row>& rows, const ReferenceEnergies& ref) 
 
 // ---- Write ---------------------------------------------------------------------------------------
 
+// The header rows of runs.csv and histories.csv: a contract documented in docs/studies.md and read by
+// studies/figures/study_csv.py (tests/test_study.cpp holds this side to it). The rows below follow it.
+constexpr const char* kRunsColumns =
+    "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
+    "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
+    "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
+    "largest_subproblem_iterations";
+constexpr const char* kHistoriesColumns =
+    "run,scene,label,tolerance,edges,overlap,perturbation,seed,stage,iteration,energy,energy_error,max_violation,"
+    "time_s,evaluations";
+
 void write_runs_csv(const fs::path& file, const std::vector<Row>& rows) {
   std::ostringstream c;
   c << std::setprecision(17);
-  c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
-       "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
-       "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
-       "largest_subproblem_iterations\n";
+  c << kRunsColumns << "\n";
   for (const auto& r : rows)
     c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
       << r.tolerance << "," << r.edges << "," << to_string(r.overlap) << "," << r.perturbation << "," << r.seed << ","
@@ -592,13 +600,11 @@ void write_runs_csv(const fs::path& file, const std::vector<Row>& rows) {
   write_file_atomically(file.string(), c.str());
 }
 
-// One line per iteration of every run; the column names are documented in docs/studies.md and read
-// by studies/figures/make_figures.py.
+// One line per iteration of every run.
 void write_histories_csv(const fs::path& file, const std::vector<Row>& rows, const ReferenceEnergies& ref) {
   std::ostringstream c;
   c << std::setprecision(17);
-  c << "run,scene,label,tolerance,edges,overlap,perturbation,seed,stage,iteration,energy,energy_error,max_violation,"
-       "time_s,evaluations\n";
+  c << kHistoriesColumns << "\n";
   for (const auto& r : rows) {
     const auto it = ref.find(reference_key(r));
     for (const auto& h : r.history) {

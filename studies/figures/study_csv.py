@@ -1,0 +1,49 @@
+"""The two tables a study writes, runs.csv and histories.csv (`iss study`, studies/src/study.cpp), read
+in one place. Their header rows are a contract written down in docs/studies.md ("Columns of runs.csv
+and histories.csv"); the writer and this reader are each tested against it (tests/test_study.cpp,
+studies/figures/test_study_csv.py), so a renamed or moved column fails a test, not a figure."""
+import csv
+import os
+
+RUNS_COLUMNS = (
+    "run", "scene", "solver", "label", "options", "tolerance", "edges", "overlap", "perturbation", "seed", "stage",
+    "status", "solver_exit", "iterations", "evals_energy", "evals_gradient", "evals_constraints", "evals_jacobian",
+    "evals_hessian", "repeats", "wall_time_s", "wall_time_min_s", "wall_time_max_s", "energy", "energy_error",
+    "reference_run", "max_violation", "kkt_residual", "solver_message", "largest_subproblem_iterations",
+)
+HISTORIES_COLUMNS = (
+    "run", "scene", "label", "tolerance", "edges", "overlap", "perturbation", "seed", "stage", "iteration", "energy",
+    "energy_error", "max_violation", "time_s", "evaluations",
+)
+
+
+class StudyTableError(Exception):
+    """A runs.csv or histories.csv that is not what `iss study` writes; the message names the file."""
+
+
+def read_table(path, columns):
+    """Rows of one table as dicts keyed by its column names (all values strings)."""
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header is None:
+            raise StudyTableError(f"{path}: empty file, expected the header row of docs/studies.md")
+        if tuple(header) != columns:
+            missing = [c for c in columns if c not in header]
+            extra = [c for c in header if c not in columns]
+            raise StudyTableError(f"{path}: header differs from docs/studies.md (missing: {', '.join(missing) or '-'}; "
+                                  f"unexpected: {', '.join(extra) or '-'}; or in another order)")
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            if len(row) != len(columns):
+                raise StudyTableError(f"{path}: line {line}: {len(row)} fields, expected {len(columns)}")
+            rows.append(dict(zip(columns, row)))
+        return rows
+
+
+def read_runs(study_dir):
+    return read_table(os.path.join(study_dir, "runs.csv"), RUNS_COLUMNS)
+
+
+def read_histories(study_dir):
+    return read_table(os.path.join(study_dir, "histories.csv"), HISTORIES_COLUMNS)

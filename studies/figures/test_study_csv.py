@@ -1,0 +1,49 @@
+"""study_csv.py reads the header rows documented in docs/studies.md, and refuses other tables (run by
+CTest with the system python3; no third-party packages)."""
+import os
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import study_csv  # noqa: E402
+
+
+def documented_header(table):
+    """The header row of `table` (runs.csv, histories.csv) as docs/studies.md writes it."""
+    with open(os.path.join(HERE, "..", "..", "docs", "studies.md")) as f:
+        for line in f:
+            if line.startswith(table + ": "):
+                return tuple(line[len(table) + 2:].strip().split(","))
+    raise AssertionError(f"docs/studies.md gives no header row for {table}")
+
+
+class Contract(unittest.TestCase):
+    def test_columns_are_the_documented_ones(self):
+        self.assertEqual(study_csv.RUNS_COLUMNS, documented_header("runs.csv"))
+        self.assertEqual(study_csv.HISTORIES_COLUMNS, documented_header("histories.csv"))
+
+    def test_committed_runs_tables_read(self):
+        results = os.path.join(HERE, "..", "..", "results")
+        found = 0
+        for study in sorted(os.listdir(results)):
+            if os.path.exists(os.path.join(results, study, "runs.csv")):
+                rows = study_csv.read_runs(os.path.join(results, study))
+                self.assertTrue(rows, study)
+                found += 1
+        self.assertGreater(found, 0)
+
+    def test_another_header_is_refused_with_the_file_name(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "runs.csv")
+            with open(path, "w") as f:
+                f.write(",".join(c for c in study_csv.RUNS_COLUMNS if c != "energy_error") + "\n")
+            with self.assertRaises(study_csv.StudyTableError) as e:
+                study_csv.read_runs(d)
+            self.assertIn(path, str(e.exception))
+            self.assertIn("energy_error", str(e.exception))
+
+
+if __name__ == "__main__":
+    unittest.main()
