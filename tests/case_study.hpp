@@ -51,10 +51,11 @@ inline double continuum_elastica_energy(double B, double l_init, double l_tar) {
   return 8 * B * K(m) * (E(m) - (1 - m) * K(m)) / l_init;
 }
 
-// The planar discrete elastica of model.md in its own coordinates: edge angles a_0 .. a_{n-1} in the
-// vertical plane, turning angles phi_i = a_i - a_{i-1}, energy sum 2 B2 tan^2(phi_i / 2) / e-bar, and
-// the span constraints e-bar sum cos a_j = l_tar, e-bar sum sin a_j = 0. Solved by Newton on the
-// Lagrange system from a symmetric upward arch, to machine precision. Returns the edge angles.
+// The planar discrete elastica of docs/model.md (stage I) in its own coordinates: edge angles
+// a_0 .. a_{n-1} in the vertical plane, turning angles phi_i = a_i - a_{i-1}, energy
+// sum 2 B2 tan^2(phi_i / 2) / e-bar, and the span constraints e-bar sum cos a_j = l_tar,
+// e-bar sum sin a_j = 0. Solved by Newton on the Lagrange system from a symmetric upward arch, to
+// machine precision. Returns the edge angles.
 struct PlanarElastica {
   Eigen::VectorXd angles;
   double energy = 0;

@@ -61,7 +61,9 @@ class HS6 : public SmallProblem {
   int num_energy_residuals() const override { return 1; }
   void energy_residuals(std::span<const double> x, std::span<double> r) override { r[0] = std::sqrt(2.0) * (1 - x[0]); }
   const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override { return residual_jacobian_; }
-  void energy_residual_jacobian_values(std::span<const double>, std::span<double> v) override { v[0] = -std::sqrt(2.0); }
+  void energy_residual_jacobian_values(std::span<const double>, std::span<double> v) override {
+    v[0] = -std::sqrt(2.0);
+  }
 
  private:
   std::vector<SparsityEntry> residual_jacobian_{{0, 0}};
@@ -96,7 +98,8 @@ class HS7 : public SmallProblem {
 // x* = (1, 1, 0, 0), f* = -1.
 class HS39 : public SmallProblem {
  public:
-  HS39() : SmallProblem({2.0, 2.0, 2.0, 2.0}, 2, {{0, 0}, {0, 1}, {0, 2}, {1, 0}, {1, 1}, {1, 3}}, {{0, 0}, {2, 2}, {3, 3}}) {}
+  HS39()
+      : SmallProblem({2.0, 2.0, 2.0, 2.0}, 2, {{0, 0}, {0, 1}, {0, 2}, {1, 0}, {1, 1}, {1, 3}}, {{0, 0}, {2, 2}, {3, 3}}) {}
   const std::vector<double> x_star{1.0, 1.0, 0.0, 0.0};
   const double f_star = -1.0;
   double energy(std::span<const double> x) override { return -x[0]; }
@@ -206,7 +209,8 @@ class LinearOnSphere : public SmallProblem {
 // x1 = 1.5.
 class InconsistentPair : public SmallProblem {
  public:
-  explicit InconsistentPair(std::vector<double> x0) : SmallProblem(std::move(x0), 2, {{0, 0}, {1, 0}}, {{0, 0}, {1, 1}}) {}
+  explicit InconsistentPair(std::vector<double> x0)
+      : SmallProblem(std::move(x0), 2, {{0, 0}, {1, 0}}, {{0, 0}, {1, 1}}) {}
   double energy(std::span<const double> x) override { return x[0] * x[0] + x[1] * x[1]; }
   void gradient(std::span<const double> x, std::span<double> g) override { g[0] = 2 * x[0], g[1] = 2 * x[1]; }
   void constraints(std::span<const double> x, std::span<double> c) override { c[0] = x[0] - 1, c[1] = x[0] - 2; }
@@ -218,7 +222,9 @@ class InconsistentPair : public SmallProblem {
 
 // ---- Distance energies in least-squares form ------------------------------------------------------
 
-inline double norm2(const std::vector<double>& v) { return std::sqrt(std::inner_product(v.begin(), v.end(), v.begin(), 0.0)); }
+inline double norm2(const std::vector<double>& v) {
+  return std::sqrt(std::inner_product(v.begin(), v.end(), v.begin(), 0.0));
+}
 
 // f = 1/2 |x - a|^2, offered as residuals r = x - a when `residuals` is set; counts its residual
 // and residual-Jacobian evaluations, and how many were at the same point as the one before.

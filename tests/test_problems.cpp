@@ -77,7 +77,8 @@ void check_residuals(Problem& p, const std::vector<double>& x) {
   std::vector<double> v(s.size()), J(static_cast<size_t>(me) * n, 0.0);
   p.energy_residual_jacobian_values(x, v);
   for (size_t k = 0; k < s.size(); ++k) J[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
-  CHECK(fd_relative_error([&](span<const double> y, span<double> out) { p.energy_residuals(y, out); }, x, me, J) < 1e-7);
+  const auto residuals = [&](span<const double> y, span<double> out) { p.energy_residuals(y, out); };
+  CHECK(fd_relative_error(residuals, x, me, J) < 1e-7);
 }
 
 // At x*: feasible to `tol`, and g + J^T lambda + mu e_bounds = 0 (to `tol` relative to |g|) for the

@@ -75,7 +75,7 @@ struct OverlapSpec {
   double offset;
 };
 // Paper form: (|D|^2 - d^2) / (2 d) = 0 and D . m2 - d = 0, D = x_j^a - x_l^c. The first equation is
-// the paper's divided by 2d so that it reads in metres. Rank-deficient at its solution (model.md).
+// the paper's divided by 2d so that it reads in metres. Rank-deficient at its solution (docs/model.md).
 std::unique_ptr<ConstraintBlock> overlap_paper_constraint(const OverlapSpec& o);
 // Regular form: D - d m2 = 0 (3 rows).
 std::unique_ptr<ConstraintBlock> overlap_vector_constraint(const OverlapSpec& o);

@@ -15,7 +15,7 @@ struct StrandGeometry {
 };
 
 // Discrete twist at vertex i: signed angle about t^i from the space-parallel transport of m1^{i-1}
-// onto t^i to m1^i (model.md). In (-pi, pi].
+// onto t^i to m1^i (docs/model.md). In (-pi, pi].
 double discrete_twist(const Vec3& t_prev, const Vec3& t_next, const Vec3& m1_prev, const Vec3& m1_next);
 
 RodEnergy geometry_energy(const StrandGeometry& g);

@@ -32,7 +32,7 @@ class BishopRod {
   static int vertex_dof(int i) { return 3 * i; }
   int theta_dof(int j) const { return 3 * (p_.edges + 1) + j; }
   const RodParameters& parameters() const { return p_; }
-  // Voronoi length l-bar_i = |e-bar^{i-1}| + |e-bar^i| at an interior vertex (model.md).
+  // Voronoi length l-bar_i = |e-bar^{i-1}| + |e-bar^i| at an interior vertex (docs/model.md, "Energies").
   double voronoi_length() const { return 2.0 * p_.rest_edge_length; }
 
  private:
@@ -43,7 +43,8 @@ class BishopRod {
 struct RodState {
   std::vector<Vec3> x, e, t, u, v, m1, m2;
   std::vector<double> length, theta;
-  std::vector<Vec3> kb;      // energy curvature binormal at vertex i (rest lengths, model.md); [0], [n] unused
+  std::vector<Vec3> kb;      // energy curvature binormal at vertex i (rest lengths, docs/model.md); [0], [n]
+                             // unused
   std::vector<Vec3> kb_geo;  // geometric curvature binormal 2 tan(phi/2) b, drives the holonomy
   Vec3 kb_reference;         // geometric binormal from the reference tangent to t^0
 };

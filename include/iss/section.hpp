@@ -1,5 +1,5 @@
 #pragma once
-// Rectangular cross-section stiffness of a thin panel (model.md, "Curvature, twist, stiffness").
+// Rectangular cross-section stiffness of a thin panel (docs/model.md, "Curvature, twist, stiffness").
 #include <string>
 
 #include "iss/enum_words.hpp"

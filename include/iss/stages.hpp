@@ -1,5 +1,5 @@
 #pragma once
-// The paper's three stages (model.md, "The three stages"), each built as a StageProblem over a set
+// The paper's three stages (docs/model.md, "The three stages"), each built as a StageProblem over a set
 // of strands of a scene: ElasticaStage (I), TwistedElasticaStage (II), InterlacedStage (III).
 #include <cstdint>
 #include <string>

@@ -1,5 +1,5 @@
 #pragma once
-// The workbench's own verdict on a returned point (model.md, "When a stage counts as solved"):
+// The workbench's own verdict on a returned point (docs/model.md, "When a stage counts as solved"):
 // one rule for every back-end, computed from the point alone, never from a solver's word.
 #include <span>
 #include <string>

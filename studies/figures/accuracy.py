@@ -29,7 +29,7 @@ def fail(msg):
     sys.exit(2)
 
 
-# ---- the exact elastica (model.md, stage I) --------------------------------------------------------
+# ---- the exact elastica (docs/model.md, "The three stages", I) -----------------------------------
 
 def agm_K_E(m):
     """Complete elliptic integrals K(m), E(m) of parameter m = k^2 by the AGM (quadratic convergence)."""
