@@ -12,7 +12,17 @@ endif()
 if(NOT ISS_WITH_CERES AND NOT ISS_WITH_GSL)
   list(REMOVE_ITEM ISS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_augmented_lagrangian.cpp)
 endif()
+if(ISS_SANITIZE)
+  # The sanitizer suite (scripts/run-sanitizers.sh) leaves out the two solver-bound groups, every
+  # back-end on the case study and the regression energies: they take most of the suite's time under
+  # the sanitizers and exercise no code the other tests do not.
+  list(REMOVE_ITEM ISS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_backends.cpp
+                                    ${CMAKE_CURRENT_SOURCE_DIR}/test_regression.cpp)
+endif()
 add_executable(iss_tests main.cpp ${ISS_TEST_SOURCES})
+# main.cpp is Catch2's test runner, none of this project's code: compiled with -O1 (it is the largest
+# file of the build and its speed does not matter), and without the sanitizers' instrumentation.
+set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS "-O1;$<$<BOOL:${ISS_SANITIZE}>:-fno-sanitize=all>")
 # GSL for the exact elastica's elliptic integrals (case_study.hpp), whatever ISS_WITH_GSL says.
 target_link_libraries(iss_tests PRIVATE iss_solvers iss_studies Catch2::Catch2 GSL::gsl)
 target_compile_definitions(iss_tests PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -21,6 +31,9 @@ if(ISS_PRECOMPILE_HEADERS)
   target_precompile_headers(iss_tests PRIVATE <catch2/catch.hpp> <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp>
                                               <vector> <string>)
   set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  # With the precompiled headers g++ 12 inlines differently here and warns (-Warray-bounds) about
+  # std::string concatenations of megabyte strings, a known false positive of g++ 12 on operator+.
+  set_source_files_properties(test_scene.cpp test_newton.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
 catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 

@@ -2,9 +2,9 @@
 // differences, and the stated optima feasible and stationary (KKT with least-squares multipliers).
 #include <catch2/catch.hpp>
 
-#include <Eigen/Dense>
 #include <cmath>
 #include <initializer_list>
+#include <numeric>
 #include <span>
 #include <vector>
 
@@ -81,8 +81,32 @@ void check_residuals(Problem& p, const std::vector<double>& x) {
   CHECK(fd_relative_error(residuals, x, me, J) < 1e-7);
 }
 
-// At x*: feasible to `tol`, and g + J^T lambda + mu e_bounds = 0 (to `tol` relative to |g|) for the
-// least-squares multipliers of the active rows and active variable bounds.
+// Solves the k x k system M y = b in place (Gaussian elimination with partial pivoting; k <= 3 here).
+std::vector<double> solve_small(std::vector<double> M, std::vector<double> b) {
+  const int k = static_cast<int>(b.size());
+  for (int c = 0; c < k; ++c) {
+    int p = c;
+    for (int r = c + 1; r < k; ++r)
+      if (std::abs(M[r * k + c]) > std::abs(M[p * k + c])) p = r;
+    for (int q = 0; q < k; ++q) std::swap(M[c * k + q], M[p * k + q]);
+    std::swap(b[c], b[p]);
+    for (int r = c + 1; r < k; ++r) {
+      const double f = M[r * k + c] / M[c * k + c];
+      for (int q = c; q < k; ++q) M[r * k + q] -= f * M[c * k + q];
+      b[r] -= f * b[c];
+    }
+  }
+  std::vector<double> y(k);
+  for (int r = k - 1; r >= 0; --r) {
+    double v = b[r];
+    for (int q = r + 1; q < k; ++q) v -= M[r * k + q] * y[q];
+    y[r] = v / M[r * k + r];
+  }
+  return y;
+}
+
+// At x*: feasible to `tol`, and g + A lambda = 0 (to `tol` relative to |g|) for the least-squares
+// multipliers (normal equations) of the active rows and active variable bounds, the columns of A.
 void check_kkt(Problem& p, const std::vector<double>& x, const std::vector<int>& active_rows,
                const std::vector<int>& active_bounds = {}, double tol = 1e-12) {
   const int n = p.num_variables();
@@ -90,13 +114,27 @@ void check_kkt(Problem& p, const std::vector<double>& x, const std::vector<int>&
   std::vector<double> g(n);
   p.gradient(x, g);
   const auto J = dense_jacobian(p, x);
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, active_rows.size() + active_bounds.size());
-  for (size_t a = 0; a < active_rows.size(); ++a)
-    for (int i = 0; i < n; ++i) A(i, a) = J[static_cast<size_t>(active_rows[a]) * n + i];
-  for (size_t b = 0; b < active_bounds.size(); ++b) A(active_bounds[b], active_rows.size() + b) = 1.0;
-  const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
-  const Eigen::VectorXd lambda = A.completeOrthogonalDecomposition().solve(-gv);
-  CHECK((gv + A * lambda).lpNorm<Eigen::Infinity>() <= tol * std::max(1.0, gv.lpNorm<Eigen::Infinity>()));
+  std::vector<std::vector<double>> A;  // columns
+  for (int r : active_rows) A.emplace_back(J.begin() + static_cast<long>(r) * n, J.begin() + (r + 1L) * n);
+  for (int b : active_bounds) {
+    A.emplace_back(n, 0.0);
+    A.back()[b] = 1.0;
+  }
+  const int k = static_cast<int>(A.size());
+  std::vector<double> AtA(static_cast<size_t>(k) * k), Atg(k);
+  for (int a = 0; a < k; ++a) {
+    for (int b = 0; b < k; ++b) AtA[a * k + b] = std::inner_product(A[a].begin(), A[a].end(), A[b].begin(), 0.0);
+    Atg[a] = -std::inner_product(A[a].begin(), A[a].end(), g.begin(), 0.0);
+  }
+  const std::vector<double> lambda = solve_small(AtA, Atg);
+  double residual = 0, gnorm = 0;
+  for (int i = 0; i < n; ++i) {
+    double r = g[i];
+    for (int a = 0; a < k; ++a) r += A[a][i] * lambda[a];
+    residual = std::max(residual, std::abs(r));
+    gnorm = std::max(gnorm, std::abs(g[i]));
+  }
+  CHECK(residual <= tol * std::max(1.0, gnorm));
 }
 
 }  // namespace
