@@ -93,7 +93,8 @@ struct SolversCommand {
 
 struct SolveCommand {
   CLI::App* cmd = nullptr;
-  std::string scene_path, solver = "ipopt-lbfgs", stages = all_stages(), overlap = "vector", out, frame = "auto";
+  std::string scene_path, solver = "ipopt-lbfgs", stages = all_stages(),
+              overlap = iss::to_string(iss::OverlapForm::Vector), out, frame = "auto";
   iss::SolverOptions so;
   iss::VerdictTolerances vt;
   double perturb = 0.0;

@@ -121,6 +121,28 @@ TEST_CASE("iss check catches a tampered energy, a moved vertex and a false statu
   CHECK_FALSE(check_result(sc, c).ok());
 }
 
+TEST_CASE("a result file with an unknown stage, status or overlap form is refused naming file and field",
+          "[pipeline][check]") {
+  const Scene sc = case_study_scene();
+  PipelineOptions po;
+  po.last_stage = StageKind::Elastica;
+  po.frame = Frame::Reference;
+  const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
+  const auto path = (std::filesystem::temp_directory_path() / "iss-test-words.json").string();
+  for (const auto& [field, word] : std::vector<std::pair<std::string, std::string>>{
+           {"stages[0].stage", "planar"}, {"stages[0].status", "almost"}, {"formulation.overlap", "woven"}}) {
+    INFO(field);
+    nlohmann::json j = result_to_json(r);
+    if (field == "stages[0].stage") j["stages"][0]["stage"] = word;
+    if (field == "stages[0].status") j["stages"][0]["status"] = word;
+    if (field == "formulation.overlap") j["formulation"]["overlap"] = word;
+    write_file_atomically(path, j.dump());
+    CHECK_THROWS_WITH(read_result_file(path), Catch::StartsWith(path + ": " + field + ": unknown ") &&
+                                                  Catch::Contains("'" + word + "' (expected \""));
+  }
+  std::remove(path.c_str());
+}
+
 TEST_CASE("stage I of the accurate back-ends equals the independent planar elastica to 1e-8", "[pipeline][exact]") {
   const Scene sc = case_study_scene();
   for (const std::string& solver : built({"newton", "ipopt-exact"})) {

@@ -207,3 +207,40 @@ TEST_CASE("continuum elastica energies match the case study's known values", "[e
   CHECK(continuum_elastica_energy(21.6, 5.5, 4.0) == Approx(11.3756582).epsilon(1e-8));
   CHECK(continuum_elastica_energy(21.6, 7.5, 5.1) == Approx(9.92524031).epsilon(1e-8));
 }
+
+namespace {
+
+// Every value of E has a word of its own that reads back to it; a word that is none is refused
+// with a message naming the kind of word and listing the accepted ones.
+template <WordEnum E>
+void check_words(const std::string& what) {
+  std::vector<std::string> seen;
+  for (const auto& [value, word] : EnumWords<E>::words) {
+    INFO(what << " " << word);
+    CHECK(std::string(to_string(value)) == word);
+    CHECK(parse_word<E>(word) == value);
+    CHECK(std::find(seen.begin(), seen.end(), word) == seen.end());
+    seen.push_back(word);
+  }
+  CHECK_FALSE(from_string<E>("sideways").has_value());
+  CHECK_THROWS_WITH(parse_word<E>("sideways"), Catch::StartsWith("unknown " + what + " 'sideways' (expected \"" +
+                                                                 std::string(EnumWords<E>::words[0].second) + "\""));
+}
+
+}  // namespace
+
+TEST_CASE("enum words: one word per value, read back to it; an unknown word is refused with the accepted ones",
+          "[stages][words]") {
+  check_words<StageKind>("stage");
+  check_words<OverlapForm>("overlap form");
+  check_words<Frame>("frame");
+  check_words<SolverExit>("solver exit");
+  check_words<StageStatus>("stage status");
+  check_words<TorsionModel>("torsion model");
+  // The words of the result format (docs/studies.md), spelled out once here against a silent rename.
+  CHECK(expected_words<StageStatus>() ==
+        "\"converged\", \"max_iterations\", \"time_limit\", \"infeasible\", \"diverged\" or \"failed\"");
+  CHECK(expected_words<StageKind>() == "\"elastica\", \"twisted\" or \"interlaced\"");
+  CHECK(expected_words<SolverExit>() ==
+        "\"success\", \"max_iterations\", \"time_limit\", \"infeasible\", \"diverged\", \"failed\" or \"refused\"");
+}

@@ -155,3 +155,23 @@ TEST_CASE("study: runs.csv and histories.csv carry the header rows of docs/studi
   CHECK(first_line(dir / "c" / "histories.csv") == documented_header("histories.csv"));
   fs::remove_all(dir);
 }
+
+TEST_CASE("study: an unknown stage, overlap form or frame is refused naming the file and the field", "[study]") {
+  const fs::path dir = fs::temp_directory_path() / ("iss-study-words-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path study = dir / "w.json";
+  const std::string scene = std::string(ISS_SOURCE_DIR) + "/studies/scenes/single-strand.json";
+  for (const auto& [extra, field] : std::vector<std::pair<std::string, std::string>>{
+           {R"("solvers": ["newton"], "stages": "woven")", "stages"},
+           {R"("solvers": ["newton"], "overlaps": ["vector", "sideways"])", "overlaps[1]"},
+           {R"("solvers": [{"name": "newton", "frame": "frenet"}])", "solvers[0].frame"}}) {
+    INFO(extra);
+    {
+      std::ofstream f(study);
+      f << R"({"format": "iss-study/1", "name": "w", "scenes": [")" << scene << R"("], )" << extra << "}";
+    }
+    CHECK_THROWS_WITH(read_study_file(study.string()),
+                      Catch::StartsWith(study.string() + ": " + field + ": ") && Catch::Contains("expected"));
+  }
+  fs::remove_all(dir);
+}

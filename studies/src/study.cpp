@@ -45,9 +45,12 @@ int positive_int(const json& j, const std::string& file, const std::string& path
 // One of an enum's words (enum_words.hpp).
 template <WordEnum E>
 E word(const json& j, const std::string& file, const std::string& path) {
-  if (j.is_string())
-    if (const auto v = from_string<E>(j.get<std::string>())) return *v;
-  fail(file, path, "expected a " + std::string(EnumWords<E>::what) + ": " + expected_words<E>());
+  if (!j.is_string()) fail(file, path, "expected a string: " + expected_words<E>());
+  try {
+    return parse_word<E>(j.get<std::string>());
+  } catch (const std::invalid_argument& e) {
+    fail(file, path, e.what());
+  }
 }
 
 // Numbers of result files; null stands for a non-finite value (result_io.cpp).
