@@ -38,6 +38,25 @@ std::string documented_header(const std::string& table) {
   return "(docs/studies.md gives no header row for " + table + ")";
 }
 
+// A fresh scratch folder and in it the study file NAME.json on single-strand.json: {"format", "name",
+// "scenes"} and then `rest`, the file's other keys.
+struct ScratchStudy {
+  fs::path dir, file;
+  ScratchStudy(const std::string& name, const std::string& rest)
+      : dir(fs::temp_directory_path() / ("iss-study-" + name + "-" + std::to_string(::getpid()))),
+        file(dir / (name + ".json")) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    write(name, rest);
+  }
+  void write(const std::string& name, const std::string& rest) const {
+    std::ofstream f(file);
+    f << R"({"format": "iss-study/1", "name": ")" << name << R"(", "scenes": [")" << ISS_SOURCE_DIR
+      << R"(/studies/scenes/single-strand.json"], )" << rest << "}";
+  }
+  ~ScratchStudy() { fs::remove_all(dir); }
+};
+
 std::vector<double> starts(const fs::path& runs, const std::string& label, int edges) {
   const std::string id = "single-strand__" + label + "__tol1e-08__n" + std::to_string(edges) + "__vector";
   const auto meta = read_json(runs / (id + ".json"));
@@ -48,18 +67,10 @@ std::vector<double> starts(const fs::path& runs, const std::string& label, int e
 
 TEST_CASE("study: the back-ends of one problem take their repeats in turn, and resume re-runs only what is missing",
           "[study]" ISS_NEEDS_IPOPT) {
-  const fs::path dir = fs::temp_directory_path() / ("iss-study-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const fs::path study = dir / "s.json";
-  {
-    std::ofstream f(study);
-    f << R"({"format": "iss-study/1", "name": "s", "scenes": [")" << ISS_SOURCE_DIR
-      << R"(/studies/scenes/single-strand.json"],
-             "solvers": [{"name": "newton", "repeats": 3}, {"name": "ipopt-exact", "repeats": 2}],
-             "tolerances": [1e-8], "edges": [8, 12], "stages": "elastica"})";
-  }
-  const StudySpec spec = read_study_file(study.string());
+  const ScratchStudy study("s", R"("solvers": [{"name": "newton", "repeats": 3}, {"name": "ipopt-exact", "repeats": 2}],
+                                   "tolerances": [1e-8], "edges": [8, 12], "stages": "elastica")");
+  const fs::path& dir = study.dir;
+  const StudySpec spec = read_study_file(study.file.string());
   StudyRunOptions ro;
   ro.output_root = dir.string();
   ro.resume = false;
@@ -104,7 +115,6 @@ TEST_CASE("study: the back-ends of one problem take their repeats in turn, and r
   CHECK(starts(runs, "newton", 12) == kept);
   const auto again = starts(runs, "ipopt-exact", 12);
   CHECK(again.size() == 2);
-  fs::remove_all(dir);
 }
 
 // The committed study files are what the README's commands run: each must read (which checks its
@@ -137,41 +147,25 @@ TEST_CASE("study: every committed study file and its scenes read", "[study]") {
 }
 
 TEST_CASE("study: runs.csv and histories.csv carry the header rows of docs/studies.md", "[study]") {
-  const fs::path dir = fs::temp_directory_path() / ("iss-study-columns-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const fs::path study = dir / "c.json";
-  {
-    std::ofstream f(study);
-    f << R"({"format": "iss-study/1", "name": "c", "scenes": [")" << ISS_SOURCE_DIR
-      << R"(/studies/scenes/single-strand.json"], "solvers": ["newton"], "edges": [8], "stages": "elastica"})";
-  }
+  const ScratchStudy study("c", R"("solvers": ["newton"], "edges": [8], "stages": "elastica")");
   StudyRunOptions ro;
-  ro.output_root = dir.string();
+  ro.output_root = study.dir.string();
   ro.resume = false;
   std::ostringstream progress;
-  REQUIRE(run_study(read_study_file(study.string()), ro, progress) == 0);
-  CHECK(first_line(dir / "c" / "runs.csv") == documented_header("runs.csv"));
-  CHECK(first_line(dir / "c" / "histories.csv") == documented_header("histories.csv"));
-  fs::remove_all(dir);
+  REQUIRE(run_study(read_study_file(study.file.string()), ro, progress) == 0);
+  CHECK(first_line(study.dir / "c" / "runs.csv") == documented_header("runs.csv"));
+  CHECK(first_line(study.dir / "c" / "histories.csv") == documented_header("histories.csv"));
 }
 
 TEST_CASE("study: an unknown stage, overlap form or frame is refused naming the file and the field", "[study]") {
-  const fs::path dir = fs::temp_directory_path() / ("iss-study-words-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const fs::path study = dir / "w.json";
-  const std::string scene = std::string(ISS_SOURCE_DIR) + "/studies/scenes/single-strand.json";
-  for (const auto& [extra, field] : std::vector<std::pair<std::string, std::string>>{
+  const ScratchStudy study("w", R"("solvers": ["newton"])");
+  for (const auto& [rest, field] : std::vector<std::pair<std::string, std::string>>{
            {R"("solvers": ["newton"], "stages": "woven")", "stages"},
            {R"("solvers": ["newton"], "overlaps": ["vector", "sideways"])", "overlaps[1]"},
            {R"("solvers": [{"name": "newton", "frame": "frenet"}])", "solvers[0].frame"}}) {
-    INFO(extra);
-    {
-      std::ofstream f(study);
-      f << R"({"format": "iss-study/1", "name": "w", "scenes": [")" << scene << R"("], )" << extra << "}";
-    }
-    CHECK_THROWS_WITH(read_study_file(study.string()),
-                      Catch::StartsWith(study.string() + ": " + field + ": ") && Catch::Contains("expected"));
+    INFO(rest);
+    study.write("w", rest);
+    CHECK_THROWS_WITH(read_study_file(study.file.string()),
+                      Catch::StartsWith(study.file.string() + ": " + field + ": ") && Catch::Contains("expected"));
   }
-  fs::remove_all(dir);
 }
