@@ -16,6 +16,7 @@ option(ISS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${PROJECT_IS_T
 option(ISS_BUILD_CLI "Build the iss command and the study runner" ${PROJECT_IS_TOP_LEVEL})
 option(ISS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ISS_PRECOMPILE_HEADERS "Precompile the heavy third-party headers (Eigen, Catch2)" ON)
+option(ISS_INSTALL "Install rules and the CMake package (find_package(iss))" ${PROJECT_IS_TOP_LEVEL})
 # Optional back-ends: each OFF removes its sources, its dependency and its registry entries; the
 # model, newton, the CLI and the tests of everything else build and pass without it.
 option(ISS_WITH_IPOPT "Back-ends ipopt-exact and ipopt-lbfgs (Ipopt, pkg-config 'ipopt')" ON)
@@ -66,4 +67,6 @@ if(ISS_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-include(IssInstall)
+if(ISS_INSTALL)
+  include(IssInstall)
+endif()

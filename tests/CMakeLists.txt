@@ -51,7 +51,7 @@ endif()
 # The installed package as another project sees it: this build installed into build/test-install,
 # then tests/consumer configured with find_package(iss CONFIG REQUIRED), built, and run on a scene.
 # (Not under the sanitizers: the consumer is built without them.)
-if(NOT ISS_SANITIZE)
+if(NOT ISS_SANITIZE AND ISS_INSTALL)
   set(ISS_TEST_PREFIX ${CMAKE_BINARY_DIR}/test-install)
   add_test(NAME "package: cmake --install into build/test-install"
            COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DPREFIX=${ISS_TEST_PREFIX}
