@@ -24,18 +24,20 @@ cd "$root"
 shards=$build/shards
 rm -rf "$shards"
 mkdir -p "$shards"
-"$build/iss_tests" --list-test-names-only "$@" | sed '/^$/d' >"$shards/all.txt"
+# Catch2's listing exits with the number of test cases it lists, not 0.
+{ "$build/iss_tests" --list-test-names-only "$@" || true; } | sed '/^$/d' >"$shards/all.txt"
 total=$(wc -l <"$shards/all.txt")
 if ((total == 0)); then
   echo "run-sanitizers: no test case matches '$*'" >&2
   exit 2
 fi
-awk -v n="$jobs" -v dir="$shards" '{ print > (dir "/shard-" (NR - 1) % n ".txt") }' "$shards/all.txt"
+# Round robin into the shares; a comma in a name is escaped, or the runner splits the name there.
+awk -v n="$jobs" -v dir="$shards" '{ gsub(/,/, "\\,"); print > (dir "/shard-" (NR - 1) % n ".txt") }' "$shards/all.txt"
 # Every listed test case must be in exactly one share and run there: a name the runner did not match
 # would pass in silence.
 listed=0
 for f in "$shards"/shard-*.txt; do
-  listed=$((listed + $("$build/iss_tests" -f "$f" --list-test-names-only | sed '/^$/d' | wc -l)))
+  listed=$((listed + $({ "$build/iss_tests" -f "$f" --list-test-names-only || true; } | sed '/^$/d' | wc -l)))
 done
 if ((listed != total)); then
   echo "run-sanitizers: the shares list $listed test cases, not the $total matched" >&2
