@@ -130,7 +130,8 @@ TEST_CASE("study: every committed study file and its scenes read", "[study]") {
     INFO(f.string());
     // A study that names a back-end this build leaves out is refused, and says which option builds it.
     std::string absent;
-    for (const auto& s : read_json(f).at("solvers")) {
+    const nlohmann::json study = read_json(f);
+    for (const auto& s : study.at("solvers")) {
       const std::string name = s.is_string() ? s.get<std::string>() : s.at("name").get<std::string>();
       for (const auto& a : absent_solvers())
         if (a.name == name && absent.empty()) absent = a.name;
