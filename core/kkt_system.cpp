@@ -1,0 +1,252 @@
+#include "iss/kkt_system.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+namespace iss {
+namespace {
+
+using Vec = Eigen::VectorXd;
+using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+double inf_norm(const Vec& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+
+// Adds the lifetime of the object to a time account.
+struct Timed {
+  explicit Timed(double& to) : to_(to) {}
+  ~Timed() { to_ += t_.seconds(); }
+  Timed(const Timed&) = delete;
+  Timed& operator=(const Timed&) = delete;
+  double& to_;
+  Stopwatch t_;
+};
+
+// An N x N compressed-column matrix with the given pattern (outer: N + 1 column starts, inner: row
+// indices, sorted within each column) and every stored value equal to `value`.
+SpMat pattern_matrix(int N, const std::vector<int>& outer, const std::vector<int>& inner, double value) {
+  SpMat M(N, N);
+  M.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), M.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), M.innerIndexPtr());
+  std::fill(M.valuePtr(), M.valuePtr() + inner.size(), value);
+  return M;
+}
+
+// The compressed-column pattern (values zero, rows sorted within each column, duplicates merged) of
+// an N x N matrix with entries at rc[k] = (row, col); slot[k] is the position of entry k. A counting
+// sort by column, then a sort of each (short) column.
+SpMat compress(int N, const std::vector<std::pair<int, int>>& rc, std::vector<int>& slot) {
+  std::vector<int> start(static_cast<size_t>(N) + 1, 0), ids(rc.size());
+  for (const auto& [r, c] : rc) ++start[static_cast<size_t>(c) + 1];
+  for (int c = 0; c < N; ++c) start[c + 1] += start[c];
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (size_t k = 0; k < rc.size(); ++k) ids[fill[rc[k].second]++] = static_cast<int>(k);
+  }
+  std::vector<int> outer(static_cast<size_t>(N) + 1, 0), inner;
+  inner.reserve(rc.size());
+  slot.assign(rc.size(), -1);
+  for (int c = 0; c < N; ++c) {
+    const auto b = ids.begin() + start[c], e = ids.begin() + start[c + 1];
+    std::sort(b, e, [&](int x, int y) { return rc[x].first < rc[y].first; });
+    for (auto it = b; it != e; ++it) {
+      if (inner.size() == static_cast<size_t>(outer[c]) || inner.back() != rc[*it].first) inner.push_back(rc[*it].first);
+      slot[*it] = static_cast<int>(inner.size()) - 1;
+    }
+    outer[c + 1] = static_cast<int>(inner.size());
+  }
+  return pattern_matrix(N, outer, inner, 0.0);
+}
+
+// The symmetric pattern (both triangles and the full diagonal) of H + A^T A over the n variables, from
+// the lower-triangle Hessian structure and the Jacobian's: each column j gathers its Hessian
+// neighbours and the columns of every constraint row that touches j.
+SpMat symmetric_pattern(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js) {
+  // Rows of A by constraint, and the constraints of each column.
+  std::vector<int> row_start(static_cast<size_t>(m) + 1, 0), col_start(static_cast<size_t>(n) + 1, 0);
+  for (const auto& e : js) ++row_start[e.row + 1], ++col_start[e.col + 1];
+  for (int k = 0; k < m; ++k) row_start[k + 1] += row_start[k];
+  for (int j = 0; j < n; ++j) col_start[j + 1] += col_start[j];
+  std::vector<int> row_cols(js.size()), col_rows(js.size());
+  {
+    std::vector<int> rf(row_start.begin(), row_start.end() - 1), cf(col_start.begin(), col_start.end() - 1);
+    for (const auto& e : js) row_cols[rf[e.row]++] = e.col, col_rows[cf[e.col]++] = e.row;
+  }
+  // Hessian neighbours of each column, both triangles.
+  std::vector<int> h_start(static_cast<size_t>(n) + 1, 0), h_adj(2 * hs.size());
+  for (const auto& e : hs) ++h_start[e.col + 1], ++h_start[e.row + 1];
+  for (int j = 0; j < n; ++j) h_start[j + 1] += h_start[j];
+  {
+    std::vector<int> hf(h_start.begin(), h_start.end() - 1);
+    for (const auto& e : hs) h_adj[hf[e.col]++] = e.row, h_adj[hf[e.row]++] = e.col;
+  }
+  std::vector<int> mark(static_cast<size_t>(n), -1), outer(static_cast<size_t>(n) + 1, 0), inner;
+  inner.reserve(h_adj.size() + static_cast<size_t>(n) + 4 * js.size());
+  const auto add = [&](int i, int j) {
+    if (mark[i] != j) mark[i] = j, inner.push_back(i);
+  };
+  for (int j = 0; j < n; ++j) {
+    add(j, j);
+    for (int q = h_start[j]; q < h_start[j + 1]; ++q) add(h_adj[q], j);
+    for (int q = col_start[j]; q < col_start[j + 1]; ++q) {
+      const int k = col_rows[q];
+      for (int p = row_start[k]; p < row_start[k + 1]; ++p) add(row_cols[p], j);
+    }
+    std::sort(inner.begin() + outer[j], inner.end());
+    outer[j + 1] = static_cast<int>(inner.size());
+  }
+  return pattern_matrix(n, outer, inner, 1.0);
+}
+
+}  // namespace
+
+KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
+                     int dense_row_entries)
+    : n_(n), m_(m), hs_(hs), js_(js), pos_(static_cast<size_t>(n + m)) {
+  std::vector<int> row_entries(static_cast<size_t>(m), 0);
+  for (const auto& e : js) ++row_entries[e.row];
+  std::vector<bool> dense(static_cast<size_t>(m), false);
+  for (int k = 0; k < m; ++k) dense[k] = row_entries[k] > dense_row_entries, dense_rows_ += dense[k] ? 1 : 0;
+  // AMD order of the variables on the pattern of H + A^T A over the sparse rows, built directly in
+  // compressed form (both triangles, as the ordering wants them).
+  {
+    std::vector<SparsityEntry> sparse_js;
+    sparse_js.reserve(js.size());
+    for (const auto& e : js)
+      if (!dense[e.row]) sparse_js.push_back(e);
+    SpMat S = symmetric_pattern(n, m, hs, sparse_js);
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
+    // AMDOrdering would first symmetrise its input (a transpose and a sum); S is symmetric already.
+    Eigen::internal::minimum_degree_ordering(S, order);  // order.indices()[k]: the variable eliminated k-th
+    const int sparse_rows = m - dense_rows_;
+    for (int k = 0, s = 0, d = 0; k < m; ++k) pos_[n + k] = dense[k] ? sparse_rows + n + d++ : s++;
+    for (int k = 0; k < n; ++k) pos_[order.indices()[k]] = sparse_rows + k;
+  }
+  // The upper triangle of the permuted K: the Hessian's entries, the Jacobian's, then the diagonal;
+  // each entry's slot in the value array comes out of the compression.
+  std::vector<std::pair<int, int>> rc;
+  rc.reserve(hs.size() + js.size() + static_cast<size_t>(n + m));
+  for (const auto& e : hs) rc.push_back(upper(e.row, e.col));
+  for (const auto& e : js) rc.push_back(upper(n + e.row, e.col));
+  for (int i = 0; i < n + m; ++i) rc.emplace_back(pos_[i], pos_[i]);
+  std::vector<int> slot;
+  K_ = compress(n + m, rc, slot);
+  h_slot_.assign(slot.begin(), slot.begin() + static_cast<long>(hs.size()));
+  a_slot_.assign(slot.begin() + static_cast<long>(hs.size()), slot.begin() + static_cast<long>(hs.size() + js.size()));
+  d_slot_.assign(slot.begin() + static_cast<long>(hs.size() + js.size()), slot.end());
+  ldlt_.analyzePattern(K_);
+}
+
+void KktSystem::assemble(const double* h, const double* a, double dw, double dc) {
+  h_ = h;
+  a_ = a;
+  dw_ = dw;
+  double* v = K_.valuePtr();
+  std::fill(v, v + K_.nonZeros(), 0.0);
+  if (h) {
+    for (size_t e = 0; e < h_slot_.size(); ++e) v[h_slot_[e]] += h[e];
+  } else {
+    for (int i = 0; i < n_; ++i) v[d_slot_[i]] += 1.0;
+  }
+  for (int i = 0; i < n_; ++i) v[d_slot_[i]] += dw;
+  for (size_t e = 0; e < a_slot_.size(); ++e) v[a_slot_[e]] += a[e];
+  for (int k = 0; k < m_; ++k) v[d_slot_[n_ + k]] -= dc;
+  norm_ = -1;  // computed by the first solve: most assemblies of an inertia search are never solved
+}
+
+double KktSystem::norm() {
+  if (norm_ >= 0) return norm_;
+  Vec rows = Vec::Zero(n_ + m_);
+  const double* v = K_.valuePtr();
+  const int* outer = K_.outerIndexPtr();
+  const int* inner = K_.innerIndexPtr();
+  for (int col = 0; col < n_ + m_; ++col)
+    for (int q = outer[col]; q < outer[col + 1]; ++q) {
+      rows[inner[q]] += std::abs(v[q]);
+      if (inner[q] != col) rows[col] += std::abs(v[q]);
+    }
+  return norm_ = inf_norm(rows);
+}
+
+bool KktSystem::factorize(int& positive, int& negative) {
+  const Timed timed(factor_s);
+  ++factorizations;
+  positive = negative = 0;
+  ldlt_.factorize(K_);
+  if (ldlt_.info() != Eigen::Success) return false;
+  const Vec d = ldlt_.vectorD();
+  for (Eigen::Index i = 0; i < d.size(); ++i) {
+    if (!std::isfinite(d[i]) || d[i] == 0.0) return false;
+    (d[i] > 0 ? positive : negative)++;
+  }
+  return true;
+}
+
+void KktSystem::apply(const Vec& s, Vec& y) const {
+  y.setZero(n_ + m_);
+  if (h_) {
+    for (size_t e = 0; e < hs_.size(); ++e) {
+      const int r = hs_[e].row, c = hs_[e].col;
+      y[r] += h_[e] * s[c];
+      if (r != c) y[c] += h_[e] * s[r];
+    }
+  } else {
+    y.head(n_) += s.head(n_);
+  }
+  y.head(n_) += dw_ * s.head(n_);
+  for (size_t e = 0; e < js_.size(); ++e) {
+    const int k = n_ + js_[e].row, j = js_[e].col;
+    y[j] += a_[e] * s[k];
+    y[k] += a_[e] * s[j];
+  }
+}
+
+Vec KktSystem::solve(const Vec& rhs, double eta, bool& exact) {
+  const Timed timed(solve_s);
+  Vec s = ldl_solve(rhs);
+  ++solves;
+  Vec y(n_ + m_);
+  apply(s, y);
+  Vec r = rhs - y;
+  double rn = inf_norm(r);
+  const double rhs_norm = inf_norm(rhs), k_norm = norm();
+  for (int it = 0; it < 12; ++it) {
+    if (!(rn > std::max(4 * kEps * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm))) break;
+    Vec s2 = s + ldl_solve(r);
+    ++solves;
+    apply(s2, y);
+    Vec r2 = rhs - y;
+    const double rn2 = inf_norm(r2);
+    const bool better = rn2 < rn;
+    if (better) {
+      s.swap(s2);
+      r.swap(r2);
+    }
+    if (!(rn2 < 0.5 * rn)) {
+      if (better) rn = rn2;
+      break;
+    }
+    rn = rn2;
+  }
+  exact = rn <= std::max(1e-10 * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm);
+  return s;
+}
+
+Vec KktSystem::ldl_solve(const Vec& b) const {
+  Vec bp(n_ + m_);
+  for (int i = 0; i < n_ + m_; ++i) bp[pos_[i]] = b[i];
+  const Vec sp = ldlt_.solve(bp);
+  Vec out(n_ + m_);
+  for (int i = 0; i < n_ + m_; ++i) out[i] = sp[pos_[i]];
+  return out;
+}
+
+std::pair<int, int> KktSystem::upper(int i, int j) const {
+  const int a = pos_[i], b = pos_[j];
+  return {std::min(a, b), std::max(a, b)};
+}
+
+}  // namespace iss

@@ -1,0 +1,75 @@
+#pragma once
+// The sparse symmetric KKT matrix of an equality-constrained problem,
+//     K = [ H + dw I    A^T  ]
+//         [ A         -dc I  ],
+// factorised by LDL^T without pivoting in a fixed elimination order, with its inertia read off the
+// pivots (Sylvester's law) and solves refined against the unregularised matrix (dc = 0). Used by
+// `newton` for its steps and by the verdict for its stationarity measure (docs/verdict.md).
+//
+// Elimination order: the constraint rows first (their block is -dc I, so those pivots are exactly
+// -dc and what remains is H + dw I + A^T A / dc, positive definite exactly when K has the right
+// inertia), then the variables in an AMD order of the pattern of H + A^T A. Rows with more than
+// `dense_row_entries` entries (a closure or overlap row in edge-vector unknowns sums a whole strand)
+// would make A^T A dense: they are left out of that pattern and eliminated last, after every
+// variable, so they only fill the last rows of L. Their pivots and the variables' may then take
+// either sign; the inertia is still the count of the signs.
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include <vector>
+
+#include "iss/problem.hpp"
+
+namespace iss {
+
+class KktSystem {
+ public:
+  static constexpr int kDenseRowEntries = 64;
+
+  KktSystem(int n, int m, const std::vector<SparsityEntry>& hessian_structure,
+            const std::vector<SparsityEntry>& jacobian_structure, int dense_row_entries = kDenseRowEntries);
+
+  bool analysed() const { return ldlt_.info() == Eigen::Success; }
+  long nonzeros() const { return K_.nonZeros(); }
+  int dense_rows() const { return dense_rows_; }
+
+  // Fills K with H (values in the order of hessian_structure; the identity when h is null) + dw I in
+  // the top block, A (values in the order of jacobian_structure) below it and -dc I in the bottom
+  // block. The arrays must outlive the solves (apply() reads them).
+  void assemble(const double* h, const double* a, double dw, double dc);
+  // Numeric LDL^T; false on a zero or non-finite pivot. positive / negative: the pivots' signs, which
+  // are the inertia of K.
+  bool factorize(int& positive, int& negative);
+  // Solves K0 s = rhs (K0: the assembled matrix with dc = 0) with the factorisation of K and
+  // iterative refinement against K0, which removes dc's effect whenever A has full row rank (the
+  // iteration contracts at a rate ~ dc / (dc + sigma_min(A H^-1 A^T))). Refinement stops once
+  // |rhs - K0 s| <= eta |rhs| (an inexact step with forcing term eta) or at rounding level; `exact`
+  // says whether the residual got there.
+  Eigen::VectorXd solve(const Eigen::VectorXd& rhs, double eta, bool& exact);
+  // y = K0 s.
+  void apply(const Eigen::VectorXd& s, Eigen::VectorXd& y) const;
+
+  // Where the time goes, for reports.
+  double factor_s = 0, solve_s = 0;
+  int factorizations = 0, solves = 0;
+
+ private:
+  using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+  using Ldlt = Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>>;
+  double norm();  // infinity norm of the assembled K0
+  Eigen::VectorXd ldl_solve(const Eigen::VectorXd& b) const;
+  std::pair<int, int> upper(int i, int j) const;
+
+  int n_, m_, dense_rows_ = 0;
+  const std::vector<SparsityEntry>& hs_;
+  const std::vector<SparsityEntry>& js_;
+  std::vector<int> pos_;  // original index (variables, then constraints) -> position in K_
+  SpMat K_;
+  std::vector<int> h_slot_, a_slot_, d_slot_;
+  Ldlt ldlt_;
+  const double* h_ = nullptr;
+  const double* a_ = nullptr;
+  double dw_ = 0, norm_ = 0;
+};
+
+}  // namespace iss
