@@ -26,9 +26,10 @@ std::string fmt(const char* f, auto... args) {
 
 void print_stage_line(const iss::StageResult& s) {
   const auto& e = s.evaluations;
-  std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  kkt %.2e  %.4f s\n",
+  std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  stat %.2e  kkt %.2e  %.4f s\n",
                    iss::stage_name(s.kind), s.status.c_str(), s.iterations, e.energy, e.gradient, e.constraints,
-                   e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.kkt_residual, s.wall_time_s);
+                   e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.stationarity, s.kkt_residual,
+                   s.wall_time_s);
 }
 
 std::string out_path_for(const std::string& out, const std::string& solver, bool many) {
@@ -63,7 +64,7 @@ int main(int argc, char** argv) {
   solve->add_option("--frame", frame, "parametrisation handed to the back-end: bishop (the paper's), reference "
                                       "(frames transported in time, exact Hessians), or auto (reference for back-ends "
                                       "that need a Hessian); the verdict is always computed in the Bishop one")
-      ->check(CLI::IsMember({"auto", "bishop", "reference"}))
+      ->check(CLI::IsMember({"auto", "bishop", "reference", "edges"}))
       ->capture_default_str();
   solve->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
   solve->add_option("--constraint-tol", so.constraint_tolerance, "the back-end's feasibility tolerance")->capture_default_str();
@@ -71,7 +72,9 @@ int main(int argc, char** argv) {
   solve->add_option("--time-limit", so.time_limit_s, "wall-time limit per stage, s")->capture_default_str();
   solve->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs)")->capture_default_str();
   solve->add_option("--feasibility-tol", vt.feasibility, "verdict: largest violation, m or rad")->capture_default_str();
-  solve->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
+  solve->add_option("--stationarity-tol", vt.stationarity,
+                    "verdict: the stationarity measure (relative energy-norm Newton step, docs/verdict.md)")
+      ->capture_default_str();
   solve->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
                                   "FILE.<solver>.json)");
   double perturb = 0.0;
@@ -84,6 +87,8 @@ int main(int argc, char** argv) {
   solve->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
       ->capture_default_str();
+  std::vector<std::string> backend_options;
+  solve->add_option("--option", backend_options, "a back-end option KEY=VALUE (repeatable; see `iss solvers`)");
   solve->add_flag("--verbose", so.verbose, "let the back-end print its own log");
   solve->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
 
@@ -199,6 +204,14 @@ int main(int argc, char** argv) {
   }
 
   // solve
+  for (const auto& kv : backend_options) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::cerr << "iss solve: --option: '" << kv << "' is not KEY=VALUE\n";
+      return kExitBadInput;
+    }
+    so.extra[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
   iss::PipelineOptions po;
   po.solver = so;
   po.verdict = vt;
@@ -235,7 +248,9 @@ int main(int argc, char** argv) {
     std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
               << ":\n";
     iss::PipelineResult r;
-    po.frame = frame == "reference" || (frame == "auto" && s->needs_hessian) ? iss::Frame::Reference : iss::Frame::Bishop;
+    po.frame = frame == "edges"       ? iss::Frame::Edges
+               : frame == "reference" || (frame == "auto" && s->needs_hessian) ? iss::Frame::Reference
+                                                                              : iss::Frame::Bishop;
     if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
       std::cerr << "iss solve: --frame bishop: " << s->name
                 << " needs exact Hessians, which only the reference frame provides\n";

@@ -72,12 +72,18 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
       bad(where + ": max constraint violation " + fmt(st.max_violation) + " in the file, recomputed " + fmt(a.max_violation));
     if (!close(a.verdict.kkt_residual, st.kkt_residual, 1e-6, 1e-12))
       bad(where + ": KKT residual " + fmt(st.kkt_residual) + " in the file, recomputed " + fmt(a.verdict.kkt_residual));
+    // The measure is recomputed from the same numbers in the same way: it agrees closely, and a
+    // stationarity far below the tolerance may differ more in relative terms.
+    if (!close(a.verdict.stationarity.measure, st.stationarity, 1e-6, 1e-3 * tol.stationarity))
+      bad(where + ": stationarity " + fmt(st.stationarity) + " in the file, recomputed " +
+          fmt(a.verdict.stationarity.measure));
     if ((st.status == "converged") != a.verdict.converged())
       bad(where + ": status '" + st.status + "' but the recomputed verdict is " +
           (a.verdict.converged() ? "converged" : "not converged"));
     std::ostringstream line;
     line << stage_name(st.kind) << ": " << st.status << ", E = " << fmt(a.total.total()) << " J, violation "
-         << a.max_violation << ", KKT " << a.verdict.kkt_residual;
+         << a.max_violation << ", stationarity " << a.verdict.stationarity.measure << ", KKT "
+         << a.verdict.kkt_residual;
     rep.lines.push_back(line.str());
     fixed_source = dofs_from_geometry(scene, st.geometry);
   }

@@ -4,11 +4,25 @@
 #include <numeric>
 #include <sstream>
 
+#include "iss/edge_stage_problem.hpp"
 #include "iss/reference_stage_problem.hpp"
 
 namespace iss {
 
-const char* frame_name(Frame f) { return f == Frame::Bishop ? "bishop" : "reference"; }
+const char* frame_name(Frame f) {
+  switch (f) {
+    case Frame::Bishop: return "bishop";
+    case Frame::Reference: return "reference";
+    case Frame::Edges: return "edges";
+  }
+  return "?";
+}
+
+Frame hessian_frame(const Scene& scene) {
+  for (const auto& s : scene.strands)
+    if (s.edges > kEdgeUnknownsAbove) return Frame::Edges;
+  return Frame::Reference;
+}
 
 bool PipelineResult::all_converged() const {
   return std::all_of(stages.begin(), stages.end(), [](const StageResult& s) { return s.status == "converged"; });
@@ -56,8 +70,15 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
   std::vector<double> qfull;
   for (const auto& qs : q) qfull.insert(qfull.end(), qs.begin(), qs.end());
   const auto x = p.reduced_point(qfull);
+  // The stationarity measure in a parametrisation with exact Hessians whose frames are taken at this
+  // point (the stage's start), so that it is the start point there.
+  std::unique_ptr<Problem> measured;
+  if (hessian_frame(scene) == Frame::Edges) measured = std::make_unique<EdgeStageProblem>(p);
+  else measured = std::make_unique<ReferenceStageProblem>(p);
+  std::vector<double> xm(measured->num_variables());
+  measured->start_point(xm);
   StageAssessment a;
-  a.verdict = assess_point(p, x, tol);
+  a.verdict = assess_point(p, x, tol, measured.get(), xm);
   // A moved clamp is a violated constraint too (it is eliminated from the variables, not absent).
   const double dev = p.fixed_dof_deviation(qfull);
   a.max_violation = std::max(a.verdict.max_violation, dev);
@@ -84,11 +105,13 @@ struct SubSolve {
 SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& solve, SolverOptions opt,
                           StageResult& stage, double energy_others, double violation_others, double time_offset,
                           int iteration_offset) {
-  // In the reference frame the back-end solves the same stage in other coordinates; its point is
-  // mapped back through the geometry.
+  // In the other parametrisations the back-end solves the same stage in other coordinates; its point
+  // is mapped back through the geometry.
   std::unique_ptr<ReferenceStageProblem> ref;
+  std::unique_ptr<EdgeStageProblem> edges;
   if (frame == Frame::Reference) ref = std::make_unique<ReferenceStageProblem>(p);
-  Problem& solved = ref ? static_cast<Problem&>(*ref) : static_cast<Problem&>(p);
+  if (frame == Frame::Edges) edges = std::make_unique<EdgeStageProblem>(p);
+  Problem& solved = ref ? static_cast<Problem&>(*ref) : edges ? static_cast<Problem&>(*edges) : static_cast<Problem&>(p);
   CountingProblem counted(solved);
   const long eval_offset = stage.evaluations.total();
   IterationObserver obs = [&](const IterationRecord& r) {
@@ -115,6 +138,7 @@ SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& sol
     out.report.message += " (no point returned; start point kept)";
   }
   if (ref) out.x = p.reduced_point(ref->bishop_full_point(out.x));
+  if (edges) out.x = p.reduced_point(edges->bishop_full_point(out.x));
   const auto& c = counted.counts();
   stage.evaluations.energy += c.energy, stage.evaluations.gradient += c.gradient;
   stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
@@ -268,6 +292,9 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     stage.energy = a.total;
     stage.max_violation = a.max_violation;
     stage.kkt_residual = a.verdict.kkt_residual;
+    stage.stationarity = a.verdict.stationarity.measure;
+    stage.stationarity_floor = a.verdict.stationarity.floor;
+    stage.stable = a.verdict.stationarity.minimum;
     for (size_t s = 0; s < ns; ++s) {
       const auto& spec = scene.strands[s];
       stage.strands.push_back({spec.id, geometry[s].rest_edge_length, geometry[s].stiffness, geometry[s].vertices,

@@ -92,6 +92,12 @@ void ScaledProblem::gradient(std::span<const double> x, std::span<double> g) {
   for (size_t i = 0; i < sx_.size(); ++i) g[i] *= so_ / sx_[i];
 }
 
+bool ScaledProblem::gradient_term_magnitudes(std::span<const double> x, std::span<double> t) {
+  if (!p_.gradient_term_magnitudes(inner_x(x), t)) return false;
+  for (size_t i = 0; i < sx_.size(); ++i) t[i] *= so_ / sx_[i];
+  return true;
+}
+
 void ScaledProblem::constraints(std::span<const double> x, std::span<double> c) {
   p_.constraints(inner_x(x), c);
   for (size_t k = 0; k < sc_.size(); ++k) c[k] *= sc_[k];

@@ -1,5 +1,7 @@
 #include "iss/reference_rod.hpp"
 
+#include <functional>
+
 #include <algorithm>
 #include <string>
 #include <type_traits>
@@ -374,9 +376,8 @@ struct EdgeLayer {
   refrod::EdgeReference<J<3>> f;
 };
 template <template <int> class J>
-EdgeLayer<J> edge_layer(const ReferenceRod& rod, std::span<const double> q, int j) {
+EdgeLayer<J> edge_layer(const ReferenceRod& rod, const Vec3& e, int j) {
   using refrod::ad::seed;
-  const Vec3 e = vertex(q, j + 1) - vertex(q, j);
   EdgeLayer<J> out;
   out.x = {{seed<J, 3>(e[0], 0), seed<J, 3>(e[1], 1), seed<J, 3>(e[2], 2)}};
   out.f = refrod::edge_reference(out.x, rod.frames().tangent[j], rod.frames().director[j]);
@@ -385,8 +386,8 @@ EdgeLayer<J> edge_layer(const ReferenceRod& rod, std::span<const double> q, int 
 
 // The other two layers of vertex i from its edges' first layers.
 template <template <int> class J>
-void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, const EdgeLayer<J>& E0,
-                       const EdgeLayer<J>& E1, J<8>& bend, J<8>& tw) {
+void vertex_energy_jet(const ReferenceRod& rod, int i, const EdgeLayer<J>& E0, const EdgeLayer<J>& E1, double theta0,
+                       double theta1, J<8>& bend, J<8>& tw) {
   using refrod::ad::lift;
   using refrod::ad::seed;
   using refrod::ad::split_dot;
@@ -409,14 +410,16 @@ void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i
   const J<8> Q0 = lift<8>(split_dot(cross(f0.b, x0), x1) * s, edges);
   const J<8> P1 = lift<8>(split_dot(x0, cross(x1, f1.a)) * s, edges);
   const J<8> Q1 = lift<8>(split_dot(x0, cross(x1, f1.b)) * s, edges);
-  const J<8> th0 = seed<J, 8>(q[rod.theta_dof(i - 1)], 6), th1 = seed<J, 8>(q[rod.theta_dof(i)], 7);
+  const J<8> th0 = seed<J, 8>(theta0, 6), th1 = seed<J, 8>(theta1, 7);
   refrod::vertex_energy_from_invariants(P0, Q0, P1, Q1, lift<8>(m, edges), th0, th1, p.rest_edge_length,
                                         p.stiffness, bend, tw);
 }
 
 template <template <int> class J>
 void vertex_energy_jet(const ReferenceRod& rod, std::span<const double> q, int i, J<8>& bend, J<8>& tw) {
-  vertex_energy_jet(rod, q, i, edge_layer<J>(rod, q, i - 1), edge_layer<J>(rod, q, i), bend, tw);
+  vertex_energy_jet(rod, i, edge_layer<J>(rod, vertex(q, i) - vertex(q, i - 1), i - 1),
+                    edge_layer<J>(rod, vertex(q, i + 1) - vertex(q, i), i), q[rod.theta_dof(i - 1)],
+                    q[rod.theta_dof(i)], bend, tw);
 }
 
 // ---- The fast path of the Hessian (energy_gradient_hessian, add_energy_hessian). ----
@@ -515,21 +518,38 @@ struct Stencil8 {
     for (int i = j + 1; i < 8; ++i) H(j, i) = H(i, j);
 }
 
-// Visits every interior vertex with its Stencil8, edge layers shared between neighbours.
-template <class F>
-void for_each_stencil8(const ReferenceRod& rod, std::span<const double> q, F&& visit) {
+// Visits every interior vertex with its Stencil8, edge layers shared between neighbours; edge(j)
+// gives the vector of edge j, theta(j) its angle.
+template <class Edge, class Theta, class F>
+void for_each_stencil8(const ReferenceRod& rod, Edge&& edge, Theta&& theta, F&& visit) {
   const auto& f = rod.frames();
   const auto& p = rod.parameters();
   EdgeJets buf[2];
-  edge_jets(vertex(q, 1) - vertex(q, 0), f.tangent[0], f.director[0], buf[0]);
+  edge_jets(edge(0), f.tangent[0], f.director[0], buf[0]);
   Stencil8 s;
   for (int i = 1; i < rod.edges(); ++i) {
     const EdgeJets& E0 = buf[(i - 1) & 1];
     EdgeJets& E1 = buf[i & 1];
-    edge_jets(vertex(q, i + 1) - vertex(q, i), f.tangent[i], f.director[i], E1);
-    vertex_stencil8(E0, E1, q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)], f.twist[i], p, s);
+    edge_jets(edge(i), f.tangent[i], f.director[i], E1);
+    vertex_stencil8(E0, E1, theta(i - 1), theta(i), f.twist[i], p, s);
     visit(i, s);
   }
+}
+
+template <class F>
+void for_each_stencil8(const ReferenceRod& rod, std::span<const double> q, F&& visit) {
+  for_each_stencil8(
+      rod, [&](int j) { return Vec3(vertex(q, j + 1) - vertex(q, j)); }, [&](int j) { return q[rod.theta_dof(j)]; },
+      visit);
+}
+
+// The same in edge-vector unknowns (reference_rod.hpp, "Edge-vector unknowns").
+template <class F>
+void for_each_edge_form_stencil8(const ReferenceRod& rod, std::span<const double> qe, F&& visit) {
+  const int n = rod.edges();
+  for_each_stencil8(
+      rod, [&](int j) { return Vec3(qe[3 * j], qe[3 * j + 1], qe[3 * j + 2]); }, [&](int j) { return qe[3 * n + j]; },
+      visit);
 }
 
 // Wraps v onto the branch within pi of `near`.
@@ -632,14 +652,18 @@ RodEnergy energy(const ReferenceRod& rod, std::span<const double> q) {
   return E;
 }
 
-RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad) {
+RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
+                              std::span<double> magnitudes) {
+  if (!magnitudes.empty() && magnitudes.size() != grad.size())
+    throw std::invalid_argument("energy_and_gradient: magnitudes must match grad");
   std::fill(grad.begin(), grad.end(), 0.0);
+  std::fill(magnitudes.begin(), magnitudes.end(), 0.0);
   RodEnergy E;
-  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, q, 0), {}};
+  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, vertex(q, 1) - vertex(q, 0), 0), {}};
   for (int i = 1; i < rod.edges(); ++i) {
-    layer[i & 1] = edge_layer<Jet1>(rod, q, i);
+    layer[i & 1] = edge_layer<Jet1>(rod, vertex(q, i + 1) - vertex(q, i), i);
     Jet1<8> b, t;
-    vertex_energy_jet(rod, q, i, layer[(i - 1) & 1], layer[i & 1], b, t);
+    vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)], b, t);
     E.bending += b.v;
     E.twisting += t.v;
     // g = A^T g8 as map_to_stencil has it: A's entries are 0 and +-1, so no product rounds.
@@ -652,6 +676,16 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
     }
     grad[rod.theta_dof(i - 1)] += g8[6];
     grad[rod.theta_dof(i)] += g8[7];
+    if (!magnitudes.empty()) {
+      const Eigen::Matrix<double, 8, 1> a8 = b.g.cwiseAbs() + t.g.cwiseAbs();
+      for (int r = 0; r < 3; ++r) {
+        magnitudes[v0 + r] += a8[r];
+        magnitudes[v0 + 3 + r] += a8[r] + a8[3 + r];
+        magnitudes[v0 + 6 + r] += a8[3 + r];
+      }
+      magnitudes[rod.theta_dof(i - 1)] += a8[6];
+      magnitudes[rod.theta_dof(i)] += a8[7];
+    }
   }
   return E;
 }
@@ -749,6 +783,99 @@ RodEnergy add_energy_hessian(const ReferenceRod& rod, std::span<const double> q,
         if (k >= 0) out[k] += scale * H(a, c);
       }
   });
+}
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+void check_edge_form(const ReferenceRod& rod, std::span<const double> qe, const char* who) {
+  if (static_cast<int>(qe.size()) != edge_form_size(rod))
+    throw std::invalid_argument(std::string(who) + ": q_e must have 4 n entries (edges, then angles)");
+}
+Vec3 edge_of(std::span<const double> qe, int j) { return Vec3(qe[3 * j], qe[3 * j + 1], qe[3 * j + 2]); }
+}  // namespace
+
+RodEnergy energy_in_edges(const ReferenceRod& rod, std::span<const double> qe) {
+  check_edge_form(rod, qe, "energy_in_edges");
+  const auto& p = rod.parameters();
+  const int n = rod.edges();
+  RodEnergy E;
+  for (int i = 1; i < n; ++i) {
+    double b = 0, t = 0;
+    refrod::vertex_energy(refrod::v3(edge_of(qe, i - 1)), refrod::v3(edge_of(qe, i)), qe[3 * n + i - 1], qe[3 * n + i],
+                          rod.vertex_reference(i), p.rest_edge_length, p.stiffness, b, t);
+    E.bending += b;
+    E.twisting += t;
+  }
+  return E;
+}
+
+RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const double> qe, std::span<double> grad,
+                                   std::span<double> magnitudes) {
+  check_edge_form(rod, qe, "energy_gradient_in_edges");
+  if (grad.size() != qe.size() || (!magnitudes.empty() && magnitudes.size() != qe.size()))
+    throw std::invalid_argument("energy_gradient_in_edges: grad and magnitudes must match q_e");
+  std::fill(grad.begin(), grad.end(), 0.0);
+  std::fill(magnitudes.begin(), magnitudes.end(), 0.0);
+  const int n = rod.edges();
+  RodEnergy E;
+  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, edge_of(qe, 0), 0), {}};
+  for (int i = 1; i < n; ++i) {
+    layer[i & 1] = edge_layer<Jet1>(rod, edge_of(qe, i), i);
+    Jet1<8> b, t;
+    vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], qe[3 * n + i - 1], qe[3 * n + i], b, t);
+    E.bending += b.v;
+    E.twisting += t.v;
+    const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
+    for (int r = 0; r < 6; ++r) grad[3 * (i - 1) + r] += g8[r];
+    grad[3 * n + i - 1] += g8[6];
+    grad[3 * n + i] += g8[7];
+    if (!magnitudes.empty()) {
+      for (int r = 0; r < 6; ++r) magnitudes[3 * (i - 1) + r] += std::abs(b.g[r]) + std::abs(t.g[r]);
+      magnitudes[3 * n + i - 1] += std::abs(b.g[6]) + std::abs(t.g[6]);
+      magnitudes[3 * n + i] += std::abs(b.g[7]) + std::abs(t.g[7]);
+    }
+  }
+  return E;
+}
+
+RodEnergy for_each_edge_stencil(const ReferenceRod& rod, std::span<const double> qe,
+                                const std::function<void(int, const EdgeStencil&)>& visit) {
+  check_edge_form(rod, qe, "for_each_edge_stencil");
+  RodEnergy E;
+  EdgeStencil es;
+  for_each_edge_form_stencil8(rod, qe, [&](int i, const Stencil8& s) {
+    E.bending += s.energy.bending;
+    E.twisting += s.energy.twisting;
+    es.energy = s.energy;
+    es.gradient = s.g;
+    es.hessian = s.H;
+    visit(i, es);
+  });
+  return E;
+}
+
+std::vector<double> edge_form(const ReferenceRod& rod, std::span<const double> q) {
+  const int n = rod.edges();
+  std::vector<double> qe(static_cast<size_t>(edge_form_size(rod)));
+  for (int j = 0; j < n; ++j) {
+    const Vec3 e = vertex(q, j + 1) - vertex(q, j);
+    for (int r = 0; r < 3; ++r) qe[3 * j + r] = e[r];
+    qe[3 * n + j] = q[rod.theta_dof(j)];
+  }
+  return qe;
+}
+
+std::vector<double> vertex_form(const ReferenceRod& rod, std::span<const double> qe, const Vec3& base) {
+  check_edge_form(rod, qe, "vertex_form");
+  const int n = rod.edges();
+  std::vector<double> q(static_cast<size_t>(rod.num_dofs()));
+  Vec3 x = base;
+  for (int i = 0; i <= n; ++i) {
+    for (int r = 0; r < 3; ++r) q[3 * i + r] = x[r];
+    if (i < n) x += edge_of(qe, i);
+  }
+  for (int j = 0; j < n; ++j) q[rod.theta_dof(j)] = qe[3 * n + j];
+  return q;
 }
 
 double reference_twist(const ReferenceRod& rod, std::span<const double> q, int i) {
@@ -938,6 +1065,34 @@ LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<con
     using T = std::decay_t<decltype(v[0])>;
     const V3<T> x0{{v[0], v[1], v[2]}}, x1{{v[3], v[4], v[5]}};
     return std::array<T, 1>{refrod::alignment_value(x0, x1, v[6], tr, ar, target)};
+  });
+}
+
+LocalConstraint<1, 4> end_frame_alignment_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
+                                                  const Vec3& target, ConstraintOrder order) {
+  check_edge(rod, j, "end_frame_alignment_of_edge");
+  std::array<LocalDof, 4> d{};
+  for (int r = 0; r < 4; ++r) d[r] = {0, r};
+  const std::array<double, 4> x{e[0], e[1], e[2], theta};
+  const Vec3 tr = rod.frames().tangent[j], ar = rod.frames().director[j];
+  return local_constraint<1, 4>(d, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    const V3<T> zero{}, e1{{v[0], v[1], v[2]}};  // alignment_value takes the edge as x1 - x0
+    return std::array<T, 1>{refrod::alignment_value(zero, e1, v[3], tr, ar, target)};
+  });
+}
+
+LocalConstraint<3, 4> panel_normal_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
+                                           ConstraintOrder order) {
+  check_edge(rod, j, "panel_normal_of_edge");
+  std::array<LocalDof, 4> d{};
+  for (int r = 0; r < 4; ++r) d[r] = {0, r};
+  const std::array<double, 4> x{e[0], e[1], e[2], theta};
+  const Vec3 tr = rod.frames().tangent[j], ar = rod.frames().director[j];
+  return local_constraint<3, 4>(d, x, order, [&](const auto& v) {
+    using T = std::decay_t<decltype(v[0])>;
+    const auto f = refrod::edge_frame(V3<T>{{v[0], v[1], v[2]}}, v[3], tr, ar);
+    return std::array<T, 3>{f.m2[0], f.m2[1], f.m2[2]};
   });
 }
 

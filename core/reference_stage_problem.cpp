@@ -157,6 +157,21 @@ void ReferenceStageProblem::gradient(std::span<const double> x, std::span<double
   }
 }
 
+bool ReferenceStageProblem::gradient_term_magnitudes(std::span<const double> x, std::span<double> magnitudes) {
+  const auto& q = full_buffer(x);
+  thread_local std::vector<double> gr, tr;
+  for (size_t r = 0; r < rods_.size(); ++r) {
+    gr.resize(rods_[r].num_dofs());
+    tr.resize(rods_[r].num_dofs());
+    energy_and_gradient(rods_[r], rod_q(q, static_cast<int>(r)), gr, tr);
+    for (size_t k = 0; k < tr.size(); ++k) {
+      const int red = reduced_[offset_[r] + k];
+      if (red >= 0) magnitudes[red] = tr[k];
+    }
+  }
+  return true;
+}
+
 void ReferenceStageProblem::constraints(std::span<const double> x, std::span<double> c) {
   const auto& q = full_buffer(x);
   int row = 0;

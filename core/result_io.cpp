@@ -1,5 +1,7 @@
 #include "iss/result_io.hpp"
 
+#include <limits>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -68,6 +70,9 @@ json result_to_json(const PipelineResult& r) {
                       {"energy", energy_json(s.energy)},
                       {"max_constraint_violation", num(s.max_violation)},
                       {"kkt_residual", num(s.kkt_residual)},
+                      {"stationarity", num(s.stationarity)},
+                      {"stationarity_floor", num(s.stationarity_floor)},
+                      {"stable", s.stable},
                       {"solver_exit", s.solver_exit},
                       {"solver_message", s.solver_message},
                       {"strands", strands},
@@ -162,6 +167,9 @@ LoadedResult read_result_file(const std::string& path) {
     ls.energy = rd.energy(rd.at(s, "energy", p), p + ".energy");
     ls.max_violation = rd.num(rd.at(s, "max_constraint_violation", p), p + ".max_constraint_violation");
     ls.kkt_residual = rd.num(rd.at(s, "kkt_residual", p), p + ".kkt_residual");
+    // null where the measure could not be computed (written as infinity's JSON stand-in).
+    const json& stat = rd.at(s, "stationarity", p);
+    ls.stationarity = stat.is_null() ? std::numeric_limits<double>::infinity() : rd.num(stat, p + ".stationarity");
     const json& strands = rd.at(s, "strands", p);
     if (!strands.is_array()) rd.fail(p + ".strands", "expected an array");
     for (size_t i = 0; i < strands.size(); ++i) {

@@ -1,10 +1,14 @@
 #include "iss/verdict.hpp"
 
+#include "iss/kkt_system.hpp"
+
 #include <Eigen/Dense>
 #include <Eigen/SparseCore>
 #include <Eigen/SPQRSupport>
 #include <Eigen/OrderingMethods>
 #include <cmath>
+#include <cstdint>
+#include <memory>
 #include <numeric>
 #include <vector>
 
@@ -95,7 +99,8 @@ std::vector<double> stationarity_residual(int n, const std::vector<SparsityEntry
   return r;
 }
 
-Verdict assess_point(Problem& p, std::span<const double> x, const VerdictTolerances& tol) {
+Verdict assess_point(Problem& p, std::span<const double> x, const VerdictTolerances& tol, Problem* measured,
+                     std::span<const double> measured_x) {
   const int n = p.num_variables(), m = p.num_constraints();
   Verdict v;
   std::vector<double> g(n), c(m), cl(m), cu(m);
@@ -122,7 +127,9 @@ Verdict assess_point(Problem& p, std::span<const double> x, const VerdictToleran
   v.kkt_residual = r.lpNorm<Eigen::Infinity>() / std::max(1.0, gnorm);
   v.finite = std::isfinite(v.kkt_residual);
   v.feasible = v.max_violation <= tol.feasibility;
-  v.stationary = v.kkt_residual <= tol.optimality;
+  if (measured) v.stationarity = newton_stationarity(*measured, measured_x);
+  else if (p.has_hessian()) v.stationarity = newton_stationarity(p, x);
+  v.stationary = v.stationarity.computed && v.stationarity.measure <= tol.stationarity;
   return v;
 }
 
@@ -136,6 +143,98 @@ std::string stage_status(SolverExit exit, const Verdict& v) {
     case SolverExit::Diverged: return "diverged";
     default: return "failed";
   }
+}
+
+}  // namespace iss
+
+namespace iss {
+
+namespace {
+
+// Deterministic signs +-1 (a 64-bit LCG's top bit): the floor estimate must be reproducible.
+double pseudo_random_sign(std::uint64_t& state) {
+  state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+  return (state >> 63) ? 1.0 : -1.0;
+}
+
+}  // namespace
+
+Stationarity newton_stationarity(Problem& problem, std::span<const double> x_in) {
+  using Vec = Eigen::VectorXd;
+  Stationarity out;
+  if (!problem.has_hessian()) return out;
+  const int n = problem.num_variables(), m = problem.num_constraints();
+  {
+    std::vector<double> cl(m), cu(m);
+    problem.constraint_bounds(cl, cu);
+    for (int k = 0; k < m; ++k)
+      if (cl[k] != cu[k]) return out;
+  }
+  // Unit-free numbers where the problem suggests them; the measure is a ratio of energies.
+  std::unique_ptr<ScaledProblem> scaled = ScaledProblem::from_suggestion(problem);
+  Problem& p = scaled ? static_cast<Problem&>(*scaled) : problem;
+  Vec x = Eigen::Map<const Vec>(x_in.data(), n);
+  if (scaled)
+    for (int i = 0; i < n; ++i) x[i] *= scaled->variable_scales()[i];
+  const std::span<const double> xs(x.data(), static_cast<size_t>(n));
+  const double f = p.energy(xs);
+  Vec g(n);
+  p.gradient(xs, {g.data(), static_cast<size_t>(n)});
+  const auto& js = p.jacobian_structure();
+  const auto& hs = p.hessian_structure();
+  Vec a(static_cast<Eigen::Index>(js.size()));
+  p.jacobian_values(xs, {a.data(), js.size()});
+  if (!std::isfinite(f) || !g.allFinite() || !a.allFinite()) return out;
+
+  KktSystem kkt(n, m, hs, js);
+  if (!kkt.analysed()) return out;
+  const double a_max = a.size() ? std::max(a.lpNorm<Eigen::Infinity>(), 1e-300) : 1.0;
+  // Least-squares multipliers: [I A^T; A -dc] [s; l] = [-g; 0], refined against dc = 0.
+  Vec lambda = Vec::Zero(m);
+  int pos = 0, neg = 0;
+  if (m > 0) {
+    kkt.assemble(nullptr, a.data(), 0.0, 1e-8 * a_max * a_max);
+    if (!kkt.factorize(pos, neg)) return out;
+    Vec rhs = Vec::Zero(n + m);
+    rhs.head(n) = -g;
+    bool exact = false;
+    lambda = kkt.solve(rhs, 1e-14, exact).tail(m);
+    if (!lambda.allFinite()) return out;
+  }
+  Vec r = g;
+  for (size_t e = 0; e < js.size(); ++e) r[js[e].col] += a[e] * lambda[js[e].row];
+  Vec h(static_cast<Eigen::Index>(hs.size()));
+  p.hessian_values(xs, 1.0, {lambda.data(), static_cast<size_t>(m)}, {h.data(), hs.size()});
+  if (!h.allFinite()) return out;
+  const double h_max = h.size() ? std::max(h.lpNorm<Eigen::Infinity>(), 1e-300) : 1.0;
+  // A small regularisation of the constraint block keeps the constraint-first elimination defined;
+  // refinement against dc = 0 removes it from the solves.
+  kkt.assemble(h.data(), a.data(), 0.0, 1e-8 * a_max * a_max / h_max);
+  if (!kkt.factorize(pos, neg)) return out;
+  out.minimum = pos == n && neg == m;
+  const auto tangential_decrease = [&](const Vec& v) {
+    Vec rhs = Vec::Zero(n + m);
+    rhs.head(n) = -v;
+    bool exact = false;
+    const Vec s = kkt.solve(rhs, 1e-14, exact);
+    return 0.5 * std::abs(v.dot(s.head(n)));
+  };
+  const double decrease = tangential_decrease(r);
+  if (!std::isfinite(decrease)) return out;
+  const double f_unit = scaled ? 1.0 / scaled->objective_scale() : 1.0;
+  out.computed = true;
+  out.energy_decrease = decrease * f_unit;
+  out.measure = decrease == 0.0 ? 0.0 : std::sqrt(decrease / std::abs(f));
+  Vec t(n);
+  if (p.gradient_term_magnitudes(xs, {t.data(), static_cast<size_t>(n)})) {
+    for (size_t e = 0; e < js.size(); ++e) t[js[e].col] += std::abs(a[e] * lambda[js[e].row]);
+    std::uint64_t state = 0x9e3779b97f4a7c15ULL;
+    Vec noise(n);
+    for (int i = 0; i < n; ++i) noise[i] = std::numeric_limits<double>::epsilon() * t[i] * pseudo_random_sign(state);
+    const double fl = tangential_decrease(noise);
+    out.floor = fl == 0.0 ? 0.0 : std::sqrt(fl / std::abs(f));
+  }
+  return out;
 }
 
 }  // namespace iss

@@ -40,16 +40,6 @@ std::string sci(double v) {
   return buf;
 }
 
-double extra_option(const SolverOptions& o, const char* key, double fallback) {
-  const auto it = o.extra.find(key);
-  if (it == o.extra.end()) return fallback;
-  try {
-    return std::stod(it->second);
-  } catch (...) {
-    return fallback;
-  }
-}
-
 // Adds the lifetime of the object to a time account.
 struct Timed {
   explicit Timed(double& to) : to_(to) {}
@@ -62,9 +52,9 @@ struct Timed {
 
 class NewtonRun {
  public:
-  NewtonRun(Problem& p, const SolverOptions& o, const IterationObserver& obs, const Stopwatch& clock,
-            SolverReport& rep, Vec cl)
-      : p_(p), o_(o), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
+  NewtonRun(Problem& p, const SolverOptions& o, const NewtonOptions& no, const IterationObserver& obs,
+            const Stopwatch& clock, SolverReport& rep, Vec cl)
+      : p_(p), o_(o), no_(no), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
         hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)), kkt_(n_, m_, hs_, js_),
         setup_s_(clock.seconds()) {}
 
@@ -119,21 +109,19 @@ class NewtonRun {
     return q;
   }
   void least_squares_multipliers();
-  bool newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::string& why);
+  // The Newton step with inertia correction from a shift of at least dw_floor. zero_factorised: K
+  // with dw = 0 is already factorised (by measure_stationarity) with those pivot signs.
+  bool newton_step(double dw_floor, bool zero_factorised, int zero_positive, int zero_negative, Vec& dx, Vec& dl,
+                   double& dw, std::string& why);
+  // Factorises K with dw = 0 at the current point and returns the verdict's stationarity measure
+  // (verdict.hpp, docs/verdict.md) at the current multipliers, infinity when K has the wrong inertia.
+  double measure_stationarity(const Vec& grad_l, bool& factorised, int& positive, int& negative);
   bool line_search(const Vec& dx, const Vec& dl, double dw);
   void finish(SolverExit exit, const std::string& head);
-  double rounding_floor() const;
-  std::string at_floor_message(int k, double stat) const {
-    return "stopped at the rounding floor after " + std::to_string(k) + " iterations: relative KKT residual " +
-           sci(stat) + " (best " + sci(best_stat_) + " at iteration " + std::to_string(best_k_) +
-           "), rounding floor estimated at " + sci(floor_) + " = eps |H| |x| / max(1, |g|) (tolerance " +
-           sci(o_.tolerance) + ")";
-  }
-  // A residual within this factor of the estimated floor counts as being at the floor.
-  static constexpr double kFloorFactor = 1;
 
   Problem& p_;
   const SolverOptions& o_;
+  const NewtonOptions& no_;
   const IterationObserver& obs_;
   const Stopwatch& clock_;
   SolverReport& rep_;
@@ -160,9 +148,8 @@ class NewtonRun {
   Vec x_new_, c_new_;
   double f_new_ = 0, alpha_ = 0;
   bool soc_used_ = false;
-  std::vector<double> residuals_;
-  double floor_ = 0, best_stat_ = std::numeric_limits<double>::infinity();
-  int best_k_ = 0;
+  std::vector<double> residuals_;  // max(violation, relative KKT residual) per iteration
+  NewtonDetails details_;
   double fc_s_ = 0, gj_s_ = 0, h_s_ = 0;  // time in the problem's evaluations, for the message
   std::string start_note_;  // for the message
   int n_inertia_ = 0, n_soc_ = 0, n_backtracks_ = 0, n_inexact_ = 0, n_negligible_ = 0;
@@ -185,9 +172,23 @@ void NewtonRun::least_squares_multipliers() {
 
 // The Newton step with inertia correction: dw starts at dw_floor (normally 0) and grows until K has
 // n positive and m negative pivots. False (with the reason) when no admissible shift is found.
-bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::string& why) {
+double NewtonRun::measure_stationarity(const Vec& grad_l, bool& factorised, int& positive, int& negative) {
+  kkt_.assemble(hval_.data(), aval_.data(), 0.0, dc_);
+  factorised = kkt_.factorize(positive, negative);
+  if (!factorised || positive != n_ || negative != m_) return std::numeric_limits<double>::infinity();
+  Vec rhs = Vec::Zero(n_ + m_);
+  rhs.head(n_) = -grad_l;
+  bool exact = true;
+  const Vec s = kkt_.solve(rhs, 1e-14, exact);
+  const double decrease = 0.5 * std::abs(grad_l.dot(s.head(n_)));
+  if (!std::isfinite(decrease)) return std::numeric_limits<double>::infinity();
+  return decrease == 0.0 ? 0.0 : std::sqrt(decrease / std::abs(f_));
+}
+
+bool NewtonRun::newton_step(double dw_floor, bool zero_factorised, int zero_positive, int zero_negative, Vec& dx,
+                            Vec& dl, double& dw, std::string& why) {
   const double dw0 = 1e-4 * h_scale_, dw_min = 1e-20 * h_scale_;
-  const double dw_max = extra_option(o_, "newton_max_delta_w", 1e20) * h_scale_;
+  const double dw_max = no_.max_delta_w * h_scale_;
   dw = dw_floor;
   const auto admissible = [&](double w) {
     kkt_.assemble(hval_.data(), aval_.data(), w, dc_);
@@ -195,35 +196,20 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
     return kkt_.factorize(pos, neg) && pos == n_ && neg == m_;
   };
   double dw_failed = -1;  // the largest shift seen to fail in this search
-  for (;;) {
-    kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
-    int pos = 0, neg = 0;
-    const bool ok = kkt_.factorize(pos, neg);
+  for (bool first = true;; first = false) {
+    int pos = zero_positive, neg = zero_negative;
+    bool ok = zero_factorised;
+    if (!(first && dw == 0 && zero_factorised)) {
+      kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
+      ok = kkt_.factorize(pos, neg);
+    }
     if (ok && pos == n_ && neg == m_) {
-      // The growth by 100x (8x with history) overshoots the smallest admissible shift by up to that
-      // factor, and an overshooting shift costs twice: the step shrinks towards a scaled gradient step,
-      // and its multipliers are inflated by the shift (lam + dl ~ dw (A A^T)^-1 c when dw I dominates),
-      // which makes the next Hessian of the Lagrangian more indefinite still (stage III of the case
-      // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
-      // to a factor 8 by geometric bisection and take 1.5 times its upper end: a few extra
-      // factorisations (~20 us each on stage III of the case study) against a Hessian evaluation of
-      // ~125 us there (the stage III messages in results/case-study). Bracketing (then to a factor 4,
-      // taking twice its upper end), measured on the seven case study scenes together with the
-      // penalty rule in line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in
-      // total, same equilibria (before the unit-free scaling). The factor 8 and the 1.5 came later
-      // from a grid (bracket 4, 8, 16; overshoot 1.25, 1.5, 2) on the seven scenes and on the
-      // 288 perturbed-start stages of the stress study: against the former 4 and 2, stage III took 120
-      // iterations in all instead of 125 (the largest 24 instead of 27), the perturbed stages 2870,
-      // 3792, 1649 instead of 2892, 3839, 1726 (I, II, III), with 8 % fewer factorisations; all
-      // converged either way. Bracket 10-16 saved factorisations but cost iterations (134-143 in all:
-      // from the usual start ratio 1e4 they stop after two halvings, at a factor 10, not three, at
-      // 3.2); 2-3 cost 20 % more factorisations for 120-126, and left 1-2 perturbed stages unconverged.
-      // The lower end 1e-4 dw too: 1e-3 and 3e-3 (one bisection fewer) took 127-131, 1e-5 131.
-      // Probing dw / 8 first (one factorisation where the bisection takes three when it brackets
-      // there): 6 % fewer factorisations, but 132 stage III iterations in all, v2 29.
-      // When the growth step (x8 with history) found the shift, the bracket is already a factor 8
-      // and is not narrowed: that shift can be up to 12 times the smallest admissible one. The
-      // measurements above are of this rule as it stands.
+      // The growth overshoots the smallest admissible shift by up to its factor, and an overshooting
+      // shift costs twice: a shorter, more gradient-like step, and multipliers inflated by the shift,
+      // which make the next Hessian of the Lagrangian more indefinite still. So the smallest
+      // admissible shift is bracketed to a factor 8 and 1.5 times the upper end taken (docs/newton.md
+      // has the measurements behind both numbers). A shift found by the 8x growth step is not
+      // narrowed further.
       if (dw > 0 && dw_failed >= 0) {
         double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
         while (hi > 8 * lo) {
@@ -288,13 +274,12 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   // Multipliers of a step with a Hessian shift are inflated by the shift (see newton_step): there the
   // penalty follows only what the descent condition below needs, so that it does not license large
   // increases of f for small decreases of |c| far from the solution. Near it dw = 0 and the penalty
-  // exceeds the multipliers again, as exactness of the l1 merit wants. (Any fraction of |lam + dl|
-  // up to 0.1 instead of none gives the same iterations on the case study.)
+  // exceeds the multipliers again, as exactness of the l1 merit wants.
   double nu_needed = m_ > 0 && dw == 0 ? inf_norm(lam_ + dl) : 0.0;
   if (pred > 0) nu_needed = std::max(nu_needed, (gdx + 0.5 * std::max(quad, 0.0)) / ((1 - rho) * pred));
   // The penalty follows the multipliers both ways: one kept at the peak of a transient (multipliers of
   // 1e4 at a poor early iterate) turns the line search into a crawl along the constraints, tiny steps
-  // that hardly change |c| (a Maratos-like stall of hundreds of iterations on interlaced stages).
+  // that hardly change |c|.
   if (nu_ < nu_needed || nu_ > 10 * nu_needed) nu_ = 1.1 * nu_needed;
   const double phi0 = f_ + nu_ * theta0;
   // Upper bound on the directional derivative of phi along dx (phi is convex in the constraints).
@@ -347,40 +332,43 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   return false;
 }
 
-// The stationarity residual that rounding x to working precision leaves on its own: the gradient of
-// the Lagrangian moves by about |H| eps |x| (|H| the largest absolute row sum of the Hessian of the
-// Lagrangian), relative to max(1, |g|).
-double NewtonRun::rounding_floor() const {
-  // In the caller's units: H_ij = g_unit_i H~_ij x_scale_j (both 1 when the numbers are the caller's).
-  Vec rows = Vec::Zero(n_);
-  const bool scaled = x_scale_.size() > 0;
-  for (size_t e = 0; e < hs_.size(); ++e) {
-    const int r = hs_[e].row, c = hs_[e].col;
-    const double h = std::abs(hval_[e]);
-    rows[r] += scaled ? h * x_scale_[c] : h;
-    if (r != c) rows[c] += scaled ? h * x_scale_[r] : h;
-  }
-  if (scaled) rows = rows.cwiseProduct(g_unit_);
-  return kEps * inf_norm(rows) * std::max(1.0, caller_x_norm()) / std::max(1.0, inf_norm(caller_gradient(g_)));
-}
-
 void NewtonRun::finish(SolverExit exit, const std::string& head) {
   rep_.exit = exit;
   rep_.x.assign(x_.data(), x_.data() + n_);
   rep_.wall_time_s = clock_.seconds();
+  NewtonDetails& d = details_;
+  d.inertia_corrections = n_inertia_;
+  d.second_order_corrections = n_soc_;
+  d.backtracks = n_backtracks_;
+  d.regularised_steps = n_inexact_;
+  d.factorizations = kkt_.factorizations;
+  d.solves = kkt_.solves;
+  d.dense_rows = kkt_.dense_rows();
+  d.delta_c = dc_;
+  d.setup_s = setup_s_;
+  d.factorization_s = kkt_.factor_s;
+  d.solve_s = kkt_.solve_s;
+  d.energy_and_constraints_s = fc_s_;
+  d.gradient_and_jacobian_s = gj_s_;
+  d.hessian_s = h_s_;
   std::string msg = "newton: " + head + " (" + std::to_string(n_inertia_) + " iterations with inertia correction, " +
                     std::to_string(n_soc_) + " second-order corrections, " + std::to_string(n_backtracks_) +
                     " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
                     "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
                     " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
                     sci(kkt_.solve_s) + " s; evaluations: f and c " + sci(fc_s_) + " s, g and J " + sci(gj_s_) +
-                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all" + start_note_ + "); KKT residuals";
-  const size_t shown = 25;
-  const size_t from = residuals_.size() > shown ? residuals_.size() - shown : 0;
-  if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(residuals_.size()) + ")";
-  msg += ":";
-  for (size_t i = from; i < residuals_.size(); ++i) msg += " " + sci(residuals_[i]);
+                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all" + start_note_ + ")";
+  const auto tail = [&](const char* what, const std::vector<double>& v) {
+    const size_t shown = 25, from = v.size() > shown ? v.size() - shown : 0;
+    msg += std::string("; ") + what;
+    if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(v.size()) + ")";
+    msg += ":";
+    for (size_t i = from; i < v.size(); ++i) msg += " " + sci(v[i]);
+  };
+  tail("stationarity", d.stationarity);
+  tail("KKT residuals", residuals_);
   rep_.message = msg;
+  rep_.details = d;
 }
 
 void NewtonRun::run() {
@@ -393,24 +381,20 @@ void NewtonRun::run() {
   }
   hval_.resize(static_cast<Eigen::Index>(hs_.size()));
   least_squares_multipliers();
-  // In the unit-free numbers the multipliers are forces in units of B / L^2: O(0.1) at the smooth
-  // starts of the case study. Estimates far above that belong to a kinked start (perturbed vertices:
-  // bending forces of ~500, tensions of ~1000), and their share of the Hessian of the Lagrangian
-  // (multiplier x constraint curvature) is so indefinite that the first shift was 5x max|H|, whose
-  // inflated multipliers fed the next one: 4 of 90 perturbed runs of the stress study ran off to
-  // 1e4 - 1e6 J and failed. Starting those from zero multipliers (Ipopt's constr_mult_init_max rule)
-  // converged all four, in about half the iterations.
-  // Only the unit-free numbers give "large" a meaning: in a problem's own units (no suggested scales)
-  // the estimate is kept unless the option says otherwise (a hanging chain of 2000 unit weights has
-  // tensions of ~500 that are right from the start).
-  const double lam_max = extra_option(o_, "newton_max_initial_multiplier",
-                                      x_scale_.size() ? 100.0 : std::numeric_limits<double>::infinity());
+  // In the unit-free numbers the multipliers are forces in units of B / L^2, small at smooth starts.
+  // Estimates far above that belong to a kinked start, and the indefinite share they give the Hessian
+  // of the Lagrangian sends the first shifts and multipliers climbing (docs/newton.md): start those
+  // from zero multipliers, as Ipopt's constr_mult_init_max does. Only unit-free numbers give "large" a
+  // meaning, so in a problem's own units the estimate is kept unless the option says otherwise.
+  const double lam_max = !std::isnan(no_.max_initial_multiplier) ? no_.max_initial_multiplier
+                         : x_scale_.size()                         ? 100.0
+                                                                   : std::numeric_limits<double>::infinity();
   if (m_ > 0 && inf_norm(lam_) > lam_max) {
     start_note_ = "; started from zero multipliers (least-squares estimate " + sci(inf_norm(lam_)) + " > " + sci(lam_max) + ")";
+    details_.zero_start_multipliers = true;
     lam_.setZero();
   }
-  double dc_rel = extra_option(o_, "newton_delta_c", 1e-4);
-  if (!(dc_rel > 0)) dc_rel = 1e-8;  // the elimination order relies on dc > 0
+  const double dc_rel = no_.delta_c;
   bool dc_set = false;
 
   for (int k = 0;; ++k) {
@@ -419,31 +403,6 @@ void NewtonRun::run() {
     const double viol = caller_violation();
     const double stat = inf_norm(caller_gradient(grad_l)) / std::max(1.0, inf_norm(caller_gradient(g_)));
     residuals_.push_back(std::max(viol, stat));
-    IterationRecord rec{k, f_ * f_unit_, viol, clock_.seconds(), 0};
-    rec.kkt_residual = stat;
-    rep_.history.push_back(rec);
-    if (obs_) obs_(rec);
-
-    if (viol <= o_.constraint_tolerance && stat <= o_.tolerance)
-      return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
-    // The rounding floor: a feasible iterate whose stationarity residual is within a small factor of
-    // what rounding x alone leaves (floor_, from the last Hessian) and that has not halved the best
-    // residual for three iterations will not get any better: say so instead of spinning. The floor
-    // estimate is an upper bound, far above the truth on long strands, so stopping after one such
-    // iteration (tried: it saves two iterations per strand in stage I) left energies 2e-7 off at
-    // 2000 edges, where the soft directions were still converging.
-    if (stat < 0.5 * best_stat_) {
-      best_stat_ = stat;
-      best_k_ = k;
-    }
-    if (viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_ && k - best_k_ >= 3)
-      return finish(SolverExit::Failure, at_floor_message(k, stat));
-    if (k >= o_.max_iterations)
-      return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");
-    if (clock_.seconds() >= o_.time_limit_s)
-      return finish(SolverExit::TimeLimit, "time limit " + sci(o_.time_limit_s) + " s reached after " +
-                                               std::to_string(k) + " iterations");
-
     if (!hs_.empty()) {
       const Timed timed(h_s_);
       p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
@@ -451,13 +410,31 @@ void NewtonRun::run() {
     if (!all_finite(hval_)) return finish(SolverExit::Diverged, "non-finite Hessian at iteration " + std::to_string(k));
     const double h_max = hval_.size() ? hval_.lpNorm<Eigen::Infinity>() : 0.0;
     h_scale_ = h_max > 0 ? h_max : 1.0;
-    floor_ = rounding_floor();
     if (!dc_set) {
       // dc has the units of c^2 / f: scale it by max|A|^2 / max|H|.
       const double a_max = aval_.size() ? aval_.lpNorm<Eigen::Infinity>() : 0.0;
       dc_ = dc_rel * (a_max > 0 ? a_max * a_max : 1.0) / h_scale_;
       dc_set = true;
     }
+    // The stopping test is the verdict's stationarity measure (the energy Newton's model on the
+    // constraints still predicts can be lost, relative), from the factorisation the step reuses.
+    bool zero_factorised = false;
+    int zero_positive = 0, zero_negative = 0;
+    const double measure = measure_stationarity(grad_l, zero_factorised, zero_positive, zero_negative);
+    details_.kkt_residuals.push_back(stat);
+    details_.stationarity.push_back(measure);
+    IterationRecord rec{k, f_ * f_unit_, viol, clock_.seconds(), 0};
+    rec.kkt_residual = stat;
+    rep_.history.push_back(rec);
+    if (obs_) obs_(rec);
+
+    if (viol <= o_.constraint_tolerance && measure <= o_.tolerance)
+      return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
+    if (k >= o_.max_iterations)
+      return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");
+    if (clock_.seconds() >= o_.time_limit_s)
+      return finish(SolverExit::TimeLimit, "time limit " + sci(o_.time_limit_s) + " s reached after " +
+                                               std::to_string(k) + " iterations");
 
     // A failed line search is retried with a larger Hessian shift (a shorter, more gradient-like step).
     bool accepted = false, shifted = false;
@@ -465,15 +442,13 @@ void NewtonRun::run() {
     std::string why;
     Vec dx, dl;
     for (int attempt = 0; attempt < 4 && !accepted; ++attempt) {
-      if (!newton_step(dw_floor, dx, dl, dw, why))
+      if (!newton_step(dw_floor, attempt == 0 && zero_factorised, zero_positive, zero_negative, dx, dl, dw, why))
         return finish(clock_.seconds() >= o_.time_limit_s ? SolverExit::TimeLimit : SolverExit::Failure, why);
       shifted = shifted || dw > 0;
       accepted = line_search(dx, dl, dw);
       if (!accepted) dw_floor = std::max(10 * dw, 1e-4 * h_scale_);
     }
     if (shifted) ++n_inertia_;
-    if (!accepted && viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_)
-      return finish(SolverExit::Failure, at_floor_message(k, stat) + "; the line search found no acceptable step");
     if (!accepted)
       return finish(SolverExit::Failure,
                     "line search failed at iteration " + std::to_string(k) +
@@ -484,8 +459,8 @@ void NewtonRun::run() {
                              : ", far from converged: are the derivatives consistent with the energy and constraints?)"));
     if (soc_used_) ++n_soc_;
     if (o_.verbose)
-      std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  stat %.2e  floor %.1e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",
-                   k, f_, viol, stat, floor_, dw, alpha_, soc_used_ ? " soc" : "", inf_norm(dx), inf_norm(dl), nu_);
+      std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  kkt %.2e  measure %.2e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",
+                   k, f_, viol, stat, measure, dw, alpha_, soc_used_ ? " soc" : "", inf_norm(dx), inf_norm(dl), nu_);
 
     // Steps below the rounding of x and l change nothing: the residual is at its floor for this
     // scaling of the problem. Three in a row end the run instead of spinning to the iteration limit.
@@ -513,6 +488,46 @@ void NewtonRun::run() {
 }
 
 }  // namespace
+
+bool NewtonOptions::is_valid(std::string& error) const {
+  if (!(delta_c > 0) || !std::isfinite(delta_c)) error = "newton_delta_c must be positive and finite (the elimination order relies on dc > 0)";
+  else if (!(max_delta_w > 0)) error = "newton_max_delta_w must be positive";
+  else if (!std::isnan(max_initial_multiplier) && !(max_initial_multiplier >= 0))
+    error = "newton_max_initial_multiplier must be non-negative";
+  else return true;
+  return false;
+}
+
+bool NewtonOptions::parse(const SolverOptions& options, NewtonOptions& out, std::string& error) {
+  out = NewtonOptions{};
+  for (const auto& [key, text] : options.extra) {
+    double v = 0;
+    std::size_t used = 0;
+    try {
+      v = std::stod(text, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used == 0 || used != text.size()) {
+      error = "option " + key + ": '" + text + "' is not a number";
+      return false;
+    }
+    if (key == "newton_delta_c") out.delta_c = v;
+    else if (key == "newton_max_delta_w") out.max_delta_w = v;
+    else if (key == "newton_max_initial_multiplier") out.max_initial_multiplier = v;
+    else if (key == "newton_scaling" && (v == 0 || v == 1)) out.scaling = v != 0;
+    else if (key == "newton_scaling") {
+      error = "option newton_scaling: must be 0 or 1, not " + text;
+      return false;
+    } else {
+      error = "unknown option '" + key +
+              "' (newton reads newton_delta_c, newton_max_delta_w, newton_max_initial_multiplier, newton_scaling)";
+      return false;
+    }
+  }
+  if (!out.is_valid(error)) return false;
+  return true;
+}
 
 SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, const IterationObserver& observer) {
   Stopwatch clock;
@@ -552,7 +567,10 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
     // merit's penalty and the regularisation then mean the same in metres and in millimetres; the
     // stopping tests stay in the caller's units (report_unscaled). The iterates are mapped back
     // before they leave.
-    if (extra_option(options, "newton_scaling", 1.0) != 0.0)
+    NewtonOptions no;
+    std::string error;
+    if (!NewtonOptions::parse(options, no, error)) return refuse(error);
+    if (no.scaling)
       if (auto sp = ScaledProblem::from_suggestion(problem)) {
         sp->constraint_bounds(cl, cu);
         sp->start_point(rep.x);
@@ -560,7 +578,7 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
       }
     Problem& solved = scaled ? static_cast<Problem&>(*scaled) : problem;
     Vec clv = Eigen::Map<const Vec>(cl.data(), m);
-    NewtonRun run(solved, options, observer, clock, rep, std::move(clv));
+    NewtonRun run(solved, options, no, observer, clock, rep, std::move(clv));
     if (scaled) run.report_unscaled(*scaled);
     run.run();
   } catch (const std::exception& e) {

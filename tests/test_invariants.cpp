@@ -145,11 +145,11 @@ TEST_CASE("every run of the stress subset: finite, honest, repeatable", "[stress
         CHECK(rep.ok());
         const VerdictTolerances tol;
         for (const auto& st : r.stages) {
-          INFO(stage_name(st.kind) << ": " << st.status << " viol " << st.max_violation << " kkt " << st.kkt_residual);
+          INFO(stage_name(st.kind) << ": " << st.status << " viol " << st.max_violation << " stationarity " << st.stationarity);
           CHECK(std::isfinite(st.energy.total()));
           if (st.status == "converged") {
             CHECK(st.max_violation <= tol.feasibility);
-            CHECK(st.kkt_residual <= tol.optimality);
+            CHECK(st.stationarity <= tol.stationarity);
           }
         }
         // The same input twice gives the same bits (timings aside).

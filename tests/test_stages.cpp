@@ -4,6 +4,7 @@
 #include "case_study.hpp"
 #include "fd.hpp"
 #include "iss/pipeline.hpp"
+#include "iss/reference_stage_problem.hpp"
 
 using namespace iss;
 using namespace iss::test;
@@ -118,24 +119,35 @@ TEST_CASE("verdict: the exact planar elastica passes, a perturbed copy fails", "
   REQUIRE(ref.residual < 1e-11);
   const BishopRod rod = make_rod(s);
   auto q = planar_elastica_dofs(s, rod.num_dofs(), ref.angles);
+  // The verdict at a full vector: the stage rebuilt there, its stationarity measured in the reference
+  // frames taken at that point, as assess_stage does.
+  const auto verdict_at = [&](const std::vector<double>& qa) {
+    auto p = make_stage(StageKind::Elastica, sc, {0}, {q}, {qa});
+    ReferenceStageProblem measured(p);
+    std::vector<double> x(p.num_variables()), xm(measured.num_variables());
+    p.start_point(x);
+    measured.start_point(xm);
+    return assess_point(p, x, {}, &measured, xm);
+  };
   auto p = make_stage(StageKind::Elastica, sc, {0}, {q}, {q});
   std::vector<double> x(p.num_variables());
   p.start_point(x);
-  const auto v = assess_point(p, x);
+  const auto v = verdict_at(q);
   CHECK(v.converged());
   CHECK(v.max_violation <= 1e-12);
   CHECK(v.kkt_residual <= 1e-10);
+  CHECK(v.stationarity.minimum);
   CHECK(p.energy(x) == Approx(ref.energy).epsilon(1e-12));
   // Perturb one interior vertex by 1 micrometre along the chord: infeasible and not stationary.
-  auto xp = x;
-  xp[3 * 5] += 1e-6;
-  const auto vp = assess_point(p, xp);
+  auto qp = q;
+  qp[3 * 5] += 1e-6;
+  const auto vp = verdict_at(qp);
   CHECK_FALSE(vp.converged());
   CHECK_FALSE(vp.feasible);
   // Rotate the panel about the strand by a small angle: feasible, but no longer an equilibrium.
-  auto xt = x;
-  xt[p.num_variables() - 5] += 1e-3;  // one interior theta
-  const auto vt = assess_point(p, xt);
+  auto qt = q;
+  qt[rod.theta_dof(s.edges / 2)] += 1e-3;
+  const auto vt = verdict_at(qt);
   CHECK(vt.feasible);
   CHECK_FALSE(vt.stationary);
   CHECK(stage_status(SolverExit::Success, vt) == "failed");

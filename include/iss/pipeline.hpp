@@ -13,13 +13,25 @@
 
 namespace iss {
 
-// The parametrisation a back-end is handed. The verdict is always computed in the Bishop one.
-enum class Frame { Bishop, Reference };
-const char* frame_name(Frame f);  // bishop, reference
+// The parametrisation a back-end is handed. The verdict is always computed from the geometry.
+//   Bishop:    the paper's Bishop frames, vertex unknowns (stage_problem.hpp);
+//   Reference: reference frames transported in time, vertex unknowns, exact Hessians
+//              (reference_stage_problem.hpp);
+//   Edges:     reference frames with edge-vector unknowns, exact Hessians, a KKT matrix whose
+//              condition grows like n^2 instead of n^4 (edge_stage_problem.hpp).
+enum class Frame { Bishop, Reference, Edges };
+const char* frame_name(Frame f);  // bishop, reference, edges
+
+// The parametrisation with exact Hessians for a scene: vertex unknowns (Reference) while every strand
+// has at most kEdgeUnknownsAbove edges, edge-vector unknowns (Edges) beyond, where the vertex form's
+// condition number (~ (B1/B2) n^4) leaves the soft modes to rounding (docs/verdict.md). Used by the
+// automatic choice for back-ends that need Hessians and by the verdict's stationarity measure.
+constexpr int kEdgeUnknownsAbove = 1000;
+Frame hessian_frame(const Scene& scene);
 
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
-  Frame frame = Frame::Bishop;  // Reference: exact Hessians (reference_stage_problem.hpp)
+  Frame frame = Frame::Bishop;
   OverlapForm overlap = OverlapForm::Vector;
   VerdictTolerances verdict;
   SolverOptions solver;  // time_limit_s is the budget of one stage
@@ -57,6 +69,10 @@ struct StageResult {
   double wall_time_s = 0;
   RodEnergy energy;
   double max_violation = 0, kkt_residual = 0;
+  // The verdict's stationarity measure, its rounding floor (NaN: not estimated) and whether the
+  // reduced Hessian is positive definite there (verdict.hpp).
+  double stationarity = 0, stationarity_floor = 0;
+  bool stable = false;
   std::vector<StrandResult> strands;
   std::vector<OverlapResult> overlaps;
   std::vector<IterationRecord> history;

@@ -4,6 +4,7 @@
 // with a sparse constraint Jacobian of fixed structure and, optionally, a sparse Hessian of the
 // Lagrangian  obj_factor * grad^2 f + sum_k lambda_k grad^2 c_k  (lower triangle).
 // A back-end may call the evaluations in any order at any point.
+#include <any>
 #include <chrono>
 #include <functional>
 #include <limits>
@@ -49,6 +50,14 @@ class Problem {
     return false;
   }
 
+  // Optional, for rounding estimates (the verdict's floor, docs/verdict.md): for every gradient
+  // component, the sum of the absolute values of the terms it is summed from (per energy stencil).
+  // False (the default) when the problem does not offer it.
+  virtual bool gradient_term_magnitudes(std::span<const double> x, std::span<double> magnitudes) {
+    (void)x, (void)magnitudes;
+    return false;
+  }
+
   // Optional least-squares form of the energy, f(x) = 1/2 |r(x)|^2, for Gauss-Newton back-ends
   // (Ceres). num_energy_residuals() == 0 means the problem does not offer it.
   virtual int num_energy_residuals() const { return 0; }
@@ -78,6 +87,9 @@ class CountingProblem final : public Problem {
   void jacobian_values(std::span<const double> x, std::span<double> v) override { ++n_.jacobian; p_.jacobian_values(x, v); }
   bool has_hessian() const override { return p_.has_hessian(); }
   bool scaling(double& o, std::span<double> v, std::span<double> c) const override { return p_.scaling(o, v, c); }
+  bool gradient_term_magnitudes(std::span<const double> x, std::span<double> t) override {
+    return p_.gradient_term_magnitudes(x, t);
+  }
   const std::vector<SparsityEntry>& hessian_structure() const override { return p_.hessian_structure(); }
   void hessian_values(std::span<const double> x, double of, std::span<const double> l, std::span<double> v) override {
     ++n_.hessian;
@@ -127,6 +139,7 @@ class ScaledProblem final : public Problem {
   const std::vector<SparsityEntry>& hessian_structure() const override { return p_.hessian_structure(); }
   void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                       std::span<double> values) override;
+  bool gradient_term_magnitudes(std::span<const double> x, std::span<double> t) override;
   int num_energy_residuals() const override { return p_.num_energy_residuals(); }
   void energy_residuals(std::span<const double> x, std::span<double> r) override;
   const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override {
@@ -183,6 +196,9 @@ struct SolverReport {
   EvaluationCounts evaluations;
   double wall_time_s = 0;
   std::vector<IterationRecord> history;
+  // The back-end's own details, typed per back-end (e.g. NewtonDetails, newton_solver.hpp): read with
+  // std::any_cast. Empty when the back-end offers none.
+  std::any details;
 };
 
 // A back-end: solves `problem` from its start point. Must return a report even when it fails.

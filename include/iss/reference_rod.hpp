@@ -28,6 +28,7 @@
 // (reference_frames_at) between solves, which changes neither theta nor the energy.
 #include <array>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <span>
 #include <vector>
@@ -97,8 +98,10 @@ class ReferenceRod {
 // ---------------------------------------------------------------------------------------------
 // Energy, gradient, Hessian of a strand. q has num_dofs entries.
 RodEnergy energy(const ReferenceRod& rod, std::span<const double> q);
-// grad (num_dofs) is overwritten.
-RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad);
+// grad (num_dofs) is overwritten; so is magnitudes when it is not empty: for every entry, the sum of
+// the absolute values of the stencil terms it sums (for rounding estimates).
+RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
+                              std::span<double> magnitudes = {});
 // grad (num_dofs) and hess (hessian_structure().size(), in its order) are overwritten.
 RodEnergy energy_gradient_hessian(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
                                   std::span<double> hess);
@@ -119,6 +122,32 @@ struct StencilDerivatives {
   Eigen::Matrix<double, 11, 11> hessian;
 };
 StencilDerivatives vertex_stencil(const ReferenceRod& rod, std::span<const double> q, int i);
+
+// ---------------------------------------------------------------------------------------------
+// Edge-vector unknowns (docs/verdict.md): the same strand with its edges e^j = x_{j+1} - x_j as
+// unknowns instead of its vertices, q_e = [e^0 .. e^{n-1} (3 each), theta^0 .. theta^{n-1}]. Vertex
+// i's energy terms depend on (e^{i-1}, e^i, theta^{i-1}, theta^i) and are computed from the edge
+// vectors themselves, never from differences of positions. Bending is then a second-order operator
+// in the unknowns (condition ~ n^2) instead of a fourth-order one in the vertices (~ n^4), which is
+// what lets a KKT matrix of a strand with 10^4 - 10^5 edges be factorised in double precision.
+inline int edge_form_size(const ReferenceRod& rod) { return 4 * rod.edges(); }
+struct EdgeStencil {
+  RodEnergy energy;
+  Eigen::Matrix<double, 8, 1> gradient;  // in (e^{i-1} (3), e^i (3), theta^{i-1}, theta^i)
+  Eigen::Matrix<double, 8, 8> hessian;   // full, symmetric
+};
+RodEnergy energy_in_edges(const ReferenceRod& rod, std::span<const double> qe);
+// grad (4 n) is overwritten; so is magnitudes when it is not empty: for every entry, the sum of the
+// absolute values of the stencil terms it sums (for rounding estimates).
+RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const double> qe, std::span<double> grad,
+                                   std::span<double> magnitudes = {});
+// Calls visit(i, stencil) for every interior vertex i (1 .. n-1); returns the summed energy. The same
+// numbers as energy_gradient_hessian's stencils before they are mapped onto the vertices.
+RodEnergy for_each_edge_stencil(const ReferenceRod& rod, std::span<const double> qe,
+                                const std::function<void(int, const EdgeStencil&)>& visit);
+// q (vertex form) <-> q_e; vertex_form needs the position of vertex 0.
+std::vector<double> edge_form(const ReferenceRod& rod, std::span<const double> q);
+std::vector<double> vertex_form(const ReferenceRod& rod, std::span<const double> qe, const Vec3& base);
 
 // Reference twist m_i and twist tau_i at interior vertex i.
 double reference_twist(const ReferenceRod& rod, std::span<const double> q, int i);
@@ -178,6 +207,14 @@ LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const do
 LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const double> q_top, int p,
                                       std::span<const double> q_bottom, int l, double d,
                                       ConstraintOrder order = ConstraintOrder::Hessian);
+
+// The same kernels in edge-vector unknowns, on one edge j from its vector e and angle theta; dofs
+// are {0, 0 .. 3} for (e (3), theta).
+LocalConstraint<1, 4> end_frame_alignment_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
+                                                  const Vec3& target, ConstraintOrder order = ConstraintOrder::Hessian);
+// The panel normal m2^j (3 rows), which the overlap constraints need.
+LocalConstraint<3, 4> panel_normal_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
+                                           ConstraintOrder order = ConstraintOrder::Hessian);
 
 // ---------------------------------------------------------------------------------------------
 // The templated kernels (any scalar with +, -, *, / against double and itself, and sqrt, sin, cos,

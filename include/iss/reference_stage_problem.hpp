@@ -29,6 +29,8 @@ class ReferenceStageProblem final : public Problem {
   void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                       std::span<double> values) override;
 
+  bool gradient_term_magnitudes(std::span<const double> x, std::span<double> magnitudes) override;
+
   // The Bishop system vector with the same geometry (vertices and directors) as reduced point x.
   std::vector<double> bishop_full_point(std::span<const double> x) const;
   const std::vector<ReferenceRod>& rods() const { return rods_; }

@@ -18,7 +18,7 @@ struct LoadedStage {
   StageKind kind = StageKind::Elastica;
   std::string status;
   RodEnergy energy;
-  double max_violation = 0, kkt_residual = 0;
+  double max_violation = 0, kkt_residual = 0, stationarity = 0;
   std::vector<std::string> ids;
   std::vector<StrandGeometry> geometry;
   std::vector<RodEnergy> strand_energy;  // when the file gives them per strand

@@ -1,6 +1,7 @@
 #pragma once
 // The workbench's own verdict on a returned point (model.md, "When a stage counts as solved"):
 // one rule for every back-end, computed from the point alone, never from a solver's word.
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -10,22 +11,53 @@
 namespace iss {
 
 struct VerdictTolerances {
-  double feasibility = 1e-9;  // largest constraint violation, m or rad
-  double optimality = 1e-8;   // relative KKT residual
+  double feasibility = 1e-9;   // largest constraint violation, m or rad
+  double stationarity = 1e-8;  // the stationarity measure below (docs/verdict.md)
 };
+
+// The verdict's stationarity measure (docs/verdict.md): at point x of a problem with exact Hessians
+// and equality constraints, the size of the Newton step on the constraints' tangent space in the
+// energy norm, relative to the energy. With lambda the least-squares multipliers, r = g + A^T lambda,
+// H the Hessian of the Lagrangian at lambda and dx solving
+//     [ H  A^T ] [dx]   [-r]
+//     [ A   0  ] [y ] = [ 0],
+// measure = sqrt(|r . dx| / (2 |f|)). Its square is the relative energy that Newton's model says the
+// point can still lose: for a point moved off a minimum by a small feasible displacement, the
+// relative energy that displacement costs, in any coordinates. Computed in the problem's unit-free
+// scales when it suggests them; the coordinates matter only for rounding.
+struct Stationarity {
+  bool computed = false;  // false: no Hessian, an inequality, a singular KKT matrix or non-finite values
+  double measure = std::numeric_limits<double>::infinity();
+  double energy_decrease = std::numeric_limits<double>::infinity();  // |r . dx| / 2, the problem's units
+  // The same measure of the gradient's rounding: eps times the magnitudes of the terms each component
+  // sums (Problem::gradient_term_magnitudes), with pseudo-random signs. NaN where the problem does not
+  // offer the magnitudes.
+  double floor = std::numeric_limits<double>::quiet_NaN();
+  // The KKT matrix has n positive and m negative eigenvalues: the reduced Hessian is positive
+  // definite, a strict local minimum if the point is stationary.
+  bool minimum = false;
+};
+Stationarity newton_stationarity(Problem& problem, std::span<const double> x);
 
 struct Verdict {
   double max_violation = 0;
-  // |g + A^T lambda*|_inf / max(1, |g|_inf), lambda* the least-squares multipliers.
+  // |g + A^T lambda*|_inf / max(1, |g|_inf), lambda* the least-squares multipliers: reported for
+  // comparison with the literature; its rounding floor grows with the edge count, so it does not
+  // decide (docs/verdict.md).
   double kkt_residual = 0;
+  Stationarity stationarity;
   bool finite = true;
   bool feasible = false, stationary = false;
   bool converged() const { return finite && feasible && stationary; }
 };
 
-// Evaluates the problem at x. Equality rows only enter the stationarity test (this project's
-// stages have no inequalities); all rows enter feasibility.
-Verdict assess_point(Problem& problem, std::span<const double> x, const VerdictTolerances& tol = {});
+// Evaluates the problem at x: feasibility and the KKT residual from `problem`, the stationarity
+// measure from `measured` at measured_x (the same point in a parametrisation with exact Hessians),
+// or from `problem` itself when it has them. Without either the point is not stationary. Equality
+// rows only enter the stationarity tests (this project's stages have no inequalities); all rows
+// enter feasibility.
+Verdict assess_point(Problem& problem, std::span<const double> x, const VerdictTolerances& tol = {},
+                     Problem* measured = nullptr, std::span<const double> measured_x = {});
 
 // The stationarity residual g + A^T lambda* (n entries) from the gradient g and the Jacobian values
 // (in the order of jacobian_structure), lambda* minimising its 2-norm over the rows with

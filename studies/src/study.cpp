@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -274,9 +275,12 @@ StudySpec read_study_file(const std::string& path) {
   if (j.contains("verdict")) {
     const auto& v = j["verdict"];
     if (!v.is_object()) fail(path, "verdict", "expected an object");
-    only_keys(v, {"feasibility", "optimality"}, path, "verdict");
+    only_keys(v, {"feasibility", "optimality", "stationarity"}, path, "verdict");
     if (v.contains("feasibility")) s.verdict.feasibility = positive(v["feasibility"], path, "verdict.feasibility");
-    if (v.contains("optimality")) s.verdict.optimality = positive(v["optimality"], path, "verdict.optimality");
+    if (v.contains("optimality"))
+      throw std::runtime_error(path + ": verdict.optimality: the verdict's stationarity test is now the measure of "
+                                      "docs/verdict.md; give its tolerance as verdict.stationarity");
+    if (v.contains("stationarity")) s.verdict.stationarity = positive(v["stationarity"], path, "verdict.stationarity");
   }
   if (j.contains("reference_solvers")) {
     if (!j["reference_solvers"].is_array()) fail(path, "reference_solvers", "expected an array of labels");
@@ -298,7 +302,7 @@ struct Row {
   std::uint64_t seed = 1;
   int edges = 0, iterations = 0, largest_subproblem_iterations = 0, repeats = 0;
   long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
-  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
+  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0, stationarity = 0;
   double energy_error = NAN;
   std::string reference_run;
   json history;
@@ -471,6 +475,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.energy = jnum(st["energy"]["total"]);
       r.violation = jnum(st["max_constraint_violation"]);
       r.kkt = jnum(st["kkt_residual"]);
+      r.stationarity = st["stationarity"].is_null() ? std::numeric_limits<double>::infinity() : jnum(st["stationarity"]);
       r.history = st["history"];
       run_ok = run_ok && r.status == "converged";
       rows.push_back(std::move(r));
@@ -505,7 +510,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
          "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
          "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
-         "largest_subproblem_iterations\n";
+         "largest_subproblem_iterations,stationarity\n";
     for (const auto& r : rows)
       c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
         << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.perturbation << "," << r.seed << ","
@@ -514,7 +519,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         << "," << r.ev_h << "," << r.repeats << "," << r.time_median << "," << r.time_min << "," << r.time_max << ","
         << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
         << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
-        << r.largest_subproblem_iterations << "\n";
+        << r.largest_subproblem_iterations << "," << r.stationarity << "\n";
     write_file_atomically((out / "runs.csv").string(), c.str());
   }
   {
@@ -548,7 +553,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                     : std::string())
       << "; " << keys.size() << " runs, each timed by the median of its "
       << "repeats (column `repeats` of runs.csv; study default " << spec.repeats << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
-      << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
+      << " and stationarity <= " << spec.verdict.stationarity << " (docs/verdict.md). Energy error is relative to the "
       << "reference of each scene and stage (table at the end).\n\n"
       << "Linear-algebra libraries of the process that wrote this summary: " << linear_algebra_libraries() << ".\n\n";
     for (const std::string stage : {"elastica", "twisted", "interlaced"}) {
@@ -556,8 +561,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       if (!any) continue;
       m << "## Stage " << stage << "\n\n"
         << "| scene | back-end | tol | edges | overlap | " << (perturbed ? "perturbation | seed | " : "")
-        << "status | energy (J) | energy error | violation | KKT | iterations | evaluations | time (s) |\n"
-        << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|\n";
+        << "status | energy (J) | energy error | violation | stationarity | KKT | iterations | evaluations | time (s) |\n"
+        << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|---|\n";
       for (const auto& r : rows) {
         if (r.stage != stage) continue;
         m << "| " << r.scene << " | " << r.label << " | " << fmt_g(r.tolerance, 2) << " | " << r.edges << " | "
@@ -566,7 +571,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                         : std::string())
           << r.status << " | " << fmt_g(r.energy, 12) << " | "
           << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
-          << fmt_g(r.violation, 2) << " | " << fmt_g(r.kkt, 2) << " | " << r.iterations << " | "
+          << fmt_g(r.violation, 2) << " | " << fmt_g(r.stationarity, 2) << " | " << fmt_g(r.kkt, 2) << " | "
+          << r.iterations << " | "
           << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";
       }
       m << "\n";
