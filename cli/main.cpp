@@ -62,8 +62,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"vector", "paper"}))
       ->capture_default_str();
   solve->add_option("--frame", frame, "parametrisation handed to the back-end: bishop (the paper's), reference "
-                                      "(frames transported in time, exact Hessians), or auto (reference for back-ends "
-                                      "that need a Hessian); the verdict is always computed in the Bishop one")
+                                      "(frames transported in time, exact Hessians), edges (the same with edge-vector unknowns, for long "
+                                      "strands), or auto (reference or, above 1000 edges a strand, edges for back-ends "
+                                      "that need a Hessian); the verdict is computed from the geometry")
       ->check(CLI::IsMember({"auto", "bishop", "reference", "edges"}))
       ->capture_default_str();
   solve->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
@@ -86,6 +87,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   solve->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
+      ->capture_default_str();
+  int nested = 0;
+  solve->add_option("--nested", nested, "nested iteration: solve at halved edge counts first, down to this many "
+                                       "edges a strand, each level warm-started from the coarser one (0: off)")
+      ->check(CLI::Range(0, 1 << 30))
       ->capture_default_str();
   std::vector<std::string> backend_options;
   solve->add_option("--option", backend_options, "a back-end option KEY=VALUE (repeatable; see `iss solvers`)");
@@ -179,7 +185,7 @@ int main(int argc, char** argv) {
         const auto scene = iss::read_scene_file(path);
         iss::PipelineOptions po;
         po.solver.tolerance = po.solver.constraint_tolerance = ref_tol;
-        po.frame = s->needs_hessian ? iss::Frame::Reference : iss::Frame::Bishop;
+        po.frame = s->needs_hessian ? iss::hessian_frame(scene) : iss::Frame::Bishop;
         const auto r = iss::run_pipeline(scene, s->name, s->solve, po);
         nlohmann::json stages = nlohmann::json::object();
         for (const auto& st : r.stages) {
@@ -249,15 +255,18 @@ int main(int argc, char** argv) {
               << ":\n";
     iss::PipelineResult r;
     po.frame = frame == "edges"       ? iss::Frame::Edges
-               : frame == "reference" || (frame == "auto" && s->needs_hessian) ? iss::Frame::Reference
-                                                                              : iss::Frame::Bishop;
+               : frame == "reference" ? iss::Frame::Reference
+               : frame == "bishop"    ? iss::Frame::Bishop
+               : s->needs_hessian     ? iss::hessian_frame(scene)
+                                      : iss::Frame::Bishop;
     if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
       std::cerr << "iss solve: --frame bishop: " << s->name
                 << " needs exact Hessians, which only the reference frame provides\n";
       return kExitBadInput;
     }
     try {
-      r = iss::run_pipeline(scene, s->name, s->solve, po);
+      r = nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, po, nested)
+                     : iss::run_pipeline(scene, s->name, s->solve, po);
     } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
       std::cerr << "iss solve: " << e.what() << "\n";
       return kExitBadInput;

@@ -17,6 +17,7 @@ add_library(iss_core STATIC
   reference_stage_problem.cpp
   kkt_system.cpp
   edge_stage_problem.cpp
+  refinement.cpp
 )
 # Public headers live in include/iss/ (#include "iss/problem.hpp").
 target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <unordered_map>
@@ -372,6 +373,26 @@ bool EdgeStageProblem::gradient_term_magnitudes(std::span<const double> x, std::
       if (s.edge_var[j] >= 0)
         for (int c = 0; c < 3; ++c) magnitudes[s.edge_var[j] + c] = tr[3 * j + c];
       if (s.theta_var[j] >= 0) magnitudes[s.theta_var[j]] = tr[3 * n + j];
+    }
+  }
+  return true;
+}
+
+bool EdgeStageProblem::representation_rounding(std::span<const double> x, std::span<double> rounding) {
+  // An edge is stored as the difference of two vertices, each rounded to eps |x|; an angle through a
+  // unit director, rounded to about eps.
+  constexpr double eps = std::numeric_limits<double>::epsilon();
+  const auto& qe = edge_forms(x);
+  for (size_t r = 0; r < strands_.size(); ++r) {
+    const Strand& s = strands_[r];
+    const int n = s.rod.edges();
+    Vec3 xj = s.base;
+    for (int j = 0; j < n; ++j) {
+      const Vec3 xk = xj + edge_of(qe[r], j);
+      if (s.edge_var[j] >= 0)
+        for (int c = 0; c < 3; ++c) rounding[s.edge_var[j] + c] = eps * std::hypot(xj[c], xk[c]);
+      if (s.theta_var[j] >= 0) rounding[s.theta_var[j]] = eps * std::max(1.0, std::abs(qe[r][3 * n + j]));
+      xj = xk;
     }
   }
   return true;

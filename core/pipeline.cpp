@@ -1,10 +1,12 @@
 #include "iss/pipeline.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
 #include "iss/edge_stage_problem.hpp"
+#include "iss/refinement.hpp"
 #include "iss/reference_stage_problem.hpp"
 
 namespace iss {
@@ -193,6 +195,24 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
   // Stage I's clamps come from the scene; its fixed source is the start itself.
   std::vector<std::vector<double>> q_prev(ns), q_fixed(ns);
   for (size_t s = 0; s < ns; ++s) q_prev[s] = q_fixed[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
+  // The warm start's shape of strand s in stage `kind`, resampled to this scene's edges; empty when the
+  // warm start has no such stage.
+  const auto warm = [&](StageKind kind, size_t s) -> std::vector<double> {
+    if (!opt.start) return {};
+    for (const auto& st : opt.start->stages) {
+      if (st.kind != kind) continue;
+      if (st.strands.size() != ns || st.strands[s].id != scene.strands[s].id)
+        throw std::invalid_argument("run_pipeline: the warm start's strands are not the scene's");
+      StrandGeometry g;
+      g.vertices = st.strands[s].vertices;
+      g.directors = st.strands[s].directors;
+      g.rest_edge_length = st.strands[s].rest_edge_length;
+      g.stiffness = st.strands[s].stiffness;
+      const auto r = resample_strand(g, scene.strands[s].edges);
+      return bishop_dofs_from_geometry(make_rod(scene.strands[s]), r.vertices, r.directors);
+    }
+    return {};
+  };
 
   for (StageKind kind : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
     if (static_cast<int>(kind) > static_cast<int>(opt.last_stage)) break;
@@ -216,7 +236,9 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       for (int s : grp) {
         fs.push_back(fixed_src[s]);
         const BishopRod rod = make_rod(scene.strands[s]);
-        st.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
+        auto warm_q = warm(kind, static_cast<size_t>(s));
+        if (!warm_q.empty()) st.push_back(std::move(warm_q));
+        else st.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
         perturb_start(kind, rod, st.back(), opt.start_perturbation, opt.perturbation_seed, s);
       }
       std::vector<SceneOverlap> gov;
@@ -307,6 +329,46 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
     q_prev = dofs_from_geometry(scene, geometry);
     if (kind == StageKind::Elastica) q_fixed = q_prev;
+  }
+  return result;
+}
+
+PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
+                                   const PipelineOptions& options, int coarsest_edges) {
+  int fewest = std::numeric_limits<int>::max();
+  for (const auto& s : scene.strands) fewest = std::min(fewest, s.edges);
+  const std::vector<int> levels = nested_levels(fewest, coarsest_edges);
+  PipelineResult previous, result;
+  std::vector<StageResult> spent;  // the coarser levels' costs, added to the finest's
+  for (size_t l = 0; l < levels.size(); ++l) {
+    // Level l has every strand's edges halved (rounded up) as often as the fewest's.
+    const int halvings = static_cast<int>(levels.size() - 1 - l);
+    Scene level = scene;
+    for (auto& s : level.strands)
+      for (int h = 0; h < halvings; ++h) s.edges = (s.edges + 1) / 2;
+    PipelineOptions o = options;
+    if (l > 0) o.start = &previous;
+    result = run_pipeline(level, solver_name, solve, o);
+    if (l + 1 < levels.size()) {
+      for (size_t k = 0; k < result.stages.size(); ++k) {
+        if (spent.size() <= k) spent.emplace_back();
+        const StageResult& st = result.stages[k];
+        spent[k].iterations += st.iterations;
+        spent[k].wall_time_s += st.wall_time_s;
+        spent[k].evaluations.energy += st.evaluations.energy, spent[k].evaluations.gradient += st.evaluations.gradient;
+        spent[k].evaluations.constraints += st.evaluations.constraints;
+        spent[k].evaluations.jacobian += st.evaluations.jacobian, spent[k].evaluations.hessian += st.evaluations.hessian;
+      }
+      previous = std::move(result);
+    }
+  }
+  for (size_t k = 0; k < result.stages.size() && k < spent.size(); ++k) {
+    StageResult& st = result.stages[k];
+    st.iterations += spent[k].iterations;
+    st.wall_time_s += spent[k].wall_time_s;
+    st.evaluations.energy += spent[k].evaluations.energy, st.evaluations.gradient += spent[k].evaluations.gradient;
+    st.evaluations.constraints += spent[k].evaluations.constraints;
+    st.evaluations.jacobian += spent[k].evaluations.jacobian, st.evaluations.hessian += spent[k].evaluations.hessian;
   }
   return result;
 }

@@ -98,6 +98,12 @@ bool ScaledProblem::gradient_term_magnitudes(std::span<const double> x, std::spa
   return true;
 }
 
+bool ScaledProblem::representation_rounding(std::span<const double> x, std::span<double> r) {
+  if (!p_.representation_rounding(inner_x(x), r)) return false;
+  for (size_t i = 0; i < sx_.size(); ++i) r[i] *= sx_[i];
+  return true;
+}
+
 void ScaledProblem::constraints(std::span<const double> x, std::span<double> c) {
   p_.constraints(inner_x(x), c);
   for (size_t k = 0; k < sc_.size(); ++k) c[k] *= sc_[k];

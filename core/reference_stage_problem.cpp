@@ -1,6 +1,8 @@
 #include "iss/reference_stage_problem.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -169,6 +171,18 @@ bool ReferenceStageProblem::gradient_term_magnitudes(std::span<const double> x, 
       if (red >= 0) magnitudes[red] = tr[k];
     }
   }
+  return true;
+}
+
+bool ReferenceStageProblem::representation_rounding(std::span<const double> x, std::span<double> rounding) {
+  // Vertices are stored rounded to eps |x|, angles through unit directors to about eps.
+  constexpr double eps = std::numeric_limits<double>::epsilon();
+  for (size_t i = 0; i < free_.size(); ++i) rounding[i] = eps * std::max(std::abs(x[i]), 1e-300);
+  for (size_t r = 0; r < rods_.size(); ++r)
+    for (int j = 0; j < rods_[r].edges(); ++j) {
+      const int red = reduced_[offset_[r] + rods_[r].theta_dof(j)];
+      if (red >= 0) rounding[red] = eps * std::max(1.0, std::abs(x[red]));
+    }
   return true;
 }
 

@@ -219,21 +219,37 @@ Stationarity newton_stationarity(Problem& problem, std::span<const double> x_in)
     const Vec s = kkt.solve(rhs, 1e-14, exact);
     return 0.5 * std::abs(v.dot(s.head(n)));
   };
-  const double decrease = tangential_decrease(r);
+  // The price of the remaining violation at the multipliers: with many rows each within its
+  // tolerance, their sum can be worth more energy than the tangential step.
+  Vec c(m), cl(m), cu(m);
+  p.constraints(xs, {c.data(), static_cast<size_t>(m)});
+  p.constraint_bounds({cl.data(), static_cast<size_t>(m)}, {cu.data(), static_cast<size_t>(m)});
+  const double violation_price = m > 0 ? std::abs(lambda.dot(c - cl)) : 0.0;
+  const double decrease = tangential_decrease(r) + violation_price;
   if (!std::isfinite(decrease)) return out;
   const double f_unit = scaled ? 1.0 / scaled->objective_scale() : 1.0;
   out.computed = true;
   out.energy_decrease = decrease * f_unit;
-  out.measure = decrease == 0.0 ? 0.0 : std::sqrt(decrease / std::abs(f));
+  out.measure = decrease == 0.0 ? 0.0 : decrease / std::abs(f);
+  double floor = 0;
+  bool has_floor = false;
   Vec t(n);
   if (p.gradient_term_magnitudes(xs, {t.data(), static_cast<size_t>(n)})) {
     for (size_t e = 0; e < js.size(); ++e) t[js[e].col] += std::abs(a[e] * lambda[js[e].row]);
     std::uint64_t state = 0x9e3779b97f4a7c15ULL;
     Vec noise(n);
     for (int i = 0; i < n; ++i) noise[i] = std::numeric_limits<double>::epsilon() * t[i] * pseudo_random_sign(state);
-    const double fl = tangential_decrease(noise);
-    out.floor = fl == 0.0 ? 0.0 : std::sqrt(fl / std::abs(f));
+    floor += tangential_decrease(noise);
+    has_floor = true;
   }
+  Vec rho(n);
+  if (p.representation_rounding(xs, {rho.data(), static_cast<size_t>(n)})) {
+    // The expected energy of independent perturbations rho_i: 1/2 sum_i H_ii rho_i^2.
+    for (size_t e = 0; e < hs.size(); ++e)
+      if (hs[e].row == hs[e].col) floor += 0.5 * std::abs(h[e]) * rho[hs[e].row] * rho[hs[e].row];
+    has_floor = true;
+  }
+  if (has_floor) out.floor = floor == 0.0 ? 0.0 : floor / std::abs(f);
   return out;
 }
 

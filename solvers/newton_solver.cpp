@@ -180,9 +180,10 @@ double NewtonRun::measure_stationarity(const Vec& grad_l, bool& factorised, int&
   rhs.head(n_) = -grad_l;
   bool exact = true;
   const Vec s = kkt_.solve(rhs, 1e-14, exact);
-  const double decrease = 0.5 * std::abs(grad_l.dot(s.head(n_)));
+  // Plus the multipliers' price of the remaining violation, as the verdict counts it.
+  const double decrease = 0.5 * std::abs(grad_l.dot(s.head(n_))) + (m_ > 0 ? std::abs(lam_.dot(c_)) : 0.0);
   if (!std::isfinite(decrease)) return std::numeric_limits<double>::infinity();
-  return decrease == 0.0 ? 0.0 : std::sqrt(decrease / std::abs(f_));
+  return decrease == 0.0 ? 0.0 : decrease / std::abs(f_);
 }
 
 bool NewtonRun::newton_step(double dw_floor, bool zero_factorised, int zero_positive, int zero_negative, Vec& dx,

@@ -217,29 +217,30 @@ const NewtonDetails& details(const SolverReport& r) {
   return *d;
 }
 
-// Quadratic convergence of newton's stationarity measure (linear in the residual near a solution) on
-// the final approach, the iterates after the last one above 1e-2 (or with the wrong inertia, where
-// the measure is infinite; an infeasible start can also have a small one): r_{k+1} <= C r_k^2 for
-// every pair, with C = 1e3, unless r_{k+1} is already below 1e-10 (the default tolerance, where the
-// run stops, whatever the rounding of the last step). At least one pair must have r_k <= 1e-4, where
-// a linear rate slower than 0.1 already violates the bound.
+// Quadratic convergence: newton's stationarity measure M is a relative energy, quadratic in the
+// residual, so s = sqrt(M) is linear in it. On the final approach (the iterates after the last one
+// with M above 1e-2 or infinite: the wrong inertia; an infeasible start can also have a small one)
+// s_{k+1} <= C s_k^2 for every pair, C = 1e3, unless s_{k+1} is already below 1e-5 (M below the
+// default tolerance 1e-10, where the run stops whatever the rounding of its last step). At least one
+// pair must have s_k <= 1e-2, where a linear rate slower than 0.1 already violates the bound.
 void check_quadratic(const NewtonDetails& d) {
-  const std::vector<double>& r = d.stationarity;
+  const std::vector<double>& M = d.stationarity;
   constexpr double C = 1e3;
   INFO("stationarity: " << [&] {
     std::ostringstream s;
-    for (double v : r) s << v << ' ';
+    for (double v : M) s << v << ' ';
     return s.str();
   }());
-  REQUIRE(r.size() >= 3);
-  REQUIRE(r.back() <= 1e-10);
+  REQUIRE(M.size() >= 3);
+  REQUIRE(M.back() <= 1e-10);
   size_t from = 0;
-  for (size_t k = 0; k < r.size(); ++k)
-    if (!(r[k] <= 1e-2)) from = k + 1;
+  for (size_t k = 0; k < M.size(); ++k)
+    if (!(M[k] <= 1e-2)) from = k + 1;
   int decisive = 0;
-  for (size_t k = from; k + 1 < r.size(); ++k) {
-    CHECK(r[k + 1] <= std::max(C * r[k] * r[k], 1e-10));
-    if (r[k] <= 1e-4 && r[k + 1] <= C * r[k] * r[k]) ++decisive;
+  for (size_t k = from; k + 1 < M.size(); ++k) {
+    const double s0 = std::sqrt(M[k]), s1 = std::sqrt(M[k + 1]);
+    CHECK(s1 <= std::max(C * s0 * s0, 1e-5));
+    if (s0 <= 1e-2 && s1 <= C * s0 * s0) ++decisive;
   }
   CHECK(decisive >= 1);
 }
@@ -375,10 +376,12 @@ double max_abs_constraint(Problem& p, const std::vector<double>& x) {
 }  // namespace
 
 TEST_CASE("newton solves HS6, HS7 and HS39 to their known optima", "[newton]") {
-  // A KKT residual of 1e-10 bounds the error in x only up to the conditioning of the problem, so the
-  // solver is asked for 1e-12 and x is checked to 1e-10.
+  // The stationarity measure is quadratic in the distance to the solution (a relative energy), so
+  // x to 1e-10 asks for a measure far below the default 1e-10: 1e-15, just above its rounding floor
+  // (the violation's price, ~eps relative), and a violation of 1e-12.
   SolverOptions o;
-  o.tolerance = o.constraint_tolerance = 1e-12;
+  o.tolerance = 1e-15;
+  o.constraint_tolerance = 1e-12;
   SECTION("HS6") {
     auto p = hs6();
     const auto r = solve_with_newton(p, o, {});
@@ -415,7 +418,8 @@ TEST_CASE("newton finds the smallest eigenvalue of a quadratic on the unit spher
   const SphereQuadratic S;
   auto p = sphere(S, normalised({1, 0.5, -0.3, 0.2}));
   SolverOptions o;
-  o.tolerance = o.constraint_tolerance = 1e-12;  // see the HS tests
+  o.tolerance = 1e-15;  // see the HS tests
+  o.constraint_tolerance = 1e-12;
   const auto r = solve_with_newton(p, o, {});
   INFO(r.message);
   REQUIRE(r.exit == SolverExit::Success);
@@ -461,7 +465,9 @@ TEST_CASE("newton corrects the inertia where the Hessian is indefinite and ends 
           H[1] = H[2] = 0;
           H[3] = 2 * of;
         });
-    const auto r = solve_with_newton(p, SolverOptions{}, {});
+    SolverOptions o;
+    o.tolerance = 1e-15;  // x to 1e-10: see the HS tests
+    const auto r = solve_with_newton(p, o, {});
     INFO(r.message);
     REQUIRE(r.exit == SolverExit::Success);
     CHECK(details(r).inertia_corrections >= 1);

@@ -182,7 +182,7 @@ TEST_CASE("newton and ipopt-exact converge on every stage of variant 1 in both p
       INFO(solver << " " << stage_name(st.kind) << ": " << st.solver_message);
       CHECK(st.status == "converged");
       CHECK(st.max_violation <= 1e-10);
-      CHECK(st.kkt_residual <= 1e-9);
+      CHECK(st.stationarity <= VerdictTolerances{}.stationarity);
     }
     check_clamps_and_end_directors(sc, r.stages[0], r.stages[1]);
     check_clamps_and_end_directors(sc, r.stages[0], r.stages[2]);

@@ -43,6 +43,7 @@ class EdgeStageProblem final : public Problem {
   void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                       std::span<double> values) override;
   bool gradient_term_magnitudes(std::span<const double> x, std::span<double> magnitudes) override;
+  bool representation_rounding(std::span<const double> x, std::span<double> rounding) override;
 
   // The Bishop system vector with the same geometry (vertices and directors) as point x.
   std::vector<double> bishop_full_point(std::span<const double> x) const;

@@ -41,6 +41,10 @@ struct PipelineOptions {
   double start_perturbation = 0.0;
   std::uint64_t perturbation_seed = 1;
   std::function<void(const std::string&)> log;  // progress lines, optional
+  // Warm start (docs/accuracy.md): every stage that `start` has starts from its shape, resampled to
+  // the scene's edge counts (resample_strand), instead of the usual start; the clamps and overlaps
+  // are this run's own. Its strands must be the scene's, in order. Perturbations apply on top.
+  const struct PipelineResult* start = nullptr;
 };
 
 struct StrandResult {
@@ -92,6 +96,13 @@ struct PipelineResult {
 
 PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
                             const PipelineOptions& options);
+
+// Nested iteration (docs/accuracy.md): the pipeline at every level of nested_levels(edges, coarsest)
+// (each strand's edge count halved alike), each level warm-started from the one before; returns the
+// finest level's result, whose iterations, evaluations and times are summed over the levels (the
+// cost of getting there). A scene whose strands are all below 2 coarsest edges runs once.
+PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
+                                   const PipelineOptions& options, int coarsest_edges = 64);
 
 // Overlaps of stage III, chosen on the stage II shapes (nearest vertices, ties to the lower index).
 // Throws SceneError when a handle's nearest vertex is clamped (0, 1, n-1 or n).

@@ -58,6 +58,14 @@ class Problem {
     return false;
   }
 
+  // Optional, for rounding estimates: the absolute rounding each variable carries when the point is
+  // stored the way result files store it (vertex positions and directors in double precision).
+  // False (the default) when the problem does not offer it.
+  virtual bool representation_rounding(std::span<const double> x, std::span<double> rounding) {
+    (void)x, (void)rounding;
+    return false;
+  }
+
   // Optional least-squares form of the energy, f(x) = 1/2 |r(x)|^2, for Gauss-Newton back-ends
   // (Ceres). num_energy_residuals() == 0 means the problem does not offer it.
   virtual int num_energy_residuals() const { return 0; }
@@ -89,6 +97,9 @@ class CountingProblem final : public Problem {
   bool scaling(double& o, std::span<double> v, std::span<double> c) const override { return p_.scaling(o, v, c); }
   bool gradient_term_magnitudes(std::span<const double> x, std::span<double> t) override {
     return p_.gradient_term_magnitudes(x, t);
+  }
+  bool representation_rounding(std::span<const double> x, std::span<double> r) override {
+    return p_.representation_rounding(x, r);
   }
   const std::vector<SparsityEntry>& hessian_structure() const override { return p_.hessian_structure(); }
   void hessian_values(std::span<const double> x, double of, std::span<const double> l, std::span<double> v) override {
@@ -140,6 +151,7 @@ class ScaledProblem final : public Problem {
   void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                       std::span<double> values) override;
   bool gradient_term_magnitudes(std::span<const double> x, std::span<double> t) override;
+  bool representation_rounding(std::span<const double> x, std::span<double> r) override;
   int num_energy_residuals() const override { return p_.num_energy_residuals(); }
   void energy_residuals(std::span<const double> x, std::span<double> r) override;
   const std::vector<SparsityEntry>& energy_residual_jacobian_structure() const override {

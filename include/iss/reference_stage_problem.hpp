@@ -30,6 +30,7 @@ class ReferenceStageProblem final : public Problem {
                       std::span<double> values) override;
 
   bool gradient_term_magnitudes(std::span<const double> x, std::span<double> magnitudes) override;
+  bool representation_rounding(std::span<const double> x, std::span<double> rounding) override;
 
   // The Bishop system vector with the same geometry (vertices and directors) as reduced point x.
   std::vector<double> bishop_full_point(std::span<const double> x) const;

@@ -11,27 +11,29 @@
 namespace iss {
 
 struct VerdictTolerances {
-  double feasibility = 1e-9;   // largest constraint violation, m or rad
-  double stationarity = 1e-8;  // the stationarity measure below (docs/verdict.md)
+  double feasibility = 1e-9;    // largest constraint violation, m or rad
+  double stationarity = 1e-10;  // the stationarity measure below (docs/verdict.md)
 };
 
 // The verdict's stationarity measure (docs/verdict.md): at point x of a problem with exact Hessians
-// and equality constraints, the size of the Newton step on the constraints' tangent space in the
-// energy norm, relative to the energy. With lambda the least-squares multipliers, r = g + A^T lambda,
-// H the Hessian of the Lagrangian at lambda and dx solving
+// and equality constraints, the energy that Newton's model on the constraints' tangent space says the
+// point can still lose, relative to its energy. With lambda the least-squares multipliers,
+// r = g + A^T lambda, H the Hessian of the Lagrangian at lambda and dx solving
 //     [ H  A^T ] [dx]   [-r]
 //     [ A   0  ] [y ] = [ 0],
-// measure = sqrt(|r . dx| / (2 |f|)). Its square is the relative energy that Newton's model says the
-// point can still lose: for a point moved off a minimum by a small feasible displacement, the
-// relative energy that displacement costs, in any coordinates. Computed in the problem's unit-free
-// scales when it suggests them; the coordinates matter only for rounding.
+// measure = (|r . dx| / 2 + |lambda . (c - cl)|) / |f|: the tangential Newton step's predicted
+// decrease plus the multipliers' price of the remaining violation (n rows each within tolerance can
+// be worth much energy together). For a point moved off a minimum by a small feasible displacement
+// it is the relative energy that displacement costs, in any coordinates. Computed in the problem's
+// unit-free scales when it suggests them; the coordinates matter only for rounding.
 struct Stationarity {
   bool computed = false;  // false: no Hessian, an inequality, a singular KKT matrix or non-finite values
   double measure = std::numeric_limits<double>::infinity();
-  double energy_decrease = std::numeric_limits<double>::infinity();  // |r . dx| / 2, the problem's units
-  // The same measure of the gradient's rounding: eps times the magnitudes of the terms each component
-  // sums (Problem::gradient_term_magnitudes), with pseudo-random signs. NaN where the problem does not
-  // offer the magnitudes.
+  double energy_decrease = std::numeric_limits<double>::infinity();  // the numerator, the problem's units
+  // What rounding alone gives the measure (relative, like it): the gradient's evaluation (eps times
+  // the magnitudes of the terms each component sums, Problem::gradient_term_magnitudes, with
+  // pseudo-random signs) plus the energy the stored point's rounding costs (1/2 sum H_ii rho_i^2,
+  // rho from Problem::representation_rounding). NaN where the problem offers neither.
   double floor = std::numeric_limits<double>::quiet_NaN();
   // The KKT matrix has n positive and m negative eigenvalues: the reduced Hessian is positive
   // definite, a strict local minimum if the point is stationary.

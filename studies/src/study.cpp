@@ -171,7 +171,7 @@ StudySpec read_study_file(const std::string& path) {
       only_keys(e, {"name", "label", "options", "frame", "repeats"}, path, p);
       if (e.contains("repeats")) sv.repeats = positive_int(e["repeats"], path, p + ".repeats");
       if (e.contains("frame")) {
-        if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference")
+        if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference" && e["frame"] != "edges")
           fail(path, p + ".frame", "expected \"auto\", \"bishop\" or \"reference\"");
         sv.frame = e["frame"];
       }
@@ -370,9 +370,11 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     p.po.solver.tolerance = p.po.solver.constraint_tolerance = key.tolerance;
     p.po.start_perturbation = key.perturbation;
     p.po.perturbation_seed = key.seed;
-    p.po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && p.info->needs_hessian)
-                     ? Frame::Reference
-                     : Frame::Bishop;
+    p.po.frame = key.solver->frame == "reference" ? Frame::Reference
+                 : key.solver->frame == "edges"   ? Frame::Edges
+                 : key.solver->frame == "bishop"  ? Frame::Bishop
+                 : p.info->needs_hessian           ? hessian_frame(p.scene)
+                                                   : Frame::Bishop;
     return p;
   };
   auto finish = [&](PendingRun& p) {
