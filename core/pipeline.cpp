@@ -146,6 +146,11 @@ SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& sol
   stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
   stage.evaluations.hessian += c.hessian;
   stage.iterations += out.report.iterations;
+  {
+    int edges = 0;
+    for (const auto& rod : p.system().rods) edges += rod.edges();
+    stage.edge_iterations += static_cast<double>(out.report.iterations) * edges;
+  }
   stage.largest_subproblem_iterations = std::max(stage.largest_subproblem_iterations, out.report.iterations);
   return out;
 }
@@ -354,6 +359,7 @@ PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver
         if (spent.size() <= k) spent.emplace_back();
         const StageResult& st = result.stages[k];
         spent[k].iterations += st.iterations;
+        spent[k].edge_iterations += st.edge_iterations;
         spent[k].wall_time_s += st.wall_time_s;
         spent[k].evaluations.energy += st.evaluations.energy, spent[k].evaluations.gradient += st.evaluations.gradient;
         spent[k].evaluations.constraints += st.evaluations.constraints;
@@ -365,6 +371,7 @@ PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver
   for (size_t k = 0; k < result.stages.size() && k < spent.size(); ++k) {
     StageResult& st = result.stages[k];
     st.iterations += spent[k].iterations;
+    st.edge_iterations += spent[k].edge_iterations;
     st.wall_time_s += spent[k].wall_time_s;
     st.evaluations.energy += spent[k].evaluations.energy, st.evaluations.gradient += spent[k].evaluations.gradient;
     st.evaluations.constraints += spent[k].evaluations.constraints;

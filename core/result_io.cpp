@@ -64,6 +64,7 @@ json result_to_json(const PipelineResult& r) {
                       {"iterations", s.iterations},
                       {"subproblems", s.subproblems},
                       {"largest_subproblem_iterations", s.largest_subproblem_iterations},
+                      {"edge_iterations", s.edge_iterations},
                       {"evaluations", {{"energy", e.energy}, {"gradient", e.gradient}, {"constraints", e.constraints},
                                        {"jacobian", e.jacobian}, {"hessian", e.hessian}}},
                       {"wall_time_s", s.wall_time_s},

@@ -29,6 +29,8 @@ const char* frame_name(Frame f);  // bishop, reference, edges
 constexpr int kEdgeUnknownsAbove = 1000;
 Frame hessian_frame(const Scene& scene);
 
+struct PipelineResult;
+
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
   Frame frame = Frame::Bishop;
@@ -44,7 +46,7 @@ struct PipelineOptions {
   // Warm start (docs/accuracy.md): every stage that `start` has starts from its shape, resampled to
   // the scene's edge counts (resample_strand), instead of the usual start; the clamps and overlaps
   // are this run's own. Its strands must be the scene's, in order. Perturbations apply on top.
-  const struct PipelineResult* start = nullptr;
+  const PipelineResult* start = nullptr;
 };
 
 struct StrandResult {
@@ -69,6 +71,9 @@ struct StageResult {
   int iterations = 0;  // summed over the subproblems
   int subproblems = 0;
   int largest_subproblem_iterations = 0;  // the most any one subproblem (strand, component) took
+  // Iterations times the edges they were taken on, summed over subproblems (and over the levels of a
+  // nested run): the work that a cost linear in the size is proportional to.
+  double edge_iterations = 0;
   EvaluationCounts evaluations;
   double wall_time_s = 0;
   RodEnergy energy;

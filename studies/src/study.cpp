@@ -168,12 +168,17 @@ StudySpec read_study_file(const std::string& path) {
     if (e.is_string()) {
       sv.name = e;
     } else if (e.is_object()) {
-      only_keys(e, {"name", "label", "options", "frame", "repeats"}, path, p);
+      only_keys(e, {"name", "label", "options", "frame", "repeats", "nested"}, path, p);
       if (e.contains("repeats")) sv.repeats = positive_int(e["repeats"], path, p + ".repeats");
       if (e.contains("frame")) {
         if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference" && e["frame"] != "edges")
-          fail(path, p + ".frame", "expected \"auto\", \"bishop\" or \"reference\"");
+          fail(path, p + ".frame", "expected \"auto\", \"bishop\", \"reference\" or \"edges\"");
         sv.frame = e["frame"];
+      }
+      if (e.contains("nested")) {
+        if (!e["nested"].is_number_integer() || e["nested"].get<long long>() < 0 || e["nested"].get<long long>() > 1000000)
+          fail(path, p + ".nested", "expected a non-negative integer (edges of the coarsest level; 0: off)");
+        sv.nested = e["nested"].get<int>();
       }
       if (!e.contains("name") || !e["name"].is_string()) fail(path, p + ".name", "expected a back-end name");
       sv.name = e["name"];
@@ -301,6 +306,7 @@ struct Row {
   double tolerance = 0, perturbation = 0;
   std::uint64_t seed = 1;
   int edges = 0, iterations = 0, largest_subproblem_iterations = 0, repeats = 0;
+  double edge_iterations = 0, stationarity_floor = 0;
   long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
   double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0, stationarity = 0;
   double energy_error = NAN;
@@ -427,7 +433,9 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         bar(p.key->id());
         p.starts.push_back(clock.seconds());
         Stopwatch repeat_clock;
-        p.last = run_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po);
+        p.last = p.key->solver->nested > 0
+                     ? run_nested_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po, p.key->solver->nested)
+                     : run_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po);
         p.times.resize(p.last.stages.size());
         for (size_t s = 0; s < p.last.stages.size(); ++s) p.times[s].push_back(p.last.stages[s].wall_time_s);
         p.seconds += repeat_clock.seconds();
@@ -467,6 +475,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.iterations = st["iterations"];
       // Results written before the field existed lack it: 0, "not recorded".
       r.largest_subproblem_iterations = st.value("largest_subproblem_iterations", 0);
+      r.edge_iterations = st.value("edge_iterations", 0.0);
+      r.stationarity_floor = st["stationarity_floor"].is_null() ? std::nan("") : jnum(st["stationarity_floor"]);
       const json& ev = st["evaluations"];
       r.ev_f = ev["energy"], r.ev_g = ev["gradient"], r.ev_c = ev["constraints"], r.ev_j = ev["jacobian"];
       r.ev_h = ev["hessian"];
@@ -512,7 +522,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
          "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
          "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
-         "largest_subproblem_iterations,stationarity\n";
+         "largest_subproblem_iterations,stationarity,stationarity_floor,edge_iterations\n";
     for (const auto& r : rows)
       c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
         << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.perturbation << "," << r.seed << ","
@@ -521,7 +531,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         << "," << r.ev_h << "," << r.repeats << "," << r.time_median << "," << r.time_min << "," << r.time_max << ","
         << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
         << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
-        << r.largest_subproblem_iterations << "," << r.stationarity << "\n";
+        << r.largest_subproblem_iterations << "," << r.stationarity << "," << r.stationarity_floor << ","
+        << r.edge_iterations << "\n";
     write_file_atomically((out / "runs.csv").string(), c.str());
   }
   {

@@ -14,8 +14,9 @@ struct StudySolver {
   std::string name;   // registry name
   std::string label;  // unique label in the study (defaults to name)
   SolverOptions options;
-  std::string frame = "auto";  // bishop, reference, or auto (reference when the back-end needs Hessians)
+  std::string frame = "auto";  // bishop, reference, edges, or auto (pipeline.hpp, hessian_frame)
   int repeats = 0;             // 0: the study's
+  int nested = 0;              // nested iteration down to this many edges a strand (0: off)
 };
 
 struct StudySpec {
