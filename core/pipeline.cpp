@@ -1,14 +1,30 @@
 #include "iss/pipeline.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
+#include "iss/edge_stage_problem.hpp"
+#include "iss/refinement.hpp"
 #include "iss/reference_stage_problem.hpp"
 
 namespace iss {
 
-const char* frame_name(Frame f) { return f == Frame::Bishop ? "bishop" : "reference"; }
+const char* frame_name(Frame f) {
+  switch (f) {
+    case Frame::Bishop: return "bishop";
+    case Frame::Reference: return "reference";
+    case Frame::Edges: return "edges";
+  }
+  return "?";
+}
+
+Frame hessian_frame(const Scene& scene) {
+  for (const auto& s : scene.strands)
+    if (s.edges > kEdgeUnknownsAbove) return Frame::Edges;
+  return Frame::Reference;
+}
 
 bool PipelineResult::all_converged() const {
   return std::all_of(stages.begin(), stages.end(), [](const StageResult& s) { return s.status == "converged"; });
@@ -56,8 +72,15 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
   std::vector<double> qfull;
   for (const auto& qs : q) qfull.insert(qfull.end(), qs.begin(), qs.end());
   const auto x = p.reduced_point(qfull);
+  // The stationarity measure in a parametrisation with exact Hessians whose frames are taken at this
+  // point (the stage's start), so that it is the start point there.
+  std::unique_ptr<Problem> measured;
+  if (hessian_frame(scene) == Frame::Edges) measured = std::make_unique<EdgeStageProblem>(p);
+  else measured = std::make_unique<ReferenceStageProblem>(p);
+  std::vector<double> xm(measured->num_variables());
+  measured->start_point(xm);
   StageAssessment a;
-  a.verdict = assess_point(p, x, tol);
+  a.verdict = assess_point(p, x, tol, measured.get(), xm);
   // A moved clamp is a violated constraint too (it is eliminated from the variables, not absent).
   const double dev = p.fixed_dof_deviation(qfull);
   a.max_violation = std::max(a.verdict.max_violation, dev);
@@ -84,11 +107,13 @@ struct SubSolve {
 SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& solve, SolverOptions opt,
                           StageResult& stage, double energy_others, double violation_others, double time_offset,
                           int iteration_offset) {
-  // In the reference frame the back-end solves the same stage in other coordinates; its point is
-  // mapped back through the geometry.
+  // In the other parametrisations the back-end solves the same stage in other coordinates; its point
+  // is mapped back through the geometry.
   std::unique_ptr<ReferenceStageProblem> ref;
+  std::unique_ptr<EdgeStageProblem> edges;
   if (frame == Frame::Reference) ref = std::make_unique<ReferenceStageProblem>(p);
-  Problem& solved = ref ? static_cast<Problem&>(*ref) : static_cast<Problem&>(p);
+  if (frame == Frame::Edges) edges = std::make_unique<EdgeStageProblem>(p);
+  Problem& solved = ref ? static_cast<Problem&>(*ref) : edges ? static_cast<Problem&>(*edges) : static_cast<Problem&>(p);
   CountingProblem counted(solved);
   const long eval_offset = stage.evaluations.total();
   IterationObserver obs = [&](const IterationRecord& r) {
@@ -115,11 +140,17 @@ SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& sol
     out.report.message += " (no point returned; start point kept)";
   }
   if (ref) out.x = p.reduced_point(ref->bishop_full_point(out.x));
+  if (edges) out.x = p.reduced_point(edges->bishop_full_point(out.x));
   const auto& c = counted.counts();
   stage.evaluations.energy += c.energy, stage.evaluations.gradient += c.gradient;
   stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
   stage.evaluations.hessian += c.hessian;
   stage.iterations += out.report.iterations;
+  {
+    int edges = 0;
+    for (const auto& rod : p.system().rods) edges += rod.edges();
+    stage.edge_iterations += static_cast<double>(out.report.iterations) * edges;
+  }
   stage.largest_subproblem_iterations = std::max(stage.largest_subproblem_iterations, out.report.iterations);
   return out;
 }
@@ -169,6 +200,24 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
   // Stage I's clamps come from the scene; its fixed source is the start itself.
   std::vector<std::vector<double>> q_prev(ns), q_fixed(ns);
   for (size_t s = 0; s < ns; ++s) q_prev[s] = q_fixed[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
+  // The warm start's shape of strand s in stage `kind`, resampled to this scene's edges; empty when the
+  // warm start has no such stage.
+  const auto warm = [&](StageKind kind, size_t s) -> std::vector<double> {
+    if (!opt.start) return {};
+    for (const auto& st : opt.start->stages) {
+      if (st.kind != kind) continue;
+      if (st.strands.size() != ns || st.strands[s].id != scene.strands[s].id)
+        throw std::invalid_argument("run_pipeline: the warm start's strands are not the scene's");
+      StrandGeometry g;
+      g.vertices = st.strands[s].vertices;
+      g.directors = st.strands[s].directors;
+      g.rest_edge_length = st.strands[s].rest_edge_length;
+      g.stiffness = st.strands[s].stiffness;
+      const auto r = resample_strand(g, scene.strands[s].edges);
+      return bishop_dofs_from_geometry(make_rod(scene.strands[s]), r.vertices, r.directors);
+    }
+    return {};
+  };
 
   for (StageKind kind : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
     if (static_cast<int>(kind) > static_cast<int>(opt.last_stage)) break;
@@ -192,7 +241,9 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       for (int s : grp) {
         fs.push_back(fixed_src[s]);
         const BishopRod rod = make_rod(scene.strands[s]);
-        st.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
+        auto warm_q = warm(kind, static_cast<size_t>(s));
+        if (!warm_q.empty()) st.push_back(std::move(warm_q));
+        else st.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
         perturb_start(kind, rod, st.back(), opt.start_perturbation, opt.perturbation_seed, s);
       }
       std::vector<SceneOverlap> gov;
@@ -268,6 +319,9 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     stage.energy = a.total;
     stage.max_violation = a.max_violation;
     stage.kkt_residual = a.verdict.kkt_residual;
+    stage.stationarity = a.verdict.stationarity.measure;
+    stage.stationarity_floor = a.verdict.stationarity.floor;
+    stage.stable = a.verdict.stationarity.minimum;
     for (size_t s = 0; s < ns; ++s) {
       const auto& spec = scene.strands[s];
       stage.strands.push_back({spec.id, geometry[s].rest_edge_length, geometry[s].stiffness, geometry[s].vertices,
@@ -280,6 +334,48 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
     q_prev = dofs_from_geometry(scene, geometry);
     if (kind == StageKind::Elastica) q_fixed = q_prev;
+  }
+  return result;
+}
+
+PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
+                                   const PipelineOptions& options, int coarsest_edges) {
+  int fewest = std::numeric_limits<int>::max();
+  for (const auto& s : scene.strands) fewest = std::min(fewest, s.edges);
+  const std::vector<int> levels = nested_levels(fewest, coarsest_edges);
+  PipelineResult previous, result;
+  std::vector<StageResult> spent;  // the coarser levels' costs, added to the finest's
+  for (size_t l = 0; l < levels.size(); ++l) {
+    // Level l has every strand's edges halved (rounded up) as often as the fewest's.
+    const int halvings = static_cast<int>(levels.size() - 1 - l);
+    Scene level = scene;
+    for (auto& s : level.strands)
+      for (int h = 0; h < halvings; ++h) s.edges = (s.edges + 1) / 2;
+    PipelineOptions o = options;
+    if (l > 0) o.start = &previous;
+    result = run_pipeline(level, solver_name, solve, o);
+    if (l + 1 < levels.size()) {
+      for (size_t k = 0; k < result.stages.size(); ++k) {
+        if (spent.size() <= k) spent.emplace_back();
+        const StageResult& st = result.stages[k];
+        spent[k].iterations += st.iterations;
+        spent[k].edge_iterations += st.edge_iterations;
+        spent[k].wall_time_s += st.wall_time_s;
+        spent[k].evaluations.energy += st.evaluations.energy, spent[k].evaluations.gradient += st.evaluations.gradient;
+        spent[k].evaluations.constraints += st.evaluations.constraints;
+        spent[k].evaluations.jacobian += st.evaluations.jacobian, spent[k].evaluations.hessian += st.evaluations.hessian;
+      }
+      previous = std::move(result);
+    }
+  }
+  for (size_t k = 0; k < result.stages.size() && k < spent.size(); ++k) {
+    StageResult& st = result.stages[k];
+    st.iterations += spent[k].iterations;
+    st.edge_iterations += spent[k].edge_iterations;
+    st.wall_time_s += spent[k].wall_time_s;
+    st.evaluations.energy += spent[k].evaluations.energy, st.evaluations.gradient += spent[k].evaluations.gradient;
+    st.evaluations.constraints += spent[k].evaluations.constraints;
+    st.evaluations.jacobian += spent[k].evaluations.jacobian, st.evaluations.hessian += spent[k].evaluations.hessian;
   }
   return result;
 }

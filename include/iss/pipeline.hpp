@@ -13,13 +13,27 @@
 
 namespace iss {
 
-// The parametrisation a back-end is handed. The verdict is always computed in the Bishop one.
-enum class Frame { Bishop, Reference };
-const char* frame_name(Frame f);  // bishop, reference
+// The parametrisation a back-end is handed. The verdict is always computed from the geometry.
+//   Bishop:    the paper's Bishop frames, vertex unknowns (stage_problem.hpp);
+//   Reference: reference frames transported in time, vertex unknowns, exact Hessians
+//              (reference_stage_problem.hpp);
+//   Edges:     reference frames with edge-vector unknowns, exact Hessians, a KKT matrix whose
+//              condition grows like n^2 instead of n^4 (edge_stage_problem.hpp).
+enum class Frame { Bishop, Reference, Edges };
+const char* frame_name(Frame f);  // bishop, reference, edges
+
+// The parametrisation with exact Hessians for a scene: vertex unknowns (Reference) while every strand
+// has at most kEdgeUnknownsAbove edges, edge-vector unknowns (Edges) beyond, where the vertex form's
+// condition number (~ (B1/B2) n^4) leaves the soft modes to rounding (docs/verdict.md). Used by the
+// automatic choice for back-ends that need Hessians and by the verdict's stationarity measure.
+constexpr int kEdgeUnknownsAbove = 1000;
+Frame hessian_frame(const Scene& scene);
+
+struct PipelineResult;
 
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
-  Frame frame = Frame::Bishop;  // Reference: exact Hessians (reference_stage_problem.hpp)
+  Frame frame = Frame::Bishop;
   OverlapForm overlap = OverlapForm::Vector;
   VerdictTolerances verdict;
   SolverOptions solver;  // time_limit_s is the budget of one stage
@@ -29,6 +43,10 @@ struct PipelineOptions {
   double start_perturbation = 0.0;
   std::uint64_t perturbation_seed = 1;
   std::function<void(const std::string&)> log;  // progress lines, optional
+  // Warm start (docs/accuracy.md): every stage that `start` has starts from its shape, resampled to
+  // the scene's edge counts (resample_strand), instead of the usual start; the clamps and overlaps
+  // are this run's own. Its strands must be the scene's, in order. Perturbations apply on top.
+  const PipelineResult* start = nullptr;
 };
 
 struct StrandResult {
@@ -53,10 +71,17 @@ struct StageResult {
   int iterations = 0;  // summed over the subproblems
   int subproblems = 0;
   int largest_subproblem_iterations = 0;  // the most any one subproblem (strand, component) took
+  // Iterations times the edges they were taken on, summed over subproblems (and over the levels of a
+  // nested run): the work that a cost linear in the size is proportional to.
+  double edge_iterations = 0;
   EvaluationCounts evaluations;
   double wall_time_s = 0;
   RodEnergy energy;
   double max_violation = 0, kkt_residual = 0;
+  // The verdict's stationarity measure, its rounding floor (NaN: not estimated) and whether the
+  // reduced Hessian is positive definite there (verdict.hpp).
+  double stationarity = 0, stationarity_floor = 0;
+  bool stable = false;
   std::vector<StrandResult> strands;
   std::vector<OverlapResult> overlaps;
   std::vector<IterationRecord> history;
@@ -76,6 +101,13 @@ struct PipelineResult {
 
 PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
                             const PipelineOptions& options);
+
+// Nested iteration (docs/accuracy.md): the pipeline at every level of nested_levels(edges, coarsest)
+// (each strand's edge count halved alike), each level warm-started from the one before; returns the
+// finest level's result, whose iterations, evaluations and times are summed over the levels (the
+// cost of getting there). A scene whose strands are all below 2 coarsest edges runs once.
+PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
+                                   const PipelineOptions& options, int coarsest_edges = 64);
 
 // Overlaps of stage III, chosen on the stage II shapes (nearest vertices, ties to the lower index).
 // Throws SceneError when a handle's nearest vertex is clamped (0, 1, n-1 or n).

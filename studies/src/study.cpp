@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -167,12 +168,17 @@ StudySpec read_study_file(const std::string& path) {
     if (e.is_string()) {
       sv.name = e;
     } else if (e.is_object()) {
-      only_keys(e, {"name", "label", "options", "frame", "repeats"}, path, p);
+      only_keys(e, {"name", "label", "options", "frame", "repeats", "nested"}, path, p);
       if (e.contains("repeats")) sv.repeats = positive_int(e["repeats"], path, p + ".repeats");
       if (e.contains("frame")) {
-        if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference")
-          fail(path, p + ".frame", "expected \"auto\", \"bishop\" or \"reference\"");
+        if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference" && e["frame"] != "edges")
+          fail(path, p + ".frame", "expected \"auto\", \"bishop\", \"reference\" or \"edges\"");
         sv.frame = e["frame"];
+      }
+      if (e.contains("nested")) {
+        if (!e["nested"].is_number_integer() || e["nested"].get<long long>() < 0 || e["nested"].get<long long>() > 1000000)
+          fail(path, p + ".nested", "expected a non-negative integer (edges of the coarsest level; 0: off)");
+        sv.nested = e["nested"].get<int>();
       }
       if (!e.contains("name") || !e["name"].is_string()) fail(path, p + ".name", "expected a back-end name");
       sv.name = e["name"];
@@ -274,9 +280,12 @@ StudySpec read_study_file(const std::string& path) {
   if (j.contains("verdict")) {
     const auto& v = j["verdict"];
     if (!v.is_object()) fail(path, "verdict", "expected an object");
-    only_keys(v, {"feasibility", "optimality"}, path, "verdict");
+    only_keys(v, {"feasibility", "optimality", "stationarity"}, path, "verdict");
     if (v.contains("feasibility")) s.verdict.feasibility = positive(v["feasibility"], path, "verdict.feasibility");
-    if (v.contains("optimality")) s.verdict.optimality = positive(v["optimality"], path, "verdict.optimality");
+    if (v.contains("optimality"))
+      throw std::runtime_error(path + ": verdict.optimality: the verdict's stationarity test is now the measure of "
+                                      "docs/verdict.md; give its tolerance as verdict.stationarity");
+    if (v.contains("stationarity")) s.verdict.stationarity = positive(v["stationarity"], path, "verdict.stationarity");
   }
   if (j.contains("reference_solvers")) {
     if (!j["reference_solvers"].is_array()) fail(path, "reference_solvers", "expected an array of labels");
@@ -297,8 +306,9 @@ struct Row {
   double tolerance = 0, perturbation = 0;
   std::uint64_t seed = 1;
   int edges = 0, iterations = 0, largest_subproblem_iterations = 0, repeats = 0;
+  double edge_iterations = 0, stationarity_floor = 0;
   long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
-  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
+  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0, stationarity = 0;
   double energy_error = NAN;
   std::string reference_run;
   json history;
@@ -366,9 +376,11 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     p.po.solver.tolerance = p.po.solver.constraint_tolerance = key.tolerance;
     p.po.start_perturbation = key.perturbation;
     p.po.perturbation_seed = key.seed;
-    p.po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && p.info->needs_hessian)
-                     ? Frame::Reference
-                     : Frame::Bishop;
+    p.po.frame = key.solver->frame == "reference" ? Frame::Reference
+                 : key.solver->frame == "edges"   ? Frame::Edges
+                 : key.solver->frame == "bishop"  ? Frame::Bishop
+                 : p.info->needs_hessian           ? hessian_frame(p.scene)
+                                                   : Frame::Bishop;
     return p;
   };
   auto finish = [&](PendingRun& p) {
@@ -421,7 +433,9 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         bar(p.key->id());
         p.starts.push_back(clock.seconds());
         Stopwatch repeat_clock;
-        p.last = run_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po);
+        p.last = p.key->solver->nested > 0
+                     ? run_nested_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po, p.key->solver->nested)
+                     : run_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po);
         p.times.resize(p.last.stages.size());
         for (size_t s = 0; s < p.last.stages.size(); ++s) p.times[s].push_back(p.last.stages[s].wall_time_s);
         p.seconds += repeat_clock.seconds();
@@ -461,6 +475,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.iterations = st["iterations"];
       // Results written before the field existed lack it: 0, "not recorded".
       r.largest_subproblem_iterations = st.value("largest_subproblem_iterations", 0);
+      r.edge_iterations = st.value("edge_iterations", 0.0);
+      r.stationarity_floor = st["stationarity_floor"].is_null() ? std::nan("") : jnum(st["stationarity_floor"]);
       const json& ev = st["evaluations"];
       r.ev_f = ev["energy"], r.ev_g = ev["gradient"], r.ev_c = ev["constraints"], r.ev_j = ev["jacobian"];
       r.ev_h = ev["hessian"];
@@ -471,6 +487,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       r.energy = jnum(st["energy"]["total"]);
       r.violation = jnum(st["max_constraint_violation"]);
       r.kkt = jnum(st["kkt_residual"]);
+      r.stationarity = st["stationarity"].is_null() ? std::numeric_limits<double>::infinity() : jnum(st["stationarity"]);
       r.history = st["history"];
       run_ok = run_ok && r.status == "converged";
       rows.push_back(std::move(r));
@@ -505,7 +522,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     c << "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
          "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
          "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
-         "largest_subproblem_iterations\n";
+         "largest_subproblem_iterations,stationarity,stationarity_floor,edge_iterations\n";
     for (const auto& r : rows)
       c << r.run << "," << r.scene << "," << r.solver << "," << r.label << "," << csv_escape(r.options) << ","
         << r.tolerance << "," << r.edges << "," << r.overlap << "," << r.perturbation << "," << r.seed << ","
@@ -514,7 +531,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         << "," << r.ev_h << "," << r.repeats << "," << r.time_median << "," << r.time_min << "," << r.time_max << ","
         << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
         << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
-        << r.largest_subproblem_iterations << "\n";
+        << r.largest_subproblem_iterations << "," << r.stationarity << "," << r.stationarity_floor << ","
+        << r.edge_iterations << "\n";
     write_file_atomically((out / "runs.csv").string(), c.str());
   }
   {
@@ -548,7 +566,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                     : std::string())
       << "; " << keys.size() << " runs, each timed by the median of its "
       << "repeats (column `repeats` of runs.csv; study default " << spec.repeats << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
-      << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
+      << " and stationarity <= " << spec.verdict.stationarity << " (docs/verdict.md). Energy error is relative to the "
       << "reference of each scene and stage (table at the end).\n\n"
       << "Linear-algebra libraries of the process that wrote this summary: " << linear_algebra_libraries() << ".\n\n";
     for (const std::string stage : {"elastica", "twisted", "interlaced"}) {
@@ -556,8 +574,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       if (!any) continue;
       m << "## Stage " << stage << "\n\n"
         << "| scene | back-end | tol | edges | overlap | " << (perturbed ? "perturbation | seed | " : "")
-        << "status | energy (J) | energy error | violation | KKT | iterations | evaluations | time (s) |\n"
-        << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|\n";
+        << "status | energy (J) | energy error | violation | stationarity | KKT | iterations | evaluations | time (s) |\n"
+        << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|---|\n";
       for (const auto& r : rows) {
         if (r.stage != stage) continue;
         m << "| " << r.scene << " | " << r.label << " | " << fmt_g(r.tolerance, 2) << " | " << r.edges << " | "
@@ -566,7 +584,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                         : std::string())
           << r.status << " | " << fmt_g(r.energy, 12) << " | "
           << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
-          << fmt_g(r.violation, 2) << " | " << fmt_g(r.kkt, 2) << " | " << r.iterations << " | "
+          << fmt_g(r.violation, 2) << " | " << fmt_g(r.stationarity, 2) << " | " << fmt_g(r.kkt, 2) << " | "
+          << r.iterations << " | "
           << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";
       }
       m << "\n";
