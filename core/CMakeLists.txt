@@ -15,6 +15,7 @@ add_library(iss_core STATIC
   result_io.cpp
   check.cpp
   reference_stage_problem.cpp
+  planar_elastica_problem.cpp
 )
 # Public headers live in include/iss/ (#include "iss/problem.hpp").
 target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)

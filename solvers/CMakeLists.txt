@@ -5,6 +5,7 @@ add_library(iss_solvers STATIC
   ipopt_solver.cpp
   newton_solver.cpp
   nlopt_solvers.cpp
+  option_reader.cpp
   augmented_lagrangian.cpp
 )
 target_link_libraries(iss_solvers PUBLIC iss_core

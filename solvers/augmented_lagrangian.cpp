@@ -13,16 +13,24 @@
 //     ceres::EvaluationCallback; the row cost functions only read that cache.
 //   - GslInner: GSL multimin vector_bfgs2 on L_A with gradient  grad f + J^T (lambda + rho c~).
 //
+// Units: when the problem suggests scale factors (Problem::scaling) and AugmentedLagrangianOptions::
+// scaled is on (the default), the whole driver runs on the ScaledProblem, whose numbers are free of
+// the scene's units: rho, omega, the max(1, .) floors and the curvature probe's step h are then the
+// same numbers in metres and in millimetres, and so are the iterates (tests/test_augmented_lagrangian.cpp).
+// The stopping tests (3 below) stay in the caller's units: violations row by row and the Lagrangian
+// gradient mapped back (v_i = v~_i sx_i / so), the numbers the workbench's verdict uses.
+//
 // Outer loop, iteration k = 1, 2, ... (options.max_iterations counts these):
 //   1. inner solve to |grad L_A|_inf <= omega_k * max(1, |grad f(x_k)|_inf), at most
-//      kInnerIterationsPerOuter * options.max_iterations inner iterations (extra "inner_max_iterations"
-//      overrides), within the remaining wall time;
+//      kInnerIterationsPerOuter * options.max_iterations inner iterations (option
+//      "inner_max_iterations" overrides), within the remaining wall time;
 //   2. lambda+ = lambda + rho c~(x)  (penalty mode: lambda stays 0, its multiplier estimate is rho c~);
 //   3. Success when max|c~| <= options.constraint_tolerance and
-//      |grad f + J^T lambda+|_inf / max(1, |grad f|_inf) <= options.tolerance;
-//   4. AL: lambda <- lambda+, and rho <- min(10 rho, rho_max) when max|c~| is above both
+//      |grad f + J^T lambda+|_inf / max(1, |grad f|_inf) <= options.tolerance (caller's units);
+//   4. AL: lambda <- lambda+, and rho <- min(g rho, rho_max) when max|c~| is above both
 //      options.constraint_tolerance and 0.25 * (previous max|c~|);
-//      penalty: rho <- min(10 rho, rho_max) while max|c~| > options.constraint_tolerance;
+//      penalty: rho <- min(g rho, rho_max) while max|c~| > options.constraint_tolerance
+//      (g: option "rho_growth", 10);
 //   5. omega_{k+1} = max(0.1 * options.tolerance, 0.1 * omega_k), omega_1 = max(1e-2, options.tolerance);
 //   6. Failure ("stalled") when the inner solver has not moved x in 3 consecutive outer iterations:
 //      both inner solvers accept steps by comparing values of L_A, so once the decrease still
@@ -32,8 +40,8 @@
 // (checked between outer iterations and inside both inner solvers); Diverged on a non-finite iterate,
 // energy, gradient, constraint, Jacobian or multiplier; Failure when the inner solver fails.
 //
-// Initial penalty rho_0 (extra "rho0" overrides): the larger of two balances at the start point, each
-// with the right units whatever the units of f, x and c:
+// Initial penalty rho_0 (option "rho0" overrides): the larger of two balances at the start point,
+// each with the units of f / c^2 (so a pure number in the scaled problem):
 //   gradient balance:  rho J^T c~ is ten times the energy gradient in the inf-norm,
 //                      rho = 10 |grad f(x0)|_inf / |J(x0)^T c~(x0)|_inf  (only when the start is
 //                      infeasible beyond options.constraint_tolerance; otherwise J^T c~ is noise);
@@ -46,7 +54,19 @@
 //                      twist, and Levenberg-Marquardt collapsed an edge to release bending energy);
 // and when neither applies (no constraint gradient), a balance of values,
 //   rho = 10 max(1, |f(x0)|) / max(1, |c~(x0)|^2 / 2).
-// rho_0 is clamped to [1e-8, 1e8]; rho never exceeds rho_max = 1e12 (extra "rho_max").
+// rho_0 is clamped to [1e-8, 1e8] and to rho_max.
+//
+// Penalty cap rho_max (option "rho_max" overrides), derived from rounding: every inner gradient and
+// the multiplier update carry the term rho c~(x), and c~ is computed with an absolute rounding error
+// of about eps (times the size of its terms, about 1 in the scaled numbers). J^T (rho c~) therefore
+// carries an error up to rho eps |J|_1 (|J|_1 the largest absolute column sum of the Jacobian), which
+// neither the inner solver nor the multiplier update can remove. For the stationarity test of step
+// 3 to stay reachable that error must stay below the tolerance it tests, with room to spare:
+//   rho eps |J(x0)|_1 <= kRoundingShare * options.tolerance * max(1, |grad f(x0)|_inf),
+//   rho_max = kRoundingShare * options.tolerance * max(1, |grad f(x0)|_inf) / (eps |J(x0)|_1),
+// with kRoundingShare = 0.1. Above it the iteration can only stall (the driver then used to climb
+// to 1e12 and end stage III at 2 779 J instead of 110.57 J: docs/peers.md). Beyond rho_max the
+// method relies on the multiplier updates alone, which is what an augmented Lagrangian is for.
 #include "iss/solvers/augmented_lagrangian.hpp"
 
 #include <ceres/ceres.h>
@@ -65,14 +85,16 @@
 #include <string>
 #include <vector>
 
+#include "iss/solvers/option_reader.hpp"
+
 namespace iss {
 namespace {
 
 constexpr int kInnerIterationsPerOuter = 10;  // inner budget per inner solve = this x max_iterations
 constexpr int kMinInnerIterations = 10;
-constexpr double kRhoIncrease = 10.0;
 constexpr double kSufficientDecrease = 0.25;
-constexpr double kDefaultRhoMax = 1e12;
+constexpr double kDefaultRhoMax = 1e12;  // the penalty mode's cap, and when the Jacobian is zero
+constexpr double kRoundingShare = 0.1;  // share of the stationarity tolerance left to rounding (above)
 constexpr double kOmegaFirst = 1e-2;
 constexpr double kOmegaFactor = 0.1;
 constexpr int kCurvatureProbes = 8;   // gradient differences for the curvature of f at the start
@@ -283,7 +305,8 @@ class RowCost final : public ceres::CostFunction {
 
 class CeresInner final : public InnerSolver {
  public:
-  CeresInner(Problem& p, std::span<const double> cl, bool verbose) : cache_(p, cl), verbose_(verbose) {
+  CeresInner(Problem& p, std::span<const double> cl, const AugmentedLagrangianOptions& o, bool verbose)
+      : cache_(p, cl), linear_solver_(o.linear_solver), trust_region_(o.trust_region), verbose_(verbose) {
     ceres::Problem::Options po;
     po.evaluation_callback = &cache_;
     problem_ = std::make_unique<ceres::Problem>(po);
@@ -322,8 +345,11 @@ class CeresInner final : public InnerSolver {
 
     ceres::Solver::Options so;
     so.minimizer_type = ceres::TRUST_REGION;
-    so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    so.trust_region_strategy_type =
+        trust_region_ == CeresTrustRegion::Dogleg ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
+    so.linear_solver_type = linear_solver_ == CeresLinearSolver::DenseQr               ? ceres::DENSE_QR
+                            : linear_solver_ == CeresLinearSolver::DenseNormalCholesky ? ceres::DENSE_NORMAL_CHOLESKY
+                                                                                        : ceres::SPARSE_NORMAL_CHOLESKY;
     so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
     so.max_num_iterations = max_iterations;
     so.max_solver_time_in_seconds = std::max(0.0, seconds_left);
@@ -379,6 +405,8 @@ class CeresInner final : public InnerSolver {
   CeresRowCache cache_;
   std::unique_ptr<ceres::Problem> problem_;
   int num_blocks_ = 0;
+  CeresLinearSolver linear_solver_;
+  CeresTrustRegion trust_region_;
   bool verbose_ = false;
   bool penalty_only_ = false;
 };
@@ -606,42 +634,50 @@ std::optional<std::string> check_equality_problem(Problem& p, std::vector<double
   return msg;
 }
 
-double extra_number(const SolverOptions& o, const std::string& key, double fallback, std::string& errors) {
-  auto it = o.extra.find(key);
-  if (it == o.extra.end()) return fallback;
-  try {
-    size_t used = 0;
-    const double v = std::stod(it->second, &used);
-    if (used == it->second.size() && std::isfinite(v) && v > 0) return v;
-  } catch (const std::exception&) {
-  }
-  errors += " option " + key + "='" + it->second + "' is not a positive number;";
-  return fallback;
-}
-
 enum class Mode { AugmentedLagrangian, Penalty };
 
-SolverReport run_outer(Problem& p, const SolverOptions& options, const IterationObserver& observer,
-                       const std::vector<double>& cl, InnerSolver& inner, Mode mode) {
+// The caller's units seen from the solved numbers: f = f~ / so, x_i = x~_i / sx_i, c_k = c~_k / sc_k.
+// Gradients and Lagrangian gradients map back as v_i = v~_i sx_i / so; identity when not scaled.
+struct CallerUnits {
+  double so = 1.0;
+  std::vector<double> sx, sc;
+  double violation(std::span<const double> c) const {  // c shifted (c - cl)
+    double v = 0;
+    for (size_t k = 0; k < c.size(); ++k) v = std::max(v, std::abs(c[k]) / (sc.empty() ? 1.0 : sc[k]));
+    return v;
+  }
+  double gradient_norm(std::span<const double> g) const {
+    double v = 0;
+    for (size_t i = 0; i < g.size(); ++i) v = std::max(v, std::abs(g[i]) * (sx.empty() ? 1.0 : sx[i]) / so);
+    return v;
+  }
+};
+
+// The derived cap on rho (see the top of the file): the rounding of rho c~ must stay below the
+// stationarity tolerance, rho eps |J|_1 <= kRoundingShare tol max(1, |g|).
+double rounding_cap(const SolverOptions& o, const PointValues& pv, const std::vector<SparsityEntry>& js, int n) {
+  std::vector<double> colsum(n, 0.0);
+  for (size_t e = 0; e < js.size(); ++e) colsum[js[e].col] += std::abs(pv.jac[e]);
+  const double jmax = n > 0 ? *std::max_element(colsum.begin(), colsum.end()) : 0.0;
+  if (!(jmax > 0)) return kDefaultRhoMax;
+  const double eps = std::numeric_limits<double>::epsilon();
+  return kRoundingShare * o.tolerance * std::max(1.0, inf_norm(pv.g)) / (eps * jmax);
+}
+
+SolverReport run_outer(Problem& p, const SolverOptions& options, const AugmentedLagrangianOptions& alo,
+                       const CallerUnits& units, const IterationObserver& observer, const std::vector<double>& cl,
+                       InnerSolver& inner, Mode mode) {
   Stopwatch clock;
   SolverReport report = start_report(p);
   const int n = p.num_variables(), m = p.num_constraints();
   const auto& js = p.jacobian_structure();
   std::vector<double>& x = report.x;
 
-  std::string option_errors;
-  const double rho_max = extra_number(options, "rho_max", kDefaultRhoMax, option_errors);
-  const double rho0_given = extra_number(options, "rho0", 0.0, option_errors);
-  const double inner_max_given = extra_number(options, "inner_max_iterations", 0.0, option_errors);
-  if (!option_errors.empty()) {
-    report.exit = SolverExit::Refused;
-    report.message = "invalid options:" + option_errors;
-    return report;
-  }
   const long inner_budget_l =
-      inner_max_given > 0 ? static_cast<long>(inner_max_given)
-                          : std::max<long>(kMinInnerIterations, static_cast<long>(kInnerIterationsPerOuter) *
-                                                                    std::max(0, options.max_iterations));
+      alo.inner_max_iterations > 0
+          ? alo.inner_max_iterations
+          : std::max<long>(kMinInnerIterations,
+                           static_cast<long>(kInnerIterationsPerOuter) * std::max(0, options.max_iterations));
   const int inner_budget = static_cast<int>(std::min<long>(inner_budget_l, std::numeric_limits<int>::max()));
 
   PointValues pv;
@@ -654,8 +690,21 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
     return report;
   }
 
+  // Penalty cap (see the top of the file).
+  std::string cap_rule = "given";
+  double rho_max = alo.rho_max;
+  if (rho_max <= 0 && mode == Mode::Penalty) {
+    // A pure penalty reaches feasibility only as rho grows without bound (violation ~ |lambda| / rho),
+    // so it gets no rounding cap: it cannot meet both tests at once (docs/peers.md).
+    rho_max = kDefaultRhoMax;
+    cap_rule = "penalty: uncapped";
+  } else if (rho_max <= 0) {
+    rho_max = rounding_cap(options, pv, js, n);
+    cap_rule = "rounding rule";
+  }
+
   // Initial penalty (see the top of the file).
-  double rho = rho0_given;
+  double rho = alo.rho0;
   std::string rho_rule = "given";
   if (rho <= 0) {
     rho = 0;
@@ -663,7 +712,7 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
     // rounding noise and says nothing about the scale of c).
     jacobian_transpose_times(js, pv.jac, pv.c, jty);
     const double gn = inf_norm(pv.g), jtc = inf_norm(jty);
-    if (gn > 0 && jtc > 0 && inf_norm(pv.c) > options.constraint_tolerance) {
+    if (gn > 0 && jtc > 0 && units.violation(pv.c) > options.constraint_tolerance) {
       rho = 10.0 * gn / jtc;
       rho_rule = "gradient balance";
     }
@@ -715,13 +764,16 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
     }
     rho = std::clamp(rho, 1e-8, 1e8);
   }
-  rho = std::min(rho, rho_max);
+  if (rho > rho_max) {
+    rho = rho_max;
+    rho_rule += ", capped";
+  }
   const double rho0 = rho;
 
   std::vector<double> lambda(m, 0.0), lambda_plus(m, 0.0);
   double omega = std::max(kOmegaFirst, options.tolerance);
   const double omega_min = kOmegaFactor * options.tolerance;
-  double prev_violation = inf_norm(pv.c);
+  double prev_violation = units.violation(pv.c);
   long inner_total = 0;
   std::string last_inner;
   std::string reason;
@@ -756,12 +808,11 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
       reason = "non-finite values at the iterate";
       break;
     }
-    violation = inf_norm(pv.c);
+    violation = units.violation(pv.c);
     for (int k = 0; k < m; ++k) lambda_plus[k] = (mode == Mode::Penalty ? 0.0 : lambda[k]) + rho * pv.c[k];
     jacobian_transpose_times(js, pv.jac, lambda_plus, jty);
-    double lg = 0;
-    for (int i = 0; i < n; ++i) lg = std::max(lg, std::abs(pv.g[i] + jty[i]));
-    kkt = lg / std::max(1.0, inf_norm(pv.g));
+    for (int i = 0; i < n; ++i) jty[i] += pv.g[i];
+    kkt = units.gradient_norm(jty) / std::max(1.0, units.gradient_norm(pv.g));
     if (!std::isfinite(kkt) || !all_finite(lambda_plus)) {
       exit = SolverExit::Diverged;
       reason = "non-finite multipliers";
@@ -769,15 +820,16 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
     }
 
     if (options.verbose)
-      std::fprintf(stderr, "outer %3d  f %.10g  max|c| %.3e  kkt %.3e  rho %.3e  inner %d (%s)\n", outer, pv.f,
-                   violation, kkt, rho, ir.iterations, ir.message.c_str());
+      std::fprintf(stderr, "outer %3d  f %.10g  max|c| %.3e  kkt %.3e  rho %.3e  inner %d (%s)\n", outer,
+                   pv.f / units.so, violation, kkt, rho, ir.iterations, ir.message.c_str());
 
     IterationRecord rec;
     rec.iteration = outer;
-    rec.energy = pv.f;
+    rec.energy = pv.f / units.so;
     rec.max_violation = violation;
     rec.time_s = clock.seconds();
     rec.evaluations = 0;
+    rec.kkt_residual = kkt;
     report.history.push_back(rec);
     if (observer) observer(rec);
 
@@ -803,9 +855,9 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
     if (mode == Mode::AugmentedLagrangian) {
       lambda = lambda_plus;
       if (violation > options.constraint_tolerance && violation > kSufficientDecrease * prev_violation)
-        rho = std::min(kRhoIncrease * rho, rho_max);
+        rho = std::min(alo.rho_growth * rho, rho_max);
     } else if (violation > options.constraint_tolerance) {
-      rho = std::min(kRhoIncrease * rho, rho_max);
+      rho = std::min(alo.rho_growth * rho, rho_max);
     }
     omega = std::max(omega_min, kOmegaFactor * omega);
     prev_violation = violation;
@@ -832,7 +884,8 @@ SolverReport run_outer(Problem& p, const SolverOptions& options, const Iteration
   msg << (mode == Mode::Penalty ? "quadratic penalty" : "augmented Lagrangian") << ": " << reason << " after "
       << outer << " outer iterations, " << inner_total << " inner iterations (" << inner.name()
       << "); max|c| " << fmt(violation) << ", relative Lagrangian gradient " << fmt(kkt) << ", rho " << fmt(rho0)
-      << " (" << rho_rule << ") -> " << fmt(rho);
+      << " (" << rho_rule << ") -> " << fmt(rho) << ", cap " << fmt(rho_max) << " (" << cap_rule << ")";
+  if (!units.sx.empty()) msg << ", in the problem's unit-free scales";
   if (!last_inner.empty()) msg << "; last inner solve: " << last_inner;
   report.message = msg.str();
   return report;
@@ -854,29 +907,91 @@ SolverReport guarded(Problem& p, const char* who, Body body) {
   }
 }
 
+SolverReport refusal(Problem& p, std::string why) {
+  SolverReport r = start_report(p);
+  r.exit = SolverExit::Refused;
+  r.message = std::move(why);
+  return r;
+}
+
+// Runs the driver on the problem, or on its unit-free ScaledProblem, and maps the point back.
+template <class MakeInner>
+SolverReport solve_scaled(Problem& p, const SolverOptions& o, const AugmentedLagrangianOptions& alo,
+                          const IterationObserver& obs, Mode mode, MakeInner make_inner) {
+  std::unique_ptr<ScaledProblem> scaled = alo.scaled ? ScaledProblem::from_suggestion(p) : nullptr;
+  Problem& solved = scaled ? static_cast<Problem&>(*scaled) : p;
+  std::vector<double> cl, cu(solved.num_constraints());
+  cl.assign(solved.num_constraints(), 0.0);
+  solved.constraint_bounds(cl, cu);
+  CallerUnits units;
+  if (scaled) units = {scaled->objective_scale(), scaled->variable_scales(), scaled->constraint_scales()};
+  auto inner = make_inner(solved, cl);
+  SolverReport r = run_outer(solved, o, alo, units, obs, cl, *inner, mode);
+  if (scaled) scaled->unscale(r.x);
+  return r;
+}
+
+AugmentedLagrangianOptions read_options(const SolverOptions& o, const char* who, bool ceres, std::string& error) {
+  AugmentedLagrangianOptions alo = AugmentedLagrangianOptions::FromSolverOptions(o, who, ceres, &error);
+  if (error.empty()) alo.IsValid(&error);
+  return alo;
+}
+
 SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObserver& obs, Mode mode) {
   const char* who = mode == Mode::Penalty ? "ceres-penalty" : "ceres-al";
   return guarded(p, who, [&] {
+    std::string error;
+    const AugmentedLagrangianOptions alo = read_options(o, who, true, error);
+    if (!error.empty()) return refusal(p, "invalid options: " + error);
     std::vector<double> cl;
-    if (auto why = check_equality_problem(p, cl)) {
-      SolverReport r = start_report(p);
-      r.exit = SolverExit::Refused;
-      r.message = std::string(who) + ": " + *why;
-      return r;
-    }
-    if (p.num_energy_residuals() <= 0) {
-      SolverReport r = start_report(p);
-      r.exit = SolverExit::Refused;
-      r.message = std::string(who) + ": the problem offers no least-squares form of its energy (num_energy_residuals() == 0)";
-      return r;
-    }
-    CeresInner inner(p, cl, o.verbose);
-    if (mode == Mode::Penalty) inner.set_penalty_only();
-    return run_outer(p, o, obs, cl, inner, mode);
+    if (auto why = check_equality_problem(p, cl)) return refusal(p, std::string(who) + ": " + *why);
+    if (p.num_energy_residuals() <= 0)
+      return refusal(p, std::string(who) +
+                            ": the problem offers no least-squares form of its energy (num_energy_residuals() == 0)");
+    return solve_scaled(p, o, alo, obs, mode, [&](Problem& solved, const std::vector<double>& levels) {
+      auto inner = std::make_unique<CeresInner>(solved, levels, alo, o.verbose);
+      if (mode == Mode::Penalty) inner->set_penalty_only();
+      return inner;
+    });
   });
 }
 
 }  // namespace
+
+AugmentedLagrangianOptions AugmentedLagrangianOptions::FromSolverOptions(const SolverOptions& options,
+                                                                         const std::string& backend, bool ceres,
+                                                                         std::string* error) {
+  AugmentedLagrangianOptions o;
+  OptionReader r(options.extra, backend);
+  r.flag("scaled", o.scaled);
+  r.number("rho0", o.rho0, 0.0, 1e20);
+  r.number("rho_max", o.rho_max, 0.0, 1e20);
+  r.number("rho_growth", o.rho_growth, 1.0, 1e6);
+  r.integer("inner_max_iterations", o.inner_max_iterations, 0, std::numeric_limits<int>::max());
+  if (ceres) {
+    r.choice("linear_solver", o.linear_solver,
+             {{"sparse_normal_cholesky", CeresLinearSolver::SparseNormalCholesky},
+              {"dense_qr", CeresLinearSolver::DenseQr},
+              {"dense_normal_cholesky", CeresLinearSolver::DenseNormalCholesky}});
+    r.choice("trust_region", o.trust_region,
+             {{"levenberg_marquardt", CeresTrustRegion::LevenbergMarquardt}, {"dogleg", CeresTrustRegion::Dogleg}});
+  }
+  if (error) *error = r.errors();
+  return o;
+}
+
+bool AugmentedLagrangianOptions::IsValid(std::string* error) const {
+  auto bad = [&](const char* why) {
+    if (error) *error = why;
+    return false;
+  };
+  if (!(rho0 >= 0) || !std::isfinite(rho0)) return bad("rho0 must be >= 0 (0: the start rule)");
+  if (!(rho_max >= 0) || !std::isfinite(rho_max)) return bad("rho_max must be >= 0 (0: the derived cap)");
+  if (rho_max > 0 && rho0 > rho_max) return bad("rho0 must not exceed rho_max");
+  if (!(rho_growth > 1) || !std::isfinite(rho_growth)) return bad("rho_growth must be > 1");
+  if (inner_max_iterations < 0) return bad("inner_max_iterations must be >= 0 (0: 10 x max_iterations)");
+  return true;
+}
 
 SolverReport solve_with_ceres_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return solve_ceres(p, o, obs, Mode::AugmentedLagrangian);
@@ -888,16 +1003,16 @@ SolverReport solve_with_ceres_penalty(Problem& p, const SolverOptions& o, const 
 
 SolverReport solve_with_gsl_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return guarded(p, "gsl-al", [&] {
+    std::string error;
+    const AugmentedLagrangianOptions alo = read_options(o, "gsl-al", false, error);
+    if (!error.empty()) return refusal(p, "invalid options: " + error);
     std::vector<double> cl;
-    if (auto why = check_equality_problem(p, cl)) {
-      SolverReport r = start_report(p);
-      r.exit = SolverExit::Refused;
-      r.message = std::string("gsl-al: ") + *why;
-      return r;
-    }
+    if (auto why = check_equality_problem(p, cl)) return refusal(p, std::string("gsl-al: ") + *why);
     GslErrorHandlerOff quiet;
-    GslInner inner(p, cl);
-    return run_outer(p, o, obs, cl, inner, Mode::AugmentedLagrangian);
+    return solve_scaled(p, o, alo, obs, Mode::AugmentedLagrangian,
+                        [&](Problem& solved, const std::vector<double>& levels) {
+                          return std::make_unique<GslInner>(solved, levels);
+                        });
   });
 }
 

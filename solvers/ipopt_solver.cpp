@@ -11,6 +11,8 @@
 //     through Ipopt (which stops on it) and reported as a Failure carrying its text.
 #include "iss/solvers/ipopt_solver.hpp"
 
+#include "iss/solvers/option_reader.hpp"
+
 #include <coin/IpIpoptApplication.hpp>
 #include <coin/IpSolveStatistics.hpp>
 #include <coin/IpTNLP.hpp>
@@ -303,6 +305,45 @@ std::string set_extra_option(Ipopt::IpoptApplication& app, const std::string& na
 
 }  // namespace
 
+IpoptOptions IpoptOptions::Defaults(bool exact_hessian) {
+  IpoptOptions o;
+  o.scaling = exact_hessian ? IpoptScaling::Problem : IpoptScaling::GradientBased;
+  return o;
+}
+
+IpoptOptions IpoptOptions::FromSolverOptions(const SolverOptions& options, bool exact_hessian, std::string* error) {
+  IpoptOptions o = Defaults(exact_hessian);
+  OptionReader r(options.extra, exact_hessian ? "ipopt-exact" : "ipopt-lbfgs");
+  r.choice("nlp_scaling_method", o.scaling,
+           {{"gradient-based", IpoptScaling::GradientBased},
+            {"user-scaling", IpoptScaling::Problem},
+            {"none", IpoptScaling::None}});
+  r.choice("mu_strategy", o.mu_strategy, {{"monotone", IpoptMuStrategy::Monotone}, {"adaptive", IpoptMuStrategy::Adaptive}});
+  if (!exact_hessian) {
+    r.integer("limited_memory_max_history", o.limited_memory_max_history, 1, 10000);
+    r.choice("limited_memory_initialization", o.limited_memory_initialization,
+             {{"scalar1", IpoptLimitedMemoryInitialization::Scalar1},
+              {"scalar2", IpoptLimitedMemoryInitialization::Scalar2},
+              {"constant", IpoptLimitedMemoryInitialization::Constant}});
+  }
+  // Everything else goes to Ipopt, whose registry types and checks it (solve_with_ipopt).
+  for (const auto& [key, value] : options.extra)
+    if (!r.has_been_read(key)) {
+      o.passthrough[key] = value;
+      r.mark_read(key);
+    }
+  if (error) *error = r.errors();
+  return o;
+}
+
+bool IpoptOptions::IsValid(std::string* error) const {
+  if (limited_memory_max_history < 1) {
+    if (error) *error = "limited_memory_max_history must be >= 1";
+    return false;
+  }
+  return true;
+}
+
 SolverReport solve_with_ipopt(Problem& problem, const SolverOptions& options, const IterationObserver& observer,
                               bool exact_hessian) {
   const Stopwatch clock;
@@ -319,6 +360,10 @@ SolverReport solve_with_ipopt(Problem& problem, const SolverOptions& options, co
     const int m = problem.num_constraints();
     report.x.assign(static_cast<size_t>(std::max(n, 0)), 0.0);
     problem.start_point(report.x);
+    std::string option_error;
+    const IpoptOptions io = IpoptOptions::FromSolverOptions(options, exact_hessian, &option_error);
+    if (option_error.empty()) io.IsValid(&option_error);
+    if (!option_error.empty()) return finish(SolverExit::Refused, "invalid options: " + option_error);
 
     if (exact_hessian && !problem.has_hessian())
       return finish(SolverExit::Refused, "exact-Hessian Ipopt needs a problem with a Hessian; this one has none");
@@ -349,31 +394,38 @@ SolverReport solve_with_ipopt(Problem& problem, const SolverOptions& options, co
     str("linear_solver", "mumps");
     integer("print_level", options.verbose ? 5 : 0);
     str("sb", "yes");
-    if (exact_hessian) {
-      str("hessian_approximation", "exact");
-    } else {
-      str("hessian_approximation", "limited-memory");
-      integer("limited_memory_max_history", options.lbfgs_history);
+    str("hessian_approximation", exact_hessian ? "exact" : "limited-memory");
+    if (!exact_hessian) {
+      integer("limited_memory_max_history",
+              options.lbfgs_history > 0 ? options.lbfgs_history : io.limited_memory_max_history);
+      str("limited_memory_initialization",
+          io.limited_memory_initialization == IpoptLimitedMemoryInitialization::Scalar2    ? "scalar2"
+          : io.limited_memory_initialization == IpoptLimitedMemoryInitialization::Constant ? "constant"
+                                                                                           : "scalar1");
     }
-    // With the exact Hessian: the problem's unit-free scales (Problem::scaling) instead of Ipopt's
-    // gradient-based ones, which depend on the units a scene is written in (measured on the case
-    // study: 19/68/26 iterations in metres, 25/83/42 in millimetres; with them 15/51/35 in both, and
-    // fewer on six of the seven interlaced stages). The limited-memory mode keeps Ipopt's default, the
-    // paper's set-up: with these scales its stage II on variant 1 ended at 483 J instead of 72 J
-    // within the same 3000 iterations. An explicit nlp_scaling_method in extra overrides either.
-    if (exact_hessian && !options.extra.count("nlp_scaling_method")) {
+    str("mu_strategy", io.mu_strategy == IpoptMuStrategy::Adaptive ? "adaptive" : "monotone");
+    // The problem's unit-free scales (Problem::scaling) instead of Ipopt's gradient-based ones, which
+    // depend on the units a scene is written in (measured with the exact Hessian on the case study:
+    // 19/68/26 iterations in metres, 25/83/42 in millimetres; with them 15/51/35 in both, and fewer
+    // on six of the seven interlaced stages). Which one each back-end uses by default is tuned
+    // (IpoptOptions::Defaults, docs/peers.md).
+    const char* scaling = "gradient-based";
+    if (io.scaling == IpoptScaling::None) scaling = "none";
+    if (io.scaling == IpoptScaling::Problem) {
       double so = 1.0;
       std::vector<double> sx, sc;
-      if (ScaledProblem::suggested(problem, so, sx, sc)) str("nlp_scaling_method", "user-scaling");
+      if (ScaledProblem::suggested(problem, so, sx, sc)) scaling = "user-scaling";
     }
+    str("nlp_scaling_method", scaling);
     if (!rejected.empty()) return finish(SolverExit::Failure, "Ipopt rejected the setting " + rejected);
-    for (const auto& [name, value] : options.extra) {
+    for (const auto& [name, value] : io.passthrough) {
       // The Hessian mode is the back-end's identity (ipopt-exact / ipopt-lbfgs), and the adapter
       // only offers Hessian structure in exact mode.
       if (name == "hessian_approximation")
-        return finish(SolverExit::Failure,
+        return finish(SolverExit::Refused,
                       "option 'hessian_approximation' is fixed by the back-end choice (ipopt-exact or ipopt-lbfgs)");
-      if (std::string e = set_extra_option(*app, name, value); !e.empty()) return finish(SolverExit::Failure, e);
+      if (std::string e = set_extra_option(*app, name, value); !e.empty())
+        return finish(SolverExit::Refused, "invalid options: " + e);
     }
 
     // "" skips reading an ipopt.opt from the working directory: only our options count.

@@ -480,7 +480,7 @@ TEST_CASE("extra options are passed through, bad ones fail with a message", "[ip
     SolverOptions o = tight();
     o.extra = {{"no_such_ipopt_option", "3"}};
     const SolverReport r = iss::solve_with_ipopt(p, o, {}, true);
-    CHECK(r.exit == SolverExit::Failure);
+    CHECK(r.exit == SolverExit::Refused);
     CHECK(r.message.find("no_such_ipopt_option") != std::string::npos);
     CHECK(r.x == x0);
     CHECK(r.history.empty());
@@ -496,7 +496,7 @@ TEST_CASE("extra options are passed through, bad ones fail with a message", "[ip
     SolverOptions o = tight();
     o.extra[name] = value;
     const SolverReport r = iss::solve_with_ipopt(p, o, {}, true);
-    CHECK(r.exit == SolverExit::Failure);
+    CHECK(r.exit == SolverExit::Refused);
     CHECK(r.message.find(name) != std::string::npos);
     CHECK(r.x == x0);
   }

@@ -386,7 +386,9 @@ TEST_CASE("NLopt back-ends stop on the time limit with TimeLimit", "[nlopt]") {
     const SolverReport r = b.solve(p, o, nullptr);
     INFO(r.message << ", " << r.iterations << " evaluations");
     CHECK(r.exit == SolverExit::TimeLimit);
-    CHECK(r.message.find("MAXTIME_REACHED") != std::string::npos);
+    // NLopt's own test, or the adapter's (it also checks the clock at every evaluation).
+    CHECK((r.message.find("MAXTIME_REACHED") != std::string::npos ||
+           r.message.find("time limit") != std::string::npos));
     CHECK(r.wall_time_s < 1.0);
   }
 }

@@ -166,7 +166,7 @@ struct SolverOptions {
   double constraint_tolerance = 1e-10;  // the back-end's own feasibility tolerance
   int max_iterations = 3000;
   double time_limit_s = 120.0;
-  int lbfgs_history = 6;
+  int lbfgs_history = 0;  // limited-memory history; 0: the back-end's own (tuned) default
   bool verbose = false;
   std::map<std::string, std::string> extra;  // back-end specific, by name
 };

@@ -121,9 +121,12 @@ double median(std::vector<double> v) {
   return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
-std::string options_text(const SolverOptions& o) {
+std::string options_text(const StudySolver& sv) {
+  const SolverOptions& o = sv.options;
   std::ostringstream s;
   s << "max_iter=" << o.max_iterations << ";time_limit_s=" << o.time_limit_s << ";lbfgs_history=" << o.lbfgs_history;
+  if (sv.tolerance > 0) s << ";tol=" << sv.tolerance;
+  if (sv.constraint_tolerance > 0) s << ";constraint_tol=" << sv.constraint_tolerance;
   for (const auto& [k, v] : o.extra) s << ";" << k << "=" << v;
   return s.str();
 }
@@ -188,6 +191,8 @@ StudySpec read_study_file(const std::string& path) {
           if (it.key() == "max_iter") sv.options.max_iterations = positive_int(*it, path, op);
           else if (it.key() == "time_limit_s") sv.options.time_limit_s = positive(*it, path, op);
           else if (it.key() == "lbfgs_history") sv.options.lbfgs_history = positive_int(*it, path, op);
+          else if (it.key() == "tol") sv.tolerance = positive(*it, path, op);
+          else if (it.key() == "constraint_tol") sv.constraint_tolerance = positive(*it, path, op);
           else if (it->is_string()) sv.options.extra[it.key()] = it->get<std::string>();
           else if (it->is_number()) sv.options.extra[it.key()] = it->dump();
           else fail(path, op, "expected a number or a string");
@@ -363,7 +368,9 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     p.po.overlap = key.overlap;
     p.po.verdict = spec.verdict;
     p.po.solver = key.solver->options;
-    p.po.solver.tolerance = p.po.solver.constraint_tolerance = key.tolerance;
+    p.po.solver.tolerance = key.solver->tolerance > 0 ? key.solver->tolerance : key.tolerance;
+    p.po.solver.constraint_tolerance =
+        key.solver->constraint_tolerance > 0 ? key.solver->constraint_tolerance : key.tolerance;
     p.po.start_perturbation = key.perturbation;
     p.po.perturbation_seed = key.seed;
     p.po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && p.info->needs_hessian)
@@ -379,7 +386,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"scene_file", key.scene_path},
                  {"solver", key.solver->name},
                  {"label", key.solver->label},
-                 {"options", options_text(key.solver->options)},
+                 {"options", options_text(*key.solver)},
                  {"tolerance", key.tolerance},
                  {"edges", key.edges == 0 ? p.scene.strands.front().edges : key.edges},
                  {"overlap", overlap_form_name(key.overlap)},

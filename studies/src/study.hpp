@@ -14,6 +14,9 @@ struct StudySolver {
   std::string name;   // registry name
   std::string label;  // unique label in the study (defaults to name)
   SolverOptions options;
+  // The back-end's own tolerances when the study file sets them for it ("tol", "constraint_tol" in
+  // its options); otherwise both follow the study's swept `tolerances`.
+  double tolerance = 0, constraint_tolerance = 0;  // 0: not set
   std::string frame = "auto";  // bishop, reference, or auto (reference when the back-end needs Hessians)
   int repeats = 0;             // 0: the study's
 };
