@@ -4,6 +4,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "iss/planar_elastica_problem.hpp"
 #include "iss/reference_stage_problem.hpp"
 
 namespace iss {
@@ -81,14 +82,16 @@ struct SubSolve {
   SolverReport report;
 };
 
-SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& solve, SolverOptions opt,
-                          StageResult& stage, double energy_others, double violation_others, double time_offset,
-                          int iteration_offset) {
-  // In the reference frame the back-end solves the same stage in other coordinates; its point is
-  // mapped back through the geometry.
+SubSolve solve_subproblem(StageProblem& p, Frame frame, PlanarElasticaProblem* planar, const SolveFunction& solve,
+                          SolverOptions opt, StageResult& stage, double energy_others, double violation_others,
+                          double time_offset, int iteration_offset) {
+  // In the reference frame, or as the planar elastica, the back-end solves the same stage in other
+  // coordinates; its point is mapped back through the geometry.
   std::unique_ptr<ReferenceStageProblem> ref;
-  if (frame == Frame::Reference) ref = std::make_unique<ReferenceStageProblem>(p);
-  Problem& solved = ref ? static_cast<Problem&>(*ref) : static_cast<Problem&>(p);
+  if (frame == Frame::Reference && !planar) ref = std::make_unique<ReferenceStageProblem>(p);
+  Problem& solved = planar ? static_cast<Problem&>(*planar)
+                    : ref  ? static_cast<Problem&>(*ref)
+                           : static_cast<Problem&>(p);
   CountingProblem counted(solved);
   const long eval_offset = stage.evaluations.total();
   IterationObserver obs = [&](const IterationRecord& r) {
@@ -115,6 +118,7 @@ SubSolve solve_subproblem(StageProblem& p, Frame frame, const SolveFunction& sol
     out.report.message += " (no point returned; start point kept)";
   }
   if (ref) out.x = p.reduced_point(ref->bishop_full_point(out.x));
+  if (planar) out.x = p.reduced_point(planar->bishop_point(out.x));  // one strand: its DOFs are the system's
   const auto& c = counted.counts();
   stage.evaluations.energy += c.energy, stage.evaluations.gradient += c.gradient;
   stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
@@ -164,6 +168,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
   result.frame = opt.frame;
   result.start_perturbation = opt.start_perturbation;
   result.perturbation_seed = opt.perturbation_seed;
+  result.planar_elastica = opt.planar_elastica;
   const size_t ns = scene.strands.size();
 
   // Stage I's clamps come from the scene; its fixed source is the start itself.
@@ -186,6 +191,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     const auto& fixed_src = kind == StageKind::Elastica ? q_fixed : q_prev;
     // Start energies and violations of every group, for stage-level histories.
     std::vector<StageProblem> problems;
+    std::vector<std::unique_ptr<PlanarElasticaProblem>> planar;  // stage I as the planar elastica
     std::vector<double> e_now, v_now;
     for (const auto& grp : groups) {
       std::vector<std::vector<double>> fs, st;
@@ -199,6 +205,10 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       for (const auto& o : overlaps)
         if (std::find(grp.begin(), grp.end(), o.top) != grp.end()) gov.push_back(o);
       problems.push_back(make_stage(kind, scene, grp, fs, st, gov, opt.overlap));
+      planar.push_back(kind == StageKind::Elastica && opt.planar_elastica
+                           ? std::make_unique<PlanarElasticaProblem>(scene.strands[grp[0]],
+                                                                     make_rod(scene.strands[grp[0]]), st[0])
+                           : nullptr);
       std::vector<double> x0(problems.back().num_variables());
       problems.back().start_point(x0);
       e_now.push_back(problems.back().energy(x0));
@@ -227,7 +237,8 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       for (size_t h = 0; h < groups.size(); ++h)
         if (h != g) e_others += e_now[h], v_others = std::max(v_others, v_now[h]);
       const int it0 = stage.history.empty() ? 0 : stage.history.back().iteration + 1;
-      SubSolve sub = solve_subproblem(problems[g], opt.frame, solve, so, stage, e_others, v_others, clock.seconds(), it0);
+      SubSolve sub = solve_subproblem(problems[g], opt.frame, planar[g].get(), solve, so, stage, e_others, v_others,
+                                      clock.seconds(), it0);
       e_now[g] = problems[g].energy(sub.x);
       v_now[g] = point_violation(problems[g], sub.x);
       const auto q = problems[g].full_point(sub.x);

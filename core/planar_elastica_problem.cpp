@@ -66,7 +66,8 @@ PlanarElasticaProblem::PlanarElasticaProblem(const StrandSpec& spec, const Bisho
       eb_(rod.parameters().rest_edge_length),
       stiffness_over_lbar_(rod.parameters().stiffness.B2 / rod.voronoi_length()),
       length_(rod.parameters().rest_edge_length * rod.edges()),
-      B2_(rod.parameters().stiffness.B2),
+      energy_unit_stiffness_(std::max({rod.parameters().stiffness.B1, rod.parameters().stiffness.B2,
+                                       rod.parameters().stiffness.beta})),
       origin_(spec.start),
       end_(spec.end) {
   if (static_cast<int>(q_start.size()) != rod.num_dofs())
@@ -240,8 +241,9 @@ void PlanarElasticaProblem::hessian_values(std::span<const double> x, double obj
 }
 
 bool PlanarElasticaProblem::scaling(double& objective, std::span<double> variables, std::span<double> constraints) const {
-  if (!(length_ > 0) || !(B2_ > 0) || !std::isfinite(length_) || !std::isfinite(B2_)) return false;
-  objective = length_ / B2_;
+  const double B = energy_unit_stiffness_;
+  if (!(length_ > 0) || !(B > 0) || !std::isfinite(length_) || !std::isfinite(B)) return false;
+  objective = length_ / B;
   std::fill(variables.begin(), variables.end(), 1.0 / length_);
   std::fill(constraints.begin(), constraints.end(), 1.0 / length_);
   return true;

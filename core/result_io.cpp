@@ -33,6 +33,8 @@ json result_to_json(const PipelineResult& r) {
     opts["start_perturbation"] = r.start_perturbation;
     opts["perturbation_seed"] = r.perturbation_seed;
   }
+  json formulation = {{"frame", frame_name(r.frame)}, {"overlap", overlap_form_name(r.overlap)}};
+  if (r.planar_elastica) formulation["elastica"] = "planar";  // only then: other files stay as they were
   json stages = json::array();
   for (const auto& s : r.stages) {
     json strands = json::array();
@@ -77,7 +79,7 @@ json result_to_json(const PipelineResult& r) {
   return {{"format", "iss-result/1"},
           {"scene", r.scene},
           {"solver", {{"name", r.solver}, {"options", opts}}},
-          {"formulation", {{"frame", frame_name(r.frame)}, {"overlap", overlap_form_name(r.overlap)}}},
+          {"formulation", formulation},
           {"stages", stages}};
 }
 

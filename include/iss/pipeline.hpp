@@ -28,6 +28,11 @@ struct PipelineOptions {
   // unperturbed starts, bit for bit.
   double start_perturbation = 0.0;
   std::uint64_t perturbation_seed = 1;
+  // Stage I as the planar elastica (planar_elastica_problem.hpp: in-plane coordinates, no angles)
+  // instead of the full 3D stage, for every back-end; the shape is mapped back to the 3D strand and
+  // assessed as always. Frame then applies to stages II and III only. On by default: measured
+  // (results/planar-elastica/), it cuts newton's stage I time 15-fold and lets more peers converge.
+  bool planar_elastica = true;
   std::function<void(const std::string&)> log;  // progress lines, optional
 };
 
@@ -70,6 +75,7 @@ struct PipelineResult {
   Frame frame = Frame::Bishop;
   double start_perturbation = 0.0;
   std::uint64_t perturbation_seed = 1;
+  bool planar_elastica = false;
   std::vector<StageResult> stages;
   bool all_converged() const;
 };

@@ -45,8 +45,11 @@ class PlanarElasticaProblem final : public Problem {
   const std::vector<SparsityEntry>& hessian_structure() const override { return hess_structure_; }
   void hessian_values(std::span<const double> x, double obj_factor, std::span<const double> lambda,
                       std::span<double> values) override;
-  // Positions and lengths in units of the strand length L, energy in units of B2 / L (B2 the only
-  // stiffness in this energy): the same numbers in metres and in millimetres.
+  // The 3D stage's scales (StageProblem::scaling): positions and lengths in units of the strand
+  // length L, energy in units of B / L with B the section's largest stiffness (not B2, the only one
+  // in this energy): the same numbers in metres and in millimetres, and the same numbers as the full
+  // stage I, so a back-end with absolute constants (NLopt AUGLAG's start penalty of 10) sees the
+  // same problem in both forms.
   bool scaling(double& objective, std::span<double> variables, std::span<double> constraints) const override;
 
   // Least-squares form: r_i = sqrt(2 B2 / l-bar) kappa_i, so that 1/2 |r|^2 is the energy.
@@ -68,7 +71,7 @@ class PlanarElasticaProblem final : public Problem {
 
   int n_;
   double eb_, stiffness_over_lbar_, length_;
-  double B2_;
+  double energy_unit_stiffness_;
   Vec3 origin_, c_, w_, end_;
   double end_p_, end_h_;
   std::vector<double> x_start_;

@@ -170,7 +170,12 @@ StudySpec read_study_file(const std::string& path) {
     if (e.is_string()) {
       sv.name = e;
     } else if (e.is_object()) {
-      only_keys(e, {"name", "label", "options", "frame", "repeats"}, path, p);
+      only_keys(e, {"name", "label", "options", "frame", "elastica", "repeats"}, path, p);
+      if (e.contains("elastica")) {
+        if (e["elastica"] != "planar" && e["elastica"] != "full" && e["elastica"] != "default")
+          fail(path, p + ".elastica", "expected \"planar\", \"full\" or \"default\"");
+        sv.elastica = e["elastica"];
+      }
       if (e.contains("repeats")) sv.repeats = positive_int(e["repeats"], path, p + ".repeats");
       if (e.contains("frame")) {
         if (e["frame"] != "auto" && e["frame"] != "bishop" && e["frame"] != "reference")
@@ -371,6 +376,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
     p.po.solver.tolerance = key.solver->tolerance > 0 ? key.solver->tolerance : key.tolerance;
     p.po.solver.constraint_tolerance =
         key.solver->constraint_tolerance > 0 ? key.solver->constraint_tolerance : key.tolerance;
+    if (key.solver->elastica != "default") p.po.planar_elastica = key.solver->elastica == "planar";
     p.po.start_perturbation = key.perturbation;
     p.po.perturbation_seed = key.seed;
     p.po.frame = key.solver->frame == "reference" || (key.solver->frame == "auto" && p.info->needs_hessian)
@@ -393,6 +399,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"perturbation", key.perturbation},
                  {"seed", key.seed},
                  {"frame", frame_name(p.po.frame)},
+                 {"elastica", p.po.planar_elastica ? "planar" : "full"},
                  {"repeats", p.repeats},
                  {"wall_times_s", p.times},
                  {"repeat_starts_s", p.starts}};

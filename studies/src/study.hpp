@@ -18,6 +18,7 @@ struct StudySolver {
   // its options); otherwise both follow the study's swept `tolerances`.
   double tolerance = 0, constraint_tolerance = 0;  // 0: not set
   std::string frame = "auto";  // bishop, reference, or auto (reference when the back-end needs Hessians)
+  std::string elastica = "default";  // stage I: planar, full, or default (PipelineOptions' default)
   int repeats = 0;             // 0: the study's
 };
 
