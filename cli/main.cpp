@@ -50,12 +50,14 @@ int main(int argc, char** argv) {
   auto* solvers_cmd = app.add_subcommand("solvers", "List the back-ends.");
 
   auto* solve = app.add_subcommand("solve", "Find the shape of a scene: elastica, twisted elastica, interlaced.");
-  std::string scene_path, solver = "ipopt-lbfgs", stages = "elastica,twisted,interlaced", overlap = "vector", out,
+  std::string scene_path, solver = "newton", stages = "elastica,twisted,interlaced", overlap = "vector", out,
                                    frame = "auto";
   iss::SolverOptions so;
   iss::VerdictTolerances vt;
+  so.constraint_tolerance = vt.feasibility;  // every back-end is asked for the feasibility the verdict checks
   solve->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
-  solve->add_option("--solver", solver, "back-end name (see `iss solvers`), or `all`")->capture_default_str();
+  solve->add_option("--solver", solver, "back-end name (see `iss solvers`; the paper's method is ipopt-lbfgs), or `all`")
+      ->capture_default_str();
   solve->add_option("--stages", stages, "stages to run, a prefix of elastica,twisted,interlaced")->capture_default_str();
   solve->add_option("--overlap", overlap, "overlap equations: vector (regular, 3 rows) or paper (the paper's pair)")
       ->check(CLI::IsMember({"vector", "paper"}))
@@ -69,7 +71,8 @@ int main(int argc, char** argv) {
   solve->add_option("--constraint-tol", so.constraint_tolerance, "the back-end's feasibility tolerance")->capture_default_str();
   solve->add_option("--max-iter", so.max_iterations, "iteration limit per subproblem")->capture_default_str();
   solve->add_option("--time-limit", so.time_limit_s, "wall-time limit per stage, s")->capture_default_str();
-  solve->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs)")->capture_default_str();
+  solve->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs, nlopt-auglag); 0: the "
+                                                         "back-end's tuned default")->capture_default_str();
   solve->add_option("--feasibility-tol", vt.feasibility, "verdict: largest violation, m or rad")->capture_default_str();
   solve->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
   solve->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
@@ -84,8 +87,14 @@ int main(int argc, char** argv) {
   solve->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
       ->capture_default_str();
+  std::string elastica = "planar";
+  solve->add_option("--elastica", elastica, "stage I as the planar elastica (in-plane coordinates, no angles) or the "
+                                            "full 3D stage; the verdict is the same either way")
+      ->check(CLI::IsMember({"planar", "full"}))
+      ->capture_default_str();
   solve->add_flag("--verbose", so.verbose, "let the back-end print its own log");
-  solve->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
+  solve->footer("Examples:\n  iss solve studies/scenes/case-study-v1.json --out r.json\n"
+                "  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r-paper.json");
 
   auto* check = app.add_subcommand("check", "Recompute energies, violations and verdicts of a result from its "
                                             "vertices and directors alone.");
@@ -205,6 +214,7 @@ int main(int argc, char** argv) {
   po.overlap = overlap == "paper" ? iss::OverlapForm::Paper : iss::OverlapForm::Vector;
   po.start_perturbation = perturb;
   po.perturbation_seed = perturb_seed;
+  po.planar_elastica = elastica == "planar";
   if (stages == "elastica") po.last_stage = iss::StageKind::Elastica;
   else if (stages == "elastica,twisted") po.last_stage = iss::StageKind::Twisted;
   else if (stages == "elastica,twisted,interlaced") po.last_stage = iss::StageKind::Interlaced;

@@ -9,19 +9,24 @@ namespace iss {
 
 const std::vector<SolverInfo>& all_solvers() {
   static const std::vector<SolverInfo> list = {
-      {"ipopt-lbfgs", "Ipopt 3.11 interior point, limited-memory quasi-Newton Hessian (the paper's method), MUMPS",
+      {"ipopt-lbfgs", "Ipopt 3.11.9 interior point, limited-memory quasi-Newton Hessian (the paper's method), MUMPS "
+                      "(not the paper's HSL MA27)",
        false, false,
        [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, false); }},
-      {"ipopt-exact", "Ipopt 3.11 interior point with the exact Hessian of the Lagrangian, MUMPS", true, false,
+      {"ipopt-exact", "Ipopt 3.11.9 interior point with the exact Hessian of the Lagrangian, MUMPS, in the problem's "
+                      "unit-free scales (user-scaling)", true, false,
        [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, true); }},
       {"newton", "our sparse Newton-KKT SQP with exact Hessian", true, false, solve_with_newton},
-      {"nlopt-slsqp", "NLopt 2.7 LD_SLSQP (dense SQP)", false, false, solve_with_nlopt_slsqp},
-      {"nlopt-auglag", "NLopt 2.7 AUGLAG_EQ (AUGLAG with inequalities) with LD_LBFGS inside", false, false, solve_with_nlopt_auglag},
-      {"ceres-al", "our augmented Lagrangian, inner Ceres least squares (sparse normal Cholesky)", false, true,
-       solve_with_ceres_al},
-      {"ceres-penalty", "quadratic penalty with continuation, inner Ceres least squares", false, true,
-       solve_with_ceres_penalty},
-      {"gsl-al", "our augmented Lagrangian, inner GSL multimin vector_bfgs2", false, false, solve_with_gsl_al},
+      {"nlopt-slsqp", "NLopt 2.7 LD_SLSQP (dense SQP), in the problem's unit-free scales", false, false,
+       solve_with_nlopt_slsqp},
+      {"nlopt-auglag", "NLopt 2.7 AUGLAG_EQ (AUGLAG with inequalities), gradient-based inner optimiser, in the "
+                       "problem's unit-free scales", false, false, solve_with_nlopt_auglag},
+      {"ceres-al", "our augmented Lagrangian, inner Ceres least squares (sparse normal Cholesky), in the problem's "
+                   "unit-free scales", false, true, solve_with_ceres_al},
+      {"ceres-penalty", "quadratic penalty with continuation, inner Ceres least squares, in the problem's unit-free "
+                        "scales", false, true, solve_with_ceres_penalty},
+      {"gsl-al", "our augmented Lagrangian, inner GSL multimin vector_bfgs2, in the problem's unit-free scales", false,
+       false, solve_with_gsl_al},
   };
   return list;
 }

@@ -13,4 +13,6 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME "accuracy.py: elliptic integrals, case-study elasticas and Richardson extrapolation"
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/figures/test_accuracy.py)
+  add_test(NAME "pick_best.py: the tuning study's selection rule"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/tuning/test_pick_best.py)
 endif()

@@ -418,7 +418,7 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
              f"{exact} time (s) | {slow} to {target:g} (s) | ratio {slow}/{fast} | ratio {exact}/{fast} | E {fast} (J) | "
              f"E {slow} (J) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    ratios_slow, ratios_exact, iters, sub_iters = [], [], [], []
+    ratios_slow, ratios_exact, ratios_exact_hit, iters, sub_iters = [], [], [], [], []
     for sc in scenes:
         for st in STAGES:
             f, e, l = (table.get((sc, st, lab)) for lab in (fast, exact, slow))
@@ -436,6 +436,7 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
                 cell_e = f"{te:.4g}"
                 rex = f"{te / tf:.1f}" if e["status"] == "converged" else f">= {te / tf:.1f}"
                 ratios_exact.append(te / tf)
+                ratios_exact_hit.append((te / tf, e["status"] == "converged"))
             cell_l, rsl, el = "n/a", "n/a", "n/a"
             if l:
                 el = f"{float(l['energy']):.10g}"
@@ -450,12 +451,9 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
                          f"{e['status'] if e else 'n/a'} | {cell_e} | {cell_l} | {rsl} | {rex} | "
                          f"{float(f['energy']):.10g} | {el} |")
     if ratios_slow:
-        gm = math.exp(sum(math.log(r) for r, _ in ratios_slow) / len(ratios_slow))
-        lines += ["", f"Geometric mean of {slow}/{fast}: {gm:.0f} ({sum(1 for _, h in ratios_slow if not h)} of "
-                      f"{len(ratios_slow)} stages are lower bounds)."]
+        lines += ["", f"{slow}/{fast}: " + ratio_summary(ratios_slow, f"reached {target:g}", "never did")]
     if ratios_exact:
-        gm = math.exp(sum(math.log(r) for r in ratios_exact) / len(ratios_exact))
-        lines += [f"Geometric mean of {exact}/{fast}: {gm:.1f}."]
+        lines += [f"{exact}/{fast}: " + ratio_summary(ratios_exact_hit, "converged", "did not")]
     if iters:
         lines += [f"{fast} iterations per stage (summed over the stage's subproblems): max {max(iters)}, "
                   f"median {sorted(iters)[len(iters) // 2]}."]
@@ -463,8 +461,60 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
         lines += [f"{fast} iterations of the largest subproblem of a stage: max {max(sub_iters)}, median "
                   f"{sorted(sub_iters)[len(sub_iters) // 2]}; {sum(1 for i in sub_iters if i > 20)} of {len(sub_iters)} "
                   "stages above 20."]
+    lines += peer_table(table, scenes, fast)
     with open(os.path.join(out_dir, "newton-benchmark.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
+
+
+def geometric_mean(values):
+    return math.exp(sum(math.log(v) for v in values) / len(values)) if values else float("nan")
+
+
+def ratio_summary(pairs, hit_word, miss_word):
+    """pairs: (ratio, measured). Measured ratios and lower bounds are counted and averaged apart."""
+    hit = [r for r, h in pairs if h]
+    miss = [r for r, h in pairs if not h]
+    out = f"{len(hit)} of {len(pairs)} stages measured ({hit_word})"
+    if hit:
+        out += f", geometric mean {geometric_mean(hit):.3g}"
+    out += f"; {len(miss)} lower bounds ({miss_word})"
+    if miss:
+        out += f", geometric mean >= {geometric_mean(miss):.3g}"
+    return out + "."
+
+
+def peer_table(table, scenes, fast):
+    """Every other back-end's stage time over newton's: measured where the peer converged (the
+    verdict), '>=' its whole stage time where it did not (it never got there within its budget)."""
+    labels = sorted({lab for (_, _, lab) in table if lab != fast})
+    if not labels:
+        return []
+    out = ["", f"## Every back-end against {fast}", "",
+           f"Stage wall time of each back-end over {fast}'s, from the same run: a plain number where the back-end "
+           "converged (the workbench's verdict), `>=` where it did not within its budget (its whole stage time: "
+           "a lower bound).", "",
+           "| scene | stage | " + " | ".join(labels) + " |", "|---|---|" + "---|" * len(labels)]
+    pairs = {lab: [] for lab in labels}
+    for sc in scenes:
+        for st in STAGES:
+            f = table.get((sc, st, fast))
+            if not f:
+                continue
+            tf = float(f["wall_time_s"])
+            cells = []
+            for lab in labels:
+                r = table.get((sc, st, lab))
+                if not r or tf <= 0:
+                    cells.append("n/a")
+                    continue
+                ratio = float(r["wall_time_s"]) / tf
+                ok = r["status"] == "converged"
+                pairs[lab].append((ratio, ok))
+                cells.append(f"{ratio:.3g}" if ok else f">= {ratio:.3g}")
+            out.append(f"| {sc} | {st} | " + " | ".join(cells) + " |")
+    out += [""] + [f"- {lab}/{fast}: " + ratio_summary(pairs[lab], "converged", "did not converge")
+                   for lab in labels if pairs[lab]]
+    return out
 
 
 def scaling_figure(scaling_dir, out_dir, label="newton"):

@@ -170,7 +170,9 @@ StudySpec read_study_file(const std::string& path) {
     if (e.is_string()) {
       sv.name = e;
     } else if (e.is_object()) {
-      only_keys(e, {"name", "label", "options", "frame", "elastica", "repeats"}, path, p);
+      // "note": free text (where a configuration came from, e.g. results/tuning/), not read.
+      only_keys(e, {"name", "label", "options", "frame", "elastica", "repeats", "note"}, path, p);
+      if (e.contains("note") && !e["note"].is_string()) fail(path, p + ".note", "expected a string");
       if (e.contains("elastica")) {
         if (e["elastica"] != "planar" && e["elastica"] != "full" && e["elastica"] != "default")
           fail(path, p + ".elastica", "expected \"planar\", \"full\" or \"default\"");
