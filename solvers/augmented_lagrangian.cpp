@@ -958,10 +958,16 @@ SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObse
 
 }  // namespace
 
+AugmentedLagrangianOptions AugmentedLagrangianOptions::Defaults(const std::string& backend) {
+  AugmentedLagrangianOptions o;
+  if (backend == "ceres-al") o.rho0 = 100.0;
+  return o;
+}
+
 AugmentedLagrangianOptions AugmentedLagrangianOptions::FromSolverOptions(const SolverOptions& options,
                                                                          const std::string& backend, bool ceres,
                                                                          std::string* error) {
-  AugmentedLagrangianOptions o;
+  AugmentedLagrangianOptions o = Defaults(backend);
   OptionReader r(options.extra, backend);
   r.flag("scaled", o.scaled);
   r.number("rho0", o.rho0, 0.0, 1e20);

@@ -305,9 +305,19 @@ std::string set_extra_option(Ipopt::IpoptApplication& app, const std::string& na
 
 }  // namespace
 
+// The tuned defaults (studies/tuning.json, results/tuning/selection.md): with the exact Hessian the
+// problem's scales and the adaptive barrier update; limited-memory with Ipopt's own gradient-based
+// scaling (the paper's set-up), 50 updates and the scalar2 initial matrix.
 IpoptOptions IpoptOptions::Defaults(bool exact_hessian) {
   IpoptOptions o;
-  o.scaling = exact_hessian ? IpoptScaling::Problem : IpoptScaling::GradientBased;
+  if (exact_hessian) {
+    o.scaling = IpoptScaling::Problem;
+    o.mu_strategy = IpoptMuStrategy::Adaptive;
+  } else {
+    o.scaling = IpoptScaling::GradientBased;
+    o.limited_memory_max_history = 50;
+    o.limited_memory_initialization = IpoptLimitedMemoryInitialization::Scalar2;
+  }
   return o;
 }
 

@@ -7,9 +7,9 @@
 //     same x, in either order, so the cache is keyed on the exact values of x);
 //   - likewise evaluates the sparse Jacobian once per point and scatters it into NLopt's dense
 //     row-major m x n gradient blocks;
-//   - records one history entry per objective evaluation, in the caller's units: NLopt has no
+//   - records history entries in the caller's units, indexed by objective evaluation: NLopt has no
 //     notion of an iteration visible from outside, so an "iteration" of these back-ends is an
-//     objective evaluation;
+//     objective evaluation (every one of the first 2000 is recorded, then ever fewer: recorded());
 //   - recognises the iterates among the evaluations (SLSQP: an evaluation with a gradient, i.e. the
 //     first trial of a line search or its accepted point; AUGLAG with a gradient-based inner
 //     optimiser: an evaluation without one, which auglag.c makes only at its start and after each
@@ -67,6 +67,7 @@ NloptSlsqpOptions NloptSlsqpOptions::FromSolverOptions(const SolverOptions& opti
   r.number("ftol_rel", o.ftol_rel, 0.0, kMaxRelativeTolerance);
   r.number("xtol_rel", o.xtol_rel, 0.0, kMaxRelativeTolerance);
   r.flag("stationarity_stop", o.stationarity_stop);
+  r.number("stationarity_tolerance", o.stationarity_tolerance, 0.0, kMaxRelativeTolerance);
   if (error) *error = r.errors();
   return o;
 }
@@ -95,6 +96,7 @@ NloptAuglagOptions NloptAuglagOptions::FromSolverOptions(const SolverOptions& op
   r.number("ftol_rel", o.ftol_rel, 0.0, kMaxRelativeTolerance);
   r.number("xtol_rel", o.xtol_rel, 0.0, kMaxRelativeTolerance);
   r.flag("stationarity_stop", o.stationarity_stop);
+  r.number("stationarity_tolerance", o.stationarity_tolerance, 0.0, kMaxRelativeTolerance);
   if (error) *error = r.errors();
   return o;
 }
@@ -263,14 +265,16 @@ class Evaluator {
       if (grad) p_.gradient(xs, std::span<double>(grad, n_));
       const auto& c = constraints_at(x);
       IterationRecord rec;
-      rec.iteration = static_cast<int>(evaluations_);
+      rec.iteration = static_cast<int>(std::min<long>(evaluations_, INT_MAX));
       rec.energy = scaled_ ? f / scaled_->objective_scale() : f;
       rec.max_violation = caller_violation(c);
       rec.time_s = clock_.seconds();
       rec.evaluations = 0;
+      if (recorded(evaluations_)) {
+        report_.history.push_back(rec);
+        if (observer_) observer_(rec);
+      }
       ++evaluations_;
-      report_.history.push_back(rec);
-      if (observer_) observer_(rec);
       const bool is_iterate = (grad != nullptr) == (iterate_kind_ == IterateKind::WithGradient);
       if (is_iterate && std::isfinite(f)) at_iterate(xs, f, rec.max_violation);
     } catch (const nlopt::forced_stop&) {
@@ -315,6 +319,17 @@ class Evaluator {
   static bool same_point(const std::vector<double>& cached, const double* x) {
     return !cached.empty() && std::equal(cached.begin(), cached.end(), x);
   }
+
+  // Which evaluations get a history record: every one of the first kDenseRecords, then every 2^k-th
+  // with 2^k growing like the count / kDenseRecords, so a run of a million evaluations (a 60 s
+  // budget) keeps about ten thousand records, evenly spread on a log scale of the evaluation count.
+  static bool recorded(long k) {
+    if (k < kDenseRecords) return true;
+    long stride = 1;
+    while (stride * kDenseRecords <= k) stride *= 2;
+    return k % stride == 0;
+  }
+  static constexpr long kDenseRecords = 2000;
 
   // Largest violation in the caller's units (rows scaled back).
   double caller_violation(const std::vector<double>& c) const {
@@ -521,6 +536,9 @@ void run(nlopt::opt& opt, const char* algorithm, const char* iterate_name, Evalu
       if (ev.timed_out()) report.exit = SolverExit::TimeLimit;
     }
   }
+  if (!ev.done() && x == start && ev.iterates() <= 1 && threw)
+    report.message += "; NLopt returned its start point and there is no later " + std::string(iterate_name) +
+                      " to return (its first subproblem or step failed)";
   if (!ev.done() && x == start && !ev.last_iterate().empty() && ev.last_iterate() != start) {
     x = ev.last_iterate();
     report.message += "; NLopt returned its start point, so the adapter returns its last " + std::string(iterate_name) +
@@ -637,7 +655,7 @@ SolverReport solve_with_nlopt_slsqp(Problem& problem, const SolverOptions& optio
     const Solved solved(problem, so.scaled);
     StopTests tests;
     tests.stationarity = so.stationarity_stop && equality_only(problem);
-    tests.tolerance = options.tolerance;
+    tests.tolerance = so.stationarity_tolerance > 0 ? so.stationarity_tolerance : options.tolerance;
     if (tests.stationarity) tests.ftol_rel = so.ftol_rel, tests.xtol_rel = so.xtol_rel;
     Evaluator ev(*solved.problem, problem, solved.scaled.get(), options.constraint_tolerance,
                  IterateKind::WithGradient, tests, observer, report, clock);
@@ -678,7 +696,7 @@ SolverReport solve_with_nlopt_auglag(Problem& problem, const SolverOptions& opti
     const Solved solved(problem, ao.scaled);
     StopTests tests;
     tests.stationarity = ao.stationarity_stop && equality_only(problem);
-    tests.tolerance = options.tolerance;
+    tests.tolerance = ao.stationarity_tolerance > 0 ? ao.stationarity_tolerance : options.tolerance;
     // The outer ftol / xtol are AUGLAG's own (it applies them at feasible outer iterates only).
     Evaluator ev(*solved.problem, problem, solved.scaled.get(), options.constraint_tolerance,
                  IterateKind::WithoutGradient, tests, observer, report, clock);

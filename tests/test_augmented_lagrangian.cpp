@@ -482,7 +482,9 @@ TEST_CASE("a feasible start takes the curvature-balanced initial penalty and sti
   const std::vector<double> feasible{0.0, 0.6, 0.0, 0.8, 0.0};  // on the unit sphere
   for (const Backend& b : {kCeresAl, kGslAl}) {
     SphereProjection p(kA5, feasible, {});
-    const SolverReport r = b.solve(p, tight_options(), nullptr);
+    SolverOptions o = tight_options();
+    o.extra["rho0"] = "0";  // the start rule (ceres-al's tuned default starts at a given rho0)
+    const SolverReport r = b.solve(p, o, nullptr);
     INFO(b.name << ": " << r.message);
     CHECK(r.message.find("curvature balance") != std::string::npos);
     CHECK(success_or_stall(r));

@@ -253,11 +253,24 @@ struct Backend {
 };
 const Backend kBackends[] = {{"nlopt-slsqp", solve_with_nlopt_slsqp}, {"nlopt-auglag", solve_with_nlopt_auglag}};
 
-void check_optimum(Problem& p, const std::vector<double>& xstar, double fstar) {
+// With inequality rows or bounds the adapters cannot test optimality themselves (nlopt_solvers.hpp):
+// NLopt's own relative tests end the solve, and the tuned defaults (0, for the stage problems,
+// which have equalities only) would leave it to the budget; these problems get them set, and AUGLAG
+// the L-BFGS inner optimiser (TNEWTON, tuned on the stage problems, ends them with FAILURE here).
+SolverOptions options_for(const char* backend, bool nlopt_stopping_tests) {
+  SolverOptions o = defaults();
+  if (!nlopt_stopping_tests) return o;
+  o.extra = {{"ftol_rel", "1e-10"}, {"xtol_rel", "1e-10"}};
+  if (std::string(backend) == "nlopt-auglag") o.extra["inner"] = "lbfgs";
+  return o;
+}
+
+void check_optimum(Problem& p, const std::vector<double>& xstar, double fstar, bool nlopt_stopping_tests = false) {
   for (const auto& b : kBackends) {
     INFO(b.name);
     std::vector<IterationRecord> seen;
-    const SolverReport r = b.solve(p, defaults(), [&](const IterationRecord& rec) { seen.push_back(rec); });
+    const SolverOptions options = options_for(b.name, nlopt_stopping_tests);
+    const SolverReport r = b.solve(p, options, [&](const IterationRecord& rec) { seen.push_back(rec); });
     INFO(r.message << ", " << r.iterations << " evaluations");
     CHECK(r.exit == SolverExit::Success);
     REQUIRE(r.x.size() == xstar.size());
@@ -308,13 +321,13 @@ TEST_CASE("NLopt back-ends solve Hock-Schittkowski 39", "[nlopt]") {
 
 TEST_CASE("NLopt back-ends handle two-sided and one-sided inequality rows and variable bounds", "[nlopt]") {
   RangeAndBound p;
-  check_optimum(p, {1.3, 0.7}, 0.58);
+  check_optimum(p, {1.3, 0.7}, 0.58, true);
 }
 
 TEST_CASE("NLopt back-ends handle equalities together with an active lower side", "[nlopt]") {
   EqualityAndLowerSide p;
   const double r5 = std::sqrt(5.0);
-  check_optimum(p, {6 / r5, 3 / r5, 0.0}, (3 - r5) * (3 - r5));
+  check_optimum(p, {6 / r5, 3 / r5, 0.0}, (3 - r5) * (3 - r5), true);
 }
 
 TEST_CASE("NLopt AUGLAG solves a sparse problem whose constraint gradient it takes in blocks", "[nlopt]") {

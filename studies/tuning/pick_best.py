@@ -5,7 +5,9 @@ Rule, per back-end (the `solver` column of runs.csv), over every configuration (
   1. the largest share of stages converged (the workbench's verdict) over all training runs;
   2. among those, the least total wall time, summed over every stage of every run (a stage that
      did not converge counts with the time it used, up to its budget).
-Ties after both keep the configuration listed first in the study file (the adapter's defaults).
+Ties after both keep the configuration listed first in the study file (the adapter's defaults), and
+a back-end that converges no stage in any configuration keeps that first one too: when nothing
+converges, time only says which failure came soonest.
 
     python3 studies/tuning/pick_best.py results/tuning [--study studies/tuning.json]
 
@@ -33,7 +35,11 @@ def rank(rows, order):
         by_solver.setdefault(s["solver"], []).append((label, s))
     position = {label: k for k, label in enumerate(order)}
     for solver in by_solver:
-        by_solver[solver].sort(key=lambda ls: (-ls[1]["share"], ls[1]["time"], position.get(ls[0], len(order))))
+        ranked = by_solver[solver]
+        if all(s["converged"] == 0 for _, s in ranked):
+            ranked.sort(key=lambda ls: position.get(ls[0], len(order)))
+        else:
+            ranked.sort(key=lambda ls: (-ls[1]["share"], ls[1]["time"], position.get(ls[0], len(order))))
     return by_solver
 
 
@@ -54,7 +60,8 @@ def main(argv=None):
     md = ["# Tuning: each peer's best configuration", "",
           f"From `{a.results}/runs.csv` ({len(rows)} stage rows; scenes: {', '.join(scenes)}). Rule: the largest "
           "share of stages converged (the workbench's verdict), then the least total wall time (every stage of "
-          "every run, unconverged ones with the time they used); ties keep the study file's order. Made by "
+          "every run, unconverged ones with the time they used); ties keep the study file's order, and so does a "
+          "back-end that converges nowhere (it keeps its adapter defaults). Made by "
           "`python3 studies/tuning/pick_best.py results/tuning`.", ""]
     chosen = {}
     for solver in sorted(ranked):

@@ -18,9 +18,12 @@ rows = [
     row("x--c", "x", "converged", 0.1), row("x--c", "x", "time_limit", 0.1),
     row("x--d", "x", "converged", 1.0), row("x--d", "x", "converged", 1.0),
     row("y--only", "y", "failed", 3.0),
+    # z converges nowhere: the first listed wins, not the fastest failure.
+    row("z--base", "z", "failed", 9.0), row("z--quick", "z", "failed", 1.0),
 ]
-ranked = rank(rows, ["x--a", "x--b", "x--c", "x--d", "y--only"])
+ranked = rank(rows, ["x--a", "x--b", "x--c", "x--d", "y--only", "z--base", "z--quick"])
 order = [label for label, _ in ranked["x"]]
 assert order == ["x--b", "x--d", "x--a", "x--c"], order
 assert ranked["y"][0][0] == "y--only" and ranked["y"][0][1]["share"] == 0.0
+assert [label for label, _ in ranked["z"]] == ["z--base", "z--quick"]
 print("1 passed, 0 failed")

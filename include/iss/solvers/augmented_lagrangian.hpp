@@ -30,7 +30,11 @@ struct AugmentedLagrangianOptions {
   CeresTrustRegion trust_region = CeresTrustRegion::LevenbergMarquardt;       // "trust_region":
                                       //   levenberg_marquardt, dogleg
 
-  // `backend` names the back-end in messages; `ceres` says whether the Ceres keys are accepted.
+  // The tuned defaults of each back-end (studies/tuning.json, results/tuning/selection.md): ceres-al
+  // starts at rho0 = 100 (in the unit-free numbers); gsl-al and ceres-penalty keep the start rule
+  // (no configuration of gsl-al converged any training stage, so none was preferred).
+  static AugmentedLagrangianOptions Defaults(const std::string& backend);
+  // Starts from Defaults(backend); `ceres` says whether the Ceres keys are accepted.
   static AugmentedLagrangianOptions FromSolverOptions(const SolverOptions& options, const std::string& backend,
                                                       bool ceres, std::string* error);
   bool IsValid(std::string* error) const;

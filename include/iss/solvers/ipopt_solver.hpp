@@ -19,7 +19,10 @@ enum class IpoptLimitedMemoryInitialization { Scalar1, Scalar2, Constant };
 // Options of both Ipopt back-ends, read from SolverOptions::extra. The typed ones below by Ipopt's own
 // names; any other key must be an Ipopt option (typed and range-checked by Ipopt's registry) and is
 // passed on as it is; an unknown name or a bad value is refused before anything runs.
-// Defaults (Defaults(exact_hessian)) are the tuned ones (studies/tuning.json, results/tuning/).
+// The member initialisers are Ipopt's own defaults; Defaults(exact_hessian), which FromSolverOptions
+// starts from, holds the tuned ones (studies/tuning.json, results/tuning/).
+// Tuned defaults: ipopt-exact user-scaling (the problem's) and mu_strategy adaptive; ipopt-lbfgs
+// gradient-based, monotone, limited_memory_max_history 50, limited_memory_initialization scalar2.
 struct IpoptOptions {
   IpoptScaling scaling = IpoptScaling::GradientBased;  // "nlp_scaling_method": gradient-based,
                                                        //   user-scaling (the problem's), none

@@ -37,9 +37,10 @@ inline constexpr int kSlsqpMaxVariables = 600;
 // (studies/tuning.json, results/tuning/).
 struct NloptSlsqpOptions {
   bool scaled = true;             // "scaled": solve in the problem's unit-free numbers when it suggests them
-  double ftol_rel = 1e-15;        // "ftol_rel": stop at a feasible iterate whose energy changed by less (relative)
+  double ftol_rel = 0.0;          // "ftol_rel": stop at a feasible iterate whose energy changed by less (relative)
   double xtol_rel = 0.0;          // "xtol_rel": likewise for the step, relative to x
   bool stationarity_stop = true;  // "stationarity_stop": the adapter's KKT stop (see above)
+  double stationarity_tolerance = 1e-8;  // "stationarity_tolerance": its tolerance; 0: SolverOptions::tolerance
 
   static NloptSlsqpOptions FromSolverOptions(const SolverOptions& options, std::string* error);
   bool IsValid(std::string* error) const;
@@ -52,16 +53,17 @@ const char* to_string(NloptInner a);
 // nlopt-auglag options, read from SolverOptions::extra by these names. Defaults are the tuned ones.
 struct NloptAuglagOptions {
   bool scaled = true;                          // "scaled"
-  NloptInner inner = NloptInner::Lbfgs;        // "inner": lbfgs, tnewton_precond_restart, tnewton_precond,
-                                               //   tnewton, var2, ccsaq, mma
-  double inner_ftol_rel = 1e-10;               // "inner_ftol_rel": relative change of the augmented
+  NloptInner inner = NloptInner::TnewtonPrecondRestart;  // "inner": lbfgs, tnewton_precond_restart,
+                                               //   tnewton_precond, tnewton, var2, ccsaq, mma
+  double inner_ftol_rel = 1e-12;               // "inner_ftol_rel": relative change of the augmented
                                                //   Lagrangian ending one subproblem
-  double inner_xtol_rel = 1e-10;               // "inner_xtol_rel"
+  double inner_xtol_rel = 1e-12;               // "inner_xtol_rel"
   int inner_vector_storage = 6;                // "inner_vector_storage": L-BFGS/TNEWTON/VAR2 memory; 0: NLopt's
                                                //   default (or SolverOptions::lbfgs_history when set)
-  double ftol_rel = 1e-10;                     // "ftol_rel": AUGLAG's own outer test (feasible iterates only)
-  double xtol_rel = 1e-10;                     // "xtol_rel"
+  double ftol_rel = 0.0;                       // "ftol_rel": AUGLAG's own outer test (feasible iterates only)
+  double xtol_rel = 0.0;                       // "xtol_rel"
   bool stationarity_stop = true;               // "stationarity_stop"
+  double stationarity_tolerance = 0.0;         // "stationarity_tolerance"; 0: SolverOptions::tolerance
 
   static NloptAuglagOptions FromSolverOptions(const SolverOptions& options, std::string* error);
   bool IsValid(std::string* error) const;
