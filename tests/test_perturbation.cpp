@@ -288,6 +288,9 @@ TEST_CASE("newton converges from the kinked starts it used to fail on, starting 
     PipelineOptions po = newton_options();
     po.start_perturbation = c.amplitude;
     po.perturbation_seed = c.seed;
+    // The full 3D stage I, whose kinked starts these are (the planar elastica, the default, drops
+    // the out-of-plane part of the perturbation).
+    po.planar_elastica = false;
     const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
     REQUIRE(r.stages.size() == 3);
     for (const auto& st : r.stages) {
