@@ -55,6 +55,8 @@ int main(int argc, char** argv) {
   iss::SolverOptions so;
   iss::VerdictTolerances vt;
   so.constraint_tolerance = vt.feasibility;  // every back-end is asked for the feasibility the verdict checks
+  so.max_iterations = 20000;                 // the case study's budget (studies/case-study.json)
+  so.time_limit_s = 60.0;
   solve->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
   solve->add_option("--solver", solver, "back-end name (see `iss solvers`; the paper's method is ipopt-lbfgs), or `all`")
       ->capture_default_str();
