@@ -21,6 +21,18 @@ const char* frame_name(Frame f) {
   return "?";
 }
 
+Verdict assess_start(StageProblem& stage, int edges, const VerdictTolerances& tol) {
+  std::vector<double> x(stage.num_variables());
+  stage.start_point(x);
+  // Frames taken at the start point make it the start point of the measured problem too.
+  std::unique_ptr<Problem> measured;
+  if (edges > kEdgeUnknownsAbove) measured = std::make_unique<EdgeStageProblem>(stage);
+  else measured = std::make_unique<ReferenceStageProblem>(stage);
+  std::vector<double> xm(measured->num_variables());
+  measured->start_point(xm);
+  return assess_point(stage, x, tol, measured.get(), xm);
+}
+
 Frame hessian_frame(const Scene& scene) {
   for (const auto& s : scene.strands)
     if (s.edges > kEdgeUnknownsAbove) return Frame::Edges;
@@ -72,16 +84,10 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
   StageProblem p = make_stage(kind, scene, all, fixed_source, q, overlaps, form);
   std::vector<double> qfull;
   for (const auto& qs : q) qfull.insert(qfull.end(), qs.begin(), qs.end());
-  const auto x = p.reduced_point(qfull);
-  // The stationarity measure in a parametrisation with exact Hessians whose frames are taken at this
-  // point (the stage's start), so that it is the start point there.
-  std::unique_ptr<Problem> measured;
-  if (hessian_frame(scene) == Frame::Edges) measured = std::make_unique<EdgeStageProblem>(p);
-  else measured = std::make_unique<ReferenceStageProblem>(p);
-  std::vector<double> xm(measured->num_variables());
-  measured->start_point(xm);
   StageAssessment a;
-  a.verdict = assess_point(p, x, tol, measured.get(), xm);
+  int longest = 0;
+  for (const auto& s : scene.strands) longest = std::max(longest, s.edges);
+  a.verdict = assess_start(p, longest, tol);
   // A moved clamp is a violated constraint too (it is eliminated from the variables, not absent).
   const double dev = p.fixed_dof_deviation(qfull);
   a.max_violation = std::max(a.verdict.max_violation, dev);

@@ -148,9 +148,7 @@ TEST_CASE("planar elastica: newton reaches the Bishop stage I minimum, and the v
     // The planar point, mapped back, passes the verdict of the Bishop stage I.
     const auto q = pp.bishop_point(rp.x);
     StageProblem bp = make_stage(StageKind::Elastica, sc, {s}, {q0}, {q});
-    std::vector<double> xb(bp.num_variables());
-    bp.start_point(xb);
-    CHECK(assess_point(bp, xb).converged());
+    CHECK(assess_start(bp, spec.edges).converged());
   }
 }
 

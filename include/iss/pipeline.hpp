@@ -134,6 +134,11 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
                              const std::vector<StrandGeometry>& geometry, const std::vector<SceneOverlap>& overlaps,
                              OverlapForm form, const VerdictTolerances& tol);
 
+// The verdict at a Bishop stage's start point: feasibility and the KKT residual from the stage, the
+// stationarity measure in the parametrisation with Hessians that hessian_frame picks for strands
+// of `edges` edges (or more), its frames taken at that point. What assess_stage uses.
+Verdict assess_start(StageProblem& stage, int edges, const VerdictTolerances& tol = {});
+
 // Bishop DOFs of every strand from a stage's geometry.
 std::vector<std::vector<double>> dofs_from_geometry(const Scene& scene, const std::vector<StrandGeometry>& geometry);
 
