@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "iss/check.hpp"
+#include "iss/output_file.hpp"
 #include "iss/solvers/registry.hpp"
 #include "iss/result_io.hpp"
 #include "study.hpp"
@@ -16,7 +17,12 @@
 
 namespace {
 
-constexpr int kExitConverged = 0, kExitNotConverged = 1, kExitBadInput = 2;
+constexpr int kExitConverged = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitWriteFailed = 3;
+
+// A refused output target is bad input (2); a write that failed on the way (a full disk) is 3.
+int exit_code_of(const iss::OutputError& e) {
+  return e.kind() == iss::OutputError::Kind::BadTarget ? kExitBadInput : kExitWriteFailed;
+}
 
 std::string fmt(const char* f, auto... args) {
   char buf[512];
@@ -45,7 +51,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("iss ") + ISS_VERSION);
   app.require_subcommand(1);
   app.footer("Exit codes: 0 every stage converged (or the check passed), 1 a stage did not converge (the result "
-             "is still written) or the check found a mismatch, 2 bad input.");
+             "is still written) or the check found a mismatch, 2 bad input (including an output path that names "
+             "a device, FIFO, directory or socket, or a missing folder), 3 an output could not be written (a full "
+             "disk, an I/O error; the previous file is left as it was).");
 
   auto* solvers_cmd = app.add_subcommand("solvers", "List the back-ends.");
 
@@ -151,6 +159,9 @@ int main(int argc, char** argv) {
       std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
                 << out_root << "/" << spec.name << "/summary.md\n";
       return 0;  // a back-end failing a case is a finding, written in the summary, not an error
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss study: " << e.what() << "\n";
+      return exit_code_of(e);
     } catch (const iss::SceneError& e) {
       std::cerr << "iss study: " << e.what() << "\n";
       return kExitBadInput;
@@ -165,6 +176,12 @@ int main(int argc, char** argv) {
     if (!s) {
       std::cerr << "iss reference-energies: --solver: unknown back-end '" << ref_solver << "'\n";
       return kExitBadInput;
+    }
+    try {
+      iss::check_output_target(ref_out);
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss reference-energies: --out: " << e.what() << "\n";
+      return exit_code_of(e);
     }
     nlohmann::json out = {{"format", "iss-reference-energies/1"}, {"solver", ref_solver}, {"tolerance", ref_tol},
                           {"scenes", nlohmann::json::object()}};
@@ -193,7 +210,12 @@ int main(int argc, char** argv) {
       std::cerr << "iss reference-energies: a stage did not converge; the reference is not written\n";
       return kExitNotConverged;
     }
-    iss::write_file_atomically(ref_out, out.dump(2) + "\n");
+    try {
+      iss::write_output_file(ref_out, out.dump(2) + "\n");
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss reference-energies: " << e.what() << "\n";
+      return exit_code_of(e);
+    }
     std::cout << "wrote " << ref_out << "\n";
     return 0;
   }
@@ -229,6 +251,17 @@ int main(int argc, char** argv) {
     std::cerr << "iss solve: " << e.what() << "\n";
     return kExitBadInput;
   }
+  // Every output is checked before anything is solved: a bad --out costs no solve.
+  for (const auto* s : chosen) {
+    const std::string path = out_path_for(out, s->name, chosen.size() > 1);
+    if (path.empty()) continue;
+    try {
+      iss::check_output_target(path);
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss solve: --out: " << e.what() << "\n";
+      return exit_code_of(e);
+    }
+  }
   bool all_ok = true;
   std::vector<iss::PipelineResult> results;
   for (const auto* s : chosen) {
@@ -251,11 +284,11 @@ int main(int argc, char** argv) {
     const std::string path = out_path_for(out, s->name, chosen.size() > 1);
     if (!path.empty()) {
       try {
-        iss::write_file_atomically(path, iss::result_to_json(r).dump(1) + "\n");
+        iss::write_output_file(path, iss::result_to_json(r).dump(1) + "\n");
         std::cout << "  wrote " << path << "\n";
-      } catch (const std::exception& e) {
+      } catch (const iss::OutputError& e) {
         std::cerr << "iss solve: " << e.what() << "\n";
-        return kExitBadInput;
+        return exit_code_of(e);
       }
     }
     all_ok = all_ok && r.all_converged();

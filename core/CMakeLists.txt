@@ -13,6 +13,7 @@ add_library(iss_core STATIC
   stages.cpp
   pipeline.cpp
   result_io.cpp
+  output_file.cpp
   check.cpp
   reference_stage_problem.cpp
 )

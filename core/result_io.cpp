@@ -1,11 +1,12 @@
 #include "iss/result_io.hpp"
 
+#include <cerrno>
 #include <cmath>
-#include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
-#include <unistd.h>
 
 namespace iss {
 
@@ -81,25 +82,10 @@ json result_to_json(const PipelineResult& r) {
           {"stages", stages}};
 }
 
-void write_file_atomically(const std::string& path, const std::string& content) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot open a temporary file for writing beside it");
-    out << content;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the temporary file into place");
-  }
-}
-
 namespace {
+
+// As the scene reader's largest edge count (core/scene.cpp).
+constexpr long long kMaxVertexIndex = 1'000'000;
 
 struct Reader {
   std::string file;
@@ -119,6 +105,12 @@ struct Reader {
     if (!j.is_string()) fail(path, "expected a string");
     return j.get<std::string>();
   }
+  // A vertex index: an integer in [0, kMaxVertexIndex] (a double cast to int beyond its range is undefined).
+  int index(const json& j, const std::string& path) const {
+    if (!j.is_number_integer() || j.get<long long>() < 0 || j.get<long long>() > kMaxVertexIndex)
+      fail(path, "expected a vertex index, an integer in [0, " + std::to_string(kMaxVertexIndex) + "]");
+    return static_cast<int>(j.get<long long>());
+  }
   Vec3 vec3(const json& j, const std::string& path) const {
     if (!j.is_array() || j.size() != 3) fail(path, "expected an array of 3 numbers");
     return Vec3(num(j[0], path + "[0]"), num(j[1], path + "[1]"), num(j[2], path + "[2]"));
@@ -131,13 +123,24 @@ struct Reader {
 }  // namespace
 
 LoadedResult read_result_file(const std::string& path) {
+  errno = 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    const int err = errno;
+    throw std::runtime_error(path + ": $: cannot read the file: " + (err ? std::strerror(err) : "unknown error"));
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw std::runtime_error(path + ": $: cannot read the file");
+  return parse_result(text.str(), path);
+}
+
+LoadedResult parse_result(const std::string& text, const std::string& path) {
   Reader rd{path};
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot read the file");
   json j;
   try {
-    j = json::parse(in);
-  } catch (const json::parse_error& e) {
+    j = json::parse(text);
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number beyond a double
     throw std::runtime_error(path + ": $: malformed JSON: " + e.what());
   }
   if (rd.str(rd.at(j, "format", "$"), "format") != "iss-result/1") rd.fail("format", "expected \"iss-result/1\"");
@@ -192,8 +195,8 @@ LoadedResult read_result_file(const std::string& path) {
       OverlapResult o;
       o.top = rd.str(rd.at(ovl[i], "top", op), op + ".top");
       o.bottom = rd.str(rd.at(ovl[i], "bottom", op), op + ".bottom");
-      o.top_vertex = static_cast<int>(rd.num(rd.at(ovl[i], "top_vertex", op), op + ".top_vertex"));
-      o.bottom_vertex = static_cast<int>(rd.num(rd.at(ovl[i], "bottom_vertex", op), op + ".bottom_vertex"));
+      o.top_vertex = rd.index(rd.at(ovl[i], "top_vertex", op), op + ".top_vertex");
+      o.bottom_vertex = rd.index(rd.at(ovl[i], "bottom_vertex", op), op + ".bottom_vertex");
       o.offset = rd.num(rd.at(ovl[i], "offset", op), op + ".offset");
       ls.overlaps.push_back(o);
     }

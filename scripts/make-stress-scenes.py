@@ -21,6 +21,9 @@ docs/studies.md), swept by studies/stress/perturbed.json.
 import json
 import math
 import os
+import sys
+
+from output_file import OutputFileError, write_output_file
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT = os.path.join(ROOT, "studies", "stress", "scenes")
@@ -70,6 +73,10 @@ def case_study(scale, E_value, name):
     }
 
 
+def write_json(path, value):
+    write_output_file(path, json.dumps(value, indent=1) + "\n")
+
+
 def tag(x):
     return ("%g" % x).replace("-", "m").replace(".", "p")
 
@@ -94,9 +101,7 @@ def main():
     scenes["units-m"] = case_study(1.0, E, "stress-units-m")
     scenes["units-mm"] = case_study(1000.0, E * 1e-6, "stress-units-mm")
     for key, sc in scenes.items():
-        with open(os.path.join(OUT, key + ".json"), "w") as f:
-            json.dump(sc, f, indent=1)
-            f.write("\n")
+        write_json(os.path.join(OUT, key + ".json"), sc)
 
     order_scenes = ["scenes/case-study-v1.json"] + [
         "scenes/case-study-order-%s.json" % o for o in ["1-3-2", "2-1-3", "2-3-1", "3-1-2", "3-2-1"]]
@@ -118,9 +123,7 @@ def main():
         "repeats": 1,
         "stages": "interlaced",
     }
-    with open(os.path.join(ROOT, "studies", "stress.json"), "w") as f:
-        json.dump(study, f, indent=1)
-        f.write("\n")
+    write_json(os.path.join(ROOT, "studies", "stress.json"), study)
 
     # The large strands in a study of their own: their verdict (least-squares multipliers) alone
     # takes minutes at 2000 edges, so they have tighter budgets and stop after stage II.
@@ -138,9 +141,7 @@ def main():
         "repeats": 1,
         "stages": "twisted",
     }
-    with open(os.path.join(ROOT, "studies", "stress", "large.json"), "w") as f:
-        json.dump(large, f, indent=1)
-        f.write("\n")
+    write_json(os.path.join(ROOT, "studies", "stress", "large.json"), large)
 
     subset = ["compression-0p05", "compression-0p65", "compression-0p995", "twist-m360", "twist-180",
               "twist-360", "edges-4", "edges-200", "aspect-0p005", "aspect-1", "units-m", "units-mm"]
@@ -158,9 +159,7 @@ def main():
         "repeats": 1,
         "stages": "interlaced",
     }
-    with open(os.path.join(ROOT, "studies", "stress", "budgeted.json"), "w") as f:
-        json.dump(budgeted, f, indent=1)
-        f.write("\n")
+    write_json(os.path.join(ROOT, "studies", "stress", "budgeted.json"), budgeted)
 
     # Perturbed starting points: every stage's start moved by up to a x e-bar per vertex coordinate
     # and a radians per interior angle (clamps kept), five seeds per nonzero amplitude.
@@ -183,10 +182,12 @@ def main():
         "repeats": 1,
         "stages": "interlaced",
     }
-    with open(os.path.join(ROOT, "studies", "stress", "perturbed.json"), "w") as f:
-        json.dump(perturbed, f, indent=1)
-        f.write("\n")
+    write_json(os.path.join(ROOT, "studies", "stress", "perturbed.json"), perturbed)
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except OutputFileError as e:
+        print("make-stress-scenes.py: %s" % e, file=sys.stderr)
+        sys.exit(e.exit_code)

@@ -13,4 +13,6 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME "accuracy.py: elliptic integrals, case-study elasticas and Richardson extrapolation"
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/figures/test_accuracy.py)
+  add_test(NAME "output_file.py: the scripts' writer refuses devices, FIFOs, directories, follows links, survives a full disk"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/test_output_file.py)
 endif()

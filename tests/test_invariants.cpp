@@ -16,6 +16,7 @@
 
 #include "iss/check.hpp"
 #include "iss/solvers/registry.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 #include "iss/scene.hpp"
 
@@ -84,7 +85,7 @@ json without_timings(json j) {
 
 CheckReport recheck(const Scene& sc, const PipelineResult& r) {
   const auto path = (std::filesystem::temp_directory_path() / ("iss-invariants-" + r.solver + ".json")).string();
-  write_file_atomically(path, result_to_json(r).dump());
+  write_output_file(path, result_to_json(r).dump());
   const auto loaded = read_result_file(path);
   std::remove(path.c_str());
   return check_result(sc, loaded);

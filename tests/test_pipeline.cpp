@@ -10,6 +10,7 @@
 #include "case_study.hpp"
 #include "iss/check.hpp"
 #include "iss/solvers/registry.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 
 using namespace iss;
@@ -29,7 +30,7 @@ PipelineResult run(const Scene& sc, const std::string& solver, int max_iter, Ove
 
 LoadedResult round_trip(const PipelineResult& r) {
   const auto path = (std::filesystem::temp_directory_path() / ("iss-test-" + r.solver + ".json")).string();
-  write_file_atomically(path, result_to_json(r).dump());
+  write_output_file(path, result_to_json(r).dump());
   auto loaded = read_result_file(path);
   std::remove(path.c_str());
   return loaded;

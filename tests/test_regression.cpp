@@ -10,6 +10,7 @@
 
 #include "iss/check.hpp"
 #include "iss/pipeline.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 #include "iss/solvers/registry.hpp"
 
@@ -38,7 +39,7 @@ TEST_CASE("case-study energies match the committed reference to 1e-7, and iss ch
       CHECK(std::abs(st.energy.total() - E) <= 1e-7 * std::abs(E));
     }
     const auto path = (std::filesystem::temp_directory_path() / ("iss-regression-" + name + ".json")).string();
-    write_file_atomically(path, result_to_json(r).dump());
+    write_output_file(path, result_to_json(r).dump());
     const auto rep = check_result(sc, read_result_file(path));
     std::remove(path.c_str());
     for (const auto& m : rep.mismatches) UNSCOPED_INFO(m);

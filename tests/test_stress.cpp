@@ -15,19 +15,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "cli.hpp"
 #include "iss/scene.hpp"
 
 using namespace iss;
+using iss::test::iss_binary, iss::test::quoted, iss::test::slurp;
 namespace fs = std::filesystem;
 
 namespace {
 
 std::string src(const std::string& rel) { return std::string(ISS_SOURCE_DIR) + "/" + rel; }
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 // The error of a file; FAILs when it was accepted or when anything but a SceneError escaped.
 void require_scene_error(const std::string& path) {
@@ -44,15 +41,6 @@ void require_scene_error(const std::string& path) {
     CHECK(std::string(e.what()) == path + ": " + e.json_path() + ": " + e.reason());
   }  // anything else propagates: Catch2 reports the test as failed with the exception's message
   CHECK(refused);
-}
-
-// The `iss` binary sits beside iss_tests at the top of the build tree (CMAKE_RUNTIME_OUTPUT_DIRECTORY).
-std::string iss_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "iss").string(); }
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
 }
 
 fs::path scratch_dir() {

@@ -1,5 +1,6 @@
 #pragma once
-// iss-result/1 files (formats.md): written whole or not at all, and read back for `iss check`.
+// iss-result/1 files (formats.md): written whole or not at all (iss/output_file.hpp), and read back
+// for `iss check`.
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -8,10 +9,6 @@
 namespace iss {
 
 nlohmann::json result_to_json(const PipelineResult& r);
-
-// Writes to a temporary file beside `path`, flushes, then renames over it: a failed or interrupted
-// write never leaves a truncated file or clobbers an earlier result. Throws std::runtime_error.
-void write_file_atomically(const std::string& path, const std::string& content);
 
 // One stage as read from a result file.
 struct LoadedStage {
@@ -32,5 +29,7 @@ struct LoadedResult {
 };
 // Throws std::runtime_error "FILE: PATH: reason" on malformed files.
 LoadedResult read_result_file(const std::string& path);
+// The same from the file's text; `file_name` is for messages.
+LoadedResult parse_result(const std::string& text, const std::string& file_name);
 
 }  // namespace iss

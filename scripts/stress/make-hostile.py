@@ -6,6 +6,10 @@ and by `iss solve` with exit code 2 and no output (tests/test_stress.cpp). The v
 import json
 import os
 import random
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from output_file import write_output_file  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 OUT = os.path.join(ROOT, "tests", "data", "hostile")
@@ -101,8 +105,7 @@ def main():
     files["deep-nesting-unclosed.json"] = b("{\"format\": \"iss-scene/1\", \"x\": " + "{\"a\":" * 20000)
     files["duplicate-nested-key.json"] = b(GOOD_TEXT.replace('"nu": 0.3', '"nu": 0.3, "nu": 0.25'))
     for name, data in sorted(files.items()):
-        with open(os.path.join(OUT, name), "wb") as f:
-            f.write(data)
+        write_output_file(os.path.join(OUT, name), data)
 
 
 if __name__ == "__main__":

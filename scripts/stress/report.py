@@ -21,6 +21,9 @@ import statistics
 import sys
 from collections import OrderedDict, defaultdict
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from output_file import OutputFileError, output_text, save_figure, write_output_file  # noqa: E402
+
 STAGES = ["elastica", "twisted", "interlaced"]
 ROMAN = {"elastica": "I", "twisted": "II", "interlaced": "III"}
 REQUIRED = ["run", "scene", "solver", "label", "edges", "stage", "status", "iterations", "wall_time_s",
@@ -306,9 +309,8 @@ def write_report(rows, inputs, out):
     for f, what in FIGURES:
         w("- `figures/%s`: %s" % (f, what))
         w("\n  ![%s](figures/%s)\n" % (what, f))
-    with open(os.path.join(out, "report.md"), "w") as f:
-        f.write("\n".join(md) + "\n")
-    with open(os.path.join(out, "failures.csv"), "w", newline="") as f:
+    write_output_file(os.path.join(out, "report.md"), "\n".join(md) + "\n")
+    with output_text(os.path.join(out, "failures.csv"), newline="") as f:
         cols = ["study", "run", "scene", "label", "edges", "perturbation", "seed", "stage", "status", "solver_exit",
                 "iterations", "wall_time_s", "energy", "max_violation", "kkt_residual", "solver_message"]
         wr = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
@@ -357,7 +359,7 @@ def draw(rows, runs, labels, figdir):
     ax.legend(fontsize=8, loc="lower left")
     ax.set_title("Stress studies: stages converged per back-end")
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "success_rate.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "success_rate.png"), dpi=120)
     plt.close(fig)
 
     # Iterations vs sweep parameter.
@@ -398,7 +400,7 @@ def draw(rows, runs, labels, figdir):
                 handles.append(h), names.append(n)
     fig.legend(handles, names, loc="upper center", ncol=len(names), fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 0.9))
-    fig.savefig(os.path.join(figdir, "iterations_vs_sweep.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "iterations_vs_sweep.png"), dpi=120)
     plt.close(fig)
 
     # Time vs edges.
@@ -421,7 +423,7 @@ def draw(rows, runs, labels, figdir):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "time_vs_edges.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "time_vs_edges.png"), dpi=120)
     plt.close(fig)
 
     # Violation and KKT distributions (empirical CDFs of log10).
@@ -441,7 +443,7 @@ def draw(rows, runs, labels, figdir):
     axes[1].legend(fontsize=8, loc="lower right")
     fig.suptitle("Distributions of the final residuals, every stage row of every study")
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "residuals.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "residuals.png"), dpi=120)
     plt.close(fig)
 
     # Success vs perturbation.
@@ -474,7 +476,7 @@ def draw(rows, runs, labels, figdir):
         ax.text(0.5, 0.5, "no stress-perturbed study among the inputs", ha="center", va="center")
         ax.set_axis_off()
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "success_vs_perturbation.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "success_vs_perturbation.png"), dpi=120)
     plt.close(fig)
 
 
@@ -499,12 +501,20 @@ def main():
                   % (r["run"], r["study"], r["stage"]), file=sys.stderr)
             return 2
         seen.add(key)
-    os.makedirs(a.out, exist_ok=True)
-    runs, labels, failed = write_report(rows, a.runs, a.out)
-    if not a.no_figures:
-        figdir = os.path.join(a.out, "figures")
-        os.makedirs(figdir, exist_ok=True)
-        draw(rows, runs, labels, figdir)
+    try:
+        os.makedirs(a.out, exist_ok=True)
+    except OSError as e:
+        print("report.py: --out %s: cannot make the folder: %s" % (a.out, e.strerror), file=sys.stderr)
+        return 2
+    try:
+        runs, labels, failed = write_report(rows, a.runs, a.out)
+        if not a.no_figures:
+            figdir = os.path.join(a.out, "figures")
+            os.makedirs(figdir, exist_ok=True)
+            draw(rows, runs, labels, figdir)
+    except OutputFileError as e:
+        print("report.py: %s" % e, file=sys.stderr)
+        return e.exit_code
     ok = len(runs) - len(failed)
     print("report: %d runs, %d succeeded (%.1f%%), %d failed: %s" % (
         len(runs), ok, 100.0 * ok / len(runs), len(failed), os.path.join(a.out, "report.md")))

@@ -21,6 +21,9 @@ import os
 import sys
 from collections import defaultdict
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "scripts"))
+from output_file import OutputFileError, save_figure, write_output_file  # noqa: E402
+
 STAGES = ["elastica", "twisted", "interlaced"]
 
 
@@ -244,10 +247,7 @@ def main():
         lines += ["", "(\"cannot be certified\": the target is within 10x of the extrapolation's own uncertainty.)", ""]
 
     out_md = os.path.join(args.study_dir, "accuracy.md")
-    tmp = out_md + ".tmp"
-    with open(tmp, "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(tmp, out_md)
+    write_output_file(out_md, "\n".join(lines) + "\n")
 
     try:
         import matplotlib
@@ -287,9 +287,13 @@ def main():
     fig_dir = os.path.join(args.study_dir, "figures")
     os.makedirs(fig_dir, exist_ok=True)
     for ext in ("png", "pdf"):
-        fig.savefig(os.path.join(fig_dir, f"accuracy.{ext}"), dpi=130)
+        save_figure(fig, os.path.join(fig_dir, f"accuracy.{ext}"), dpi=130)
     print(f"accuracy.py: wrote {out_md} and {fig_dir}/accuracy.png")
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except OutputFileError as e:
+        print(f"accuracy.py: {e}", file=sys.stderr)
+        sys.exit(e.exit_code)

@@ -27,6 +27,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "scripts"))
+from output_file import OutputFileError, output_text, save_figure, write_output_file  # noqa: E402
+
 STAGES = ["elastica", "twisted", "interlaced"]
 TARGETS = [1e-2, 1e-4, 1e-6, 1e-8]
 # A history point counts towards a target energy error only once it is also this feasible (m or rad).
@@ -47,8 +50,8 @@ def fnum(s):
 
 def save(fig, out_dir, name):
     os.makedirs(out_dir, exist_ok=True)
-    fig.savefig(os.path.join(out_dir, name + ".png"), dpi=DPI, bbox_inches="tight")
-    fig.savefig(os.path.join(out_dir, name + ".pdf"), bbox_inches="tight")
+    save_figure(fig, os.path.join(out_dir, name + ".png"), dpi=DPI, bbox_inches="tight")
+    save_figure(fig, os.path.join(out_dir, name + ".pdf"), bbox_inches="tight")
     plt.close(fig)
 
 
@@ -136,8 +139,7 @@ def time_to_target(study_dir, out_dir):
             )
             cells.append("never" if hit is None else f"{fnum(hit['time_s']):.3g} ({hit['iteration']})")
         lines.append(f"| {r['scene']} | {r['stage']} | {r['label']} | " + " | ".join(cells) + " |")
-    with open(os.path.join(out_dir, "time-to-target.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_output_file(os.path.join(out_dir, "time-to-target.md"), "\n".join(lines) + "\n")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -386,8 +388,7 @@ def write_meshes(study_dir, scenes):
                 a = base + 2 * j
                 lines.append(f"f {a} {a + 2} {a + 3} {a + 1}")
             base += 2 * len(v)
-        with open(os.path.join(mesh_dir, f[:-5] + ".obj"), "w") as out:
-            out.write("\n".join(lines) + "\n")
+        write_output_file(os.path.join(mesh_dir, f[:-5] + ".obj"), "\n".join(lines) + "\n")
         count += 1
     return count
 
@@ -463,8 +464,7 @@ def newton_benchmark(study_dir, out_dir, fast="newton", slow="ipopt-lbfgs", exac
         lines += [f"{fast} iterations of the largest subproblem of a stage: max {max(sub_iters)}, median "
                   f"{sorted(sub_iters)[len(sub_iters) // 2]}; {sum(1 for i in sub_iters if i > 20)} of {len(sub_iters)} "
                   "stages above 20."]
-    with open(os.path.join(out_dir, "newton-benchmark.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_output_file(os.path.join(out_dir, "newton-benchmark.md"), "\n".join(lines) + "\n")
 
 
 def scaling_figure(scaling_dir, out_dir, label="newton"):
@@ -492,8 +492,7 @@ def scaling_figure(scaling_dir, out_dir, label="newton"):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     save(fig, out_dir, "newton-scaling")
-    with open(os.path.join(out_dir, "newton-scaling.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_output_file(os.path.join(out_dir, "newton-scaling.md"), "\n".join(lines) + "\n")
     return ["newton-scaling"]
 
 
@@ -542,4 +541,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except OutputFileError as e:
+        print(f"make_figures.py: {e}", file=sys.stderr)
+        sys.exit(e.exit_code)

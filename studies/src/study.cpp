@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "iss/solvers/registry.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 
 namespace iss {
@@ -313,6 +314,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   const fs::path out = fs::path(opt.output_root) / spec.name;
   fs::create_directories(out / "results");
   fs::create_directories(out / "runs");
+  // A summary file that could not be written is refused now, not after every run has been solved.
+  for (const char* f : {"runs.csv", "histories.csv", "summary.md"}) check_output_target((out / f).string());
   // A run's result file, and its meta file, whose presence marks the run as finished.
   const auto result_file = [&](const std::string& id) { return out / "results" / (id + ".json"); };
   const auto meta_file = [&](const std::string& id) { return out / "runs" / (id + ".json"); };
@@ -390,8 +393,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"wall_times_s", p.times},
                  {"repeat_starts_s", p.starts}};
     // The result first, then the meta file that marks the run as finished (resume looks for both).
-    write_file_atomically(result_file(id).string(), result_to_json(p.last).dump(1) + "\n");
-    write_file_atomically(meta_file(id).string(), meta.dump(1) + "\n");
+    write_output_file(result_file(id).string(), result_to_json(p.last).dump(1) + "\n");
+    write_output_file(meta_file(id).string(), meta.dump(1) + "\n");
     ++done, ++fresh;
     fresh_time += p.seconds;
   };
@@ -515,7 +518,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         << r.energy << "," << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
         << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
         << r.largest_subproblem_iterations << "\n";
-    write_file_atomically((out / "runs.csv").string(), c.str());
+    write_output_file((out / "runs.csv").string(), c.str());
   }
   {
     std::ostringstream c;
@@ -533,7 +536,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
           << h["evaluations"].get<long>() << "\n";
       }
     }
-    write_file_atomically((out / "histories.csv").string(), c.str());
+    write_output_file((out / "histories.csv").string(), c.str());
   }
   {
     std::ostringstream m;
@@ -586,7 +589,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       m << "| " << parts[0] << " | " << parts[1] << " | " << parts[2] << " | " << parts[3] << " | "
         << fmt_g(v.first, 15) << " | " << v.second << " |\n";
     }
-    write_file_atomically((out / "summary.md").string(), m.str());
+    write_output_file((out / "summary.md").string(), m.str());
   }
   return not_converged;
 }
