@@ -14,6 +14,7 @@ add_library(iss_core STATIC
   pipeline.cpp
   result_io.cpp
   output_file.cpp
+  result_reader.cpp
   check.cpp
   reference_stage_problem.cpp
 )

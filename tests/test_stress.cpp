@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "cli.hpp"
+#include "iss/result_io.hpp"
 #include "iss/scene.hpp"
 
 using namespace iss;
@@ -72,7 +73,8 @@ void require_cli_refuses(const std::string& scene_path) {
 
 std::vector<std::string> hostile_files() {
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(src("tests/data/hostile"))) files.push_back(e.path().string());
+  for (const auto& e : fs::directory_iterator(src("tests/data/hostile")))
+    if (e.is_regular_file()) files.push_back(e.path().string());  // results/ holds hostile result files
   std::sort(files.begin(), files.end());
   return files;
 }
@@ -160,4 +162,51 @@ TEST_CASE("an absurd but valid scene (E = 1e308) ends within its budgets, honest
     }
   }
   fs::remove_all(dir);
+}
+
+namespace {
+
+std::vector<std::string> files_in(const std::string& rel) {
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(src(rel)))
+    if (e.is_regular_file()) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+TEST_CASE("every hostile result file is refused with an error naming file and path, by the reader and iss check",
+          "[stress]") {
+  const auto files = files_in("tests/data/hostile/results");
+  REQUIRE(files.size() >= 20);  // scripts/stress/make-hostile.py, and what the fuzzer found (results/fuzz/)
+  const std::string scene = src("studies/scenes/case-study-v1.json");
+  for (const auto& f : files)
+    DYNAMIC_SECTION(fs::path(f).filename().string()) {
+      bool refused = false;
+      try {
+        (void)read_result_file(f);
+      } catch (const std::runtime_error& e) {  // anything else propagates and fails the test
+        refused = true;
+        const std::string m = e.what();
+        INFO("message: " << m);
+        CHECK(m.rfind(f + ": ", 0) == 0);
+        CHECK(m.size() > f.size() + 2);
+      }
+      CHECK(refused);
+      const std::string cmd = "timeout 60 " + quoted(iss_binary()) + " check " + quoted(scene) + " " + quoted(f) +
+                              " >/dev/null 2>&1";
+      const int rc = std::system(cmd.c_str());
+      REQUIRE(WIFEXITED(rc));
+      CHECK(WEXITSTATUS(rc) == 2);
+    }
+}
+
+TEST_CASE("the fuzzer's seed result files read back", "[stress]") {
+  const auto files = files_in("tests/data/results");
+  REQUIRE(files.size() >= 3);
+  for (const auto& f : files) DYNAMIC_SECTION(fs::path(f).filename().string()) {
+      const LoadedResult r = read_result_file(f);
+      CHECK(r.stages.size() == 3);
+    }
 }

@@ -2,7 +2,12 @@
 """Writes the hostile-input corpus tests/data/hostile/ (deterministic, standard library only).
 Every file must be rejected by iss::parse_scene with a SceneError naming the file and a JSON path,
 and by `iss solve` with exit code 2 and no output (tests/test_stress.cpp). The very large inputs
-(10 MB of whitespace, a million nested arrays) are built at run time by the test instead."""
+(10 MB of whitespace, a million nested arrays) are built at run time by the test instead.
+
+tests/data/hostile/results/ holds hostile result files, made from the committed seed
+tests/data/results/case-study-v1-6-edges-newton.json: each must be rejected by
+iss::read_result_file with an error naming the file and a JSON path, and by `iss check` with exit
+code 2. Files found by the fuzzer (results/fuzz/) are named fuzz-*.json and kept as found."""
 import json
 import os
 import random
@@ -106,6 +111,59 @@ def main():
     files["duplicate-nested-key.json"] = b(GOOD_TEXT.replace('"nu": 0.3', '"nu": 0.3, "nu": 0.25'))
     for name, data in sorted(files.items()):
         write_output_file(os.path.join(OUT, name), data)
+    write_hostile_results()
+
+
+def write_hostile_results():
+    out = os.path.join(OUT, "results")
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(ROOT, "tests", "data", "results", "case-study-v1-6-edges-newton.json"), "rb") as f:
+        good = json.loads(f.read().decode("utf-8"))
+    for st in good["stages"]:  # the reader skips the histories: small files, the same paths
+        st["history"] = []
+    text = json.dumps(good)
+
+    def edit(change):
+        d = json.loads(text)
+        change(d)
+        return json.dumps(d).encode("utf-8")
+
+    def overlap(key, value):
+        return edit(lambda d: d["stages"][2]["overlaps"][0].update({key: value}))
+
+    files = {
+        # A double cast to int beyond its range is undefined behaviour: vertex indices must be integers.
+        "top-vertex-1e300.json": overlap("top_vertex", 1e300),
+        "top-vertex-nan-null.json": overlap("top_vertex", None),
+        "top-vertex-negative.json": overlap("bottom_vertex", -1),
+        "top-vertex-fraction.json": overlap("top_vertex", 2.5),
+        "top-vertex-2-to-the-64.json": text.encode("utf-8").replace(
+            b'"top_vertex": %d' % good["stages"][2]["overlaps"][0]["top_vertex"], b'"top_vertex": 18446744073709551615', 1),
+        # nlohmann throws out_of_range, not parse_error, for a number beyond a double.
+        "number-1e400.json": text.replace('"offset": 0.2', '"offset": 1e400', 1).encode("utf-8"),
+        "vertices-one-short.json": edit(lambda d: d["stages"][0]["strands"][0]["vertices"].pop()),
+        "directors-one.json": edit(lambda d: d["stages"][0]["strands"][0].update(
+            {"vertices": d["stages"][0]["strands"][0]["vertices"][:2],
+             "directors": d["stages"][0]["strands"][0]["directors"][:1]})),
+        "vertex-two-numbers.json": edit(lambda d: d["stages"][1]["strands"][1]["vertices"][3].pop()),
+        "vertex-string.json": edit(lambda d: d["stages"][1]["strands"][1]["vertices"].__setitem__(3, "x")),
+        "stages-object.json": edit(lambda d: d.update({"stages": {"elastica": d["stages"][0]}})),
+        "stage-unknown.json": edit(lambda d: d["stages"][1].update({"stage": "relaxed"})),
+        "status-number.json": edit(lambda d: d["stages"][0].update({"status": 0})),
+        "strand-null.json": edit(lambda d: d["stages"][0]["strands"].__setitem__(0, None)),
+        "bending-stiffness-three.json": edit(lambda d: d["stages"][0]["strands"][0].update(
+            {"bending_stiffness": [1.0, 2.0, 3.0]})),
+        "format-wrong.json": edit(lambda d: d.update({"format": "iss-result/2"})),
+        "format-missing.json": edit(lambda d: d.pop("format")),
+        "overlap-form-unknown.json": edit(lambda d: d["formulation"].update({"overlap": "tangent"})),
+        "nan-literal.json": text.replace('"kkt_residual": ', '"kkt_residual": NaN, "x": ', 1).encode("utf-8"),
+        "truncated-half.json": text[: len(text) // 2].encode("utf-8"),
+        "empty-file.json": b"",
+        "top-level-array.json": b"[" + text.encode("utf-8") + b"]",
+        "deep-nesting.json": b'{"format": "iss-result/1", "scene": ' + b"[" * 20000 + b"]" * 20000 + b"}",
+    }
+    for name, data in sorted(files.items()):
+        write_output_file(os.path.join(out, name), data)
 
 
 if __name__ == "__main__":
