@@ -511,6 +511,30 @@ void check_orders(const Validator& v, const std::vector<CrossingSpec>& crossings
   }
 }
 
+// A handle within one rest edge length e-bar of a support, in plan, sits on the strand's clamped end:
+// the strand's vertex nearest to it after stage II would be one of the clamped vertices 0, 1, n-1, n
+// (vertex 1 lies e-bar from the support), which select_overlaps (pipeline.cpp) refuses only once
+// stages I and II are solved. Checked here in plan, so that such a scene is refused before any solve;
+// the exact nearest-vertex test after stage II stays where it is.
+void check_handles(const Validator& v, const Scene& scene) {
+  for (size_t k = 0; k < scene.crossings.size(); ++k) {
+    const CrossingSpec& c = scene.crossings[k];
+    for (const std::string& id : c.order) {
+      const StrandSpec& s = scene.strands[static_cast<size_t>(scene.strand_index(id))];
+      const double edge = s.length / s.edges;
+      for (const auto& [support, which] : {std::pair{&s.start, "start"}, std::pair{&s.end, "end"}}) {
+        const double plan = std::hypot(c.handle.x() - support->x(), c.handle.y() - support->y());
+        if (plan <= edge)
+          v.fail(child(child("crossings", k), "handle"),
+                 "the handle " + vec_text(c.handle) + " lies, in plan, " + num(plan) + " m from the " + which +
+                     " support " + vec_text(*support) + " of strand " + json_quote(id) + ", within one rest edge length (" +
+                     num(edge) + " m = length / edges): the strand's vertex nearest to it would be a clamped one (0, 1, " +
+                     "n-1 or n); move the handle towards the middle of the strand");
+      }
+    }
+  }
+}
+
 Scene validate(const json& root, const std::string& file) {
   const Validator v(file);
   v.object(root, "$");
@@ -554,6 +578,7 @@ Scene validate(const json& root, const std::string& file) {
     }
 
   check_orders(v, scene.crossings);
+  check_handles(v, scene);
   return scene;
 }
 

@@ -165,6 +165,8 @@ TEST_CASE("every file of the invalid-scene corpus fails with its own message", "
       {"order-single-strand", "crossings[0].order", "must name at least two strands"},
       {"contradictory-orders", "crossings[1].order", "already put \"a\" above \"b\" (a > b): contradictory orders"},
       {"repeated-overlap", "crossings[1].order", "repeats the overlap \"a\" over \"b\" that crossings[0] gives"},
+      {"handle-on-support", "crossings[0].handle",
+       "lies, in plan, 0.1 m from the start support (-1, 0, 0) of strand \"a\", within one rest edge length (0.3 m"},
   };
   const std::string dir = source_path("tests/data/invalid-scenes");
   for (const Case& c : cases) {
@@ -682,4 +684,23 @@ TEST_CASE("the JSON Schema and the reader agree on keys, required keys and limit
   CHECK(defs["id"]["pattern"] == "^[A-Za-z0-9_-]+$");
   CHECK(defs["crossing"]["properties"]["order"]["pattern"] == "^[A-Za-z0-9_-]+(>[A-Za-z0-9_-]+)+$");
   CHECK(schema["properties"]["format"]["const"] == "iss-scene/1");
+}
+
+TEST_CASE("a handle within one rest edge length of a support, in plan, is refused before any solve", "[scene]") {
+  // base_scene: strands a and b of 3 m in 10 edges (e-bar = 0.3 m), supports at +-1 on the axes.
+  json s = base_scene();
+  s["crossings"][0]["handle"] = {0.0, 0.8, 2.0};  // 0.2 m from b's end in plan, whatever its height
+  check_error(s, "crossings[0].handle", "from the end support (0, 1, 0) of strand \"b\", within one rest edge length");
+  s["crossings"][0]["handle"] = {0.3, 0.0, -1.0};  // far from every support in plan: fine at any height
+  CHECK_NOTHROW(parse(s));
+  // The edge length is the strand's own: 40 edges make e-bar 0.075 m, so 0.2 m is far enough.
+  s["crossings"][0]["handle"] = {0.0, 0.8, 0.5};
+  s["strands"][1]["edges"] = 40;
+  CHECK_NOTHROW(parse(s));
+  // Only strands the crossing names count: a third strand ending under the handle does not.
+  s = base_scene();
+  s["strands"].push_back({{"id", "c"}, {"start", {0.1, 0.1, 0.0}}, {"end", {2.0, 2.0, 0.0}}, {"length", 3.5}});
+  CHECK_NOTHROW(parse(s));
+  s["crossings"][0]["order"] = "a>b>c";
+  check_error(s, "crossings[0].handle", "of strand \"c\"");
 }

@@ -210,3 +210,33 @@ TEST_CASE("the fuzzer's seed result files read back", "[stress]") {
       CHECK(r.stages.size() == 3);
     }
 }
+
+TEST_CASE("a handle on a support is refused before solving, with the default back-end; the exact check stays",
+          "[stress]") {
+  const fs::path dir = scratch_dir();
+  const std::string err = (dir / "stderr.txt").string(), out = (dir / "stdout.txt").string();
+  auto solve = [&](const std::string& scene, const std::string& extra) {
+    const std::string cmd = "timeout 120 " + quoted(iss_binary()) + " solve " + quoted(scene) + extra + " >" +
+                            quoted(out) + " 2>" + quoted(err);
+    const int rc = std::system(cmd.c_str());
+    REQUIRE(WIFEXITED(rc));
+    return WEXITSTATUS(rc);
+  };
+  // Within one edge length in plan: refused by the scene reader, before stage I (no stage line).
+  const std::string on_support = src("tests/data/invalid-scenes/handle-on-support.json");
+  CHECK(solve(on_support, "") == 2);  // the default back-end
+  CHECK(slurp(err).find(on_support + ": crossings[0].handle: ") != std::string::npos);
+  CHECK(slurp(out).find("elastica") == std::string::npos);
+  // Farther than an edge in plan, but still nearest to clamped vertex 1 once stage II is solved: the
+  // pipeline's nearest-vertex check refuses it then.
+  std::string text = slurp(on_support);
+  const std::string h = "[-1.0, 0.1, 0.5]";
+  REQUIRE(text.find(h) != std::string::npos);
+  text.replace(text.find(h), h.size(), "[-0.62, 0.05, 0.05]");
+  const std::string near_support = (dir / "near-support.json").string();
+  std::ofstream(near_support) << text;
+  CHECK(solve(near_support, " --solver newton") == 2);
+  CHECK(slurp(err).find(near_support + ": crossings[0].handle: ") != std::string::npos);
+  CHECK(slurp(err).find("(after stage II) is vertex 1 of 0..10, which is clamped") != std::string::npos);
+  fs::remove_all(dir);
+}
