@@ -57,11 +57,26 @@ std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod) {
   return q;  // theta = 0: the width stays horizontal, m1 = n0
 }
 
+namespace {
+
+// The angle theta^0 that stages II and III fix on edge 0 of a strand in state st: its director is n0
+// turned by twist_start_deg about t^0.
+double start_twist_angle(const StrandSpec& s, const RodState& st) {
+  const Vec3 d0 = target_director(s, st.t[0], s.twist_start_deg);
+  return std::atan2(d0.dot(st.v[0]), d0.dot(st.u[0]));
+}
+
+}  // namespace
+
 std::vector<double> twisted_start(const StrandSpec& s, const BishopRod& rod, std::vector<double> q) {
   const int n = rod.edges();
   const double deg = std::numbers::pi / 180.0;
   const double spread = 180.0 * std::floor((s.twist_end_deg - s.twist_start_deg) / 180.0 + 0.5);
-  for (int j = 0; j < n; ++j) q[rod.theta_dof(j)] += spread * deg * j / (n - 1);
+  RodState st;
+  evaluate_state(rod, q, st);
+  // Every angle turns with edge 0's clamp, so the start twist is not all taken by the first edge.
+  const double offset = start_twist_angle(s, st) - q[rod.theta_dof(0)];
+  for (int j = 0; j < n; ++j) q[rod.theta_dof(j)] += offset + spread * deg * j / (n - 1);
   return q;
 }
 
@@ -149,9 +164,8 @@ StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<in
       // Edge 0 is clamped, so its Bishop frame is fixed and its end twist is a fixed angle.
       RodState st;
       evaluate_state(rod, std::span<const double>(qf.data() + off, rod.num_dofs()), st);
-      const Vec3 d0 = target_director(spec, st.t[0], spec.twist_start_deg);
       fixed[off + rod.theta_dof(0)] = true;
-      qf[off + rod.theta_dof(0)] = std::atan2(d0.dot(st.v[0]), d0.dot(st.u[0]));
+      qf[off + rod.theta_dof(0)] = start_twist_angle(spec, st);
       for (int j = 1; j <= n - 2; ++j) cs.add(edge_length_constraint(static_cast<int>(r), j, eb));
       cs.add(end_frame_alignment_constraint(static_cast<int>(r), n - 1,
                                             target_director(spec, st.t[n - 1], spec.twist_end_deg)));

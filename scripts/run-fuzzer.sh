@@ -32,25 +32,28 @@ cmake -S "$root/fuzz" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_
 cmake --build "$build" -j2 --target $(printf 'fuzz_%s_reader ' "${targets[@]}")
 mkdir -p "$build/crashes"
 
-common_dict='"{" "}" "[" "]" ":" "," "\"" "true" "false" "null" "1e308" "-0" "1e-320" "NaN"'
-scene_dict='"\"format\"" "\"iss-scene/1\"" "\"strands\"" "\"crossings\"" "\"defaults\"" "\"material\""
-  "\"edges\"" "\"length\"" "\"start\"" "\"end\"" "\"order\"" "\"handle\"" "\"offset\"" "\"twist_end_deg\""
-  "\"twist_start_deg\"" "\"torsion\"" "\"thin-strip\"" "\"saint-venant\"" "\"E\"" "\"nu\"" "\"width\""
-  "\"thickness\"" "\"id\"" "\"name\"" ">"'
-result_dict='"\"format\"" "\"iss-result/1\"" "\"scene\"" "\"solver\"" "\"formulation\"" "\"overlap\""
-  "\"vector\"" "\"paper\"" "\"stages\"" "\"stage\"" "\"elastica\"" "\"twisted\"" "\"interlaced\"" "\"status\""
-  "\"converged\"" "\"energy\"" "\"bending\"" "\"twisting\"" "\"total\"" "\"max_constraint_violation\""
-  "\"kkt_residual\"" "\"strands\"" "\"id\"" "\"rest_edge_length\"" "\"bending_stiffness\""
-  "\"twisting_stiffness\"" "\"vertices\"" "\"directors\"" "\"overlaps\"" "\"top\"" "\"bottom\""
-  "\"top_vertex\"" "\"bottom_vertex\"" "\"offset\"" "\"name\""'
+# libFuzzer dictionaries: JSON's tokens and each format's keys and words.
+common_dict=('"{"' '"}"' '"["' '"]"' '":"' '","' '"\\\""' '"true"' '"false"' '"null"' '"1e308"' '"-0"' 
+  '"1e-320"' '"NaN"')
+scene_dict=('"\"format\""' '"\"iss-scene/1\""' '"\"strands\""' '"\"crossings\""' '"\"defaults\""' 
+  '"\"material\""' '"\"edges\""' '"\"length\""' '"\"start\""' '"\"end\""' '"\"order\""' '"\"handle\""' 
+  '"\"offset\""' '"\"twist_end_deg\""' '"\"twist_start_deg\""' '"\"torsion\""' '"\"thin-strip\""' 
+  '"\"saint-venant\""' '"\"E\""' '"\"nu\""' '"\"width\""' '"\"thickness\""' '"\"id\""' '"\"name\""' '">"')
+result_dict=('"\"format\""' '"\"iss-result/1\""' '"\"scene\""' '"\"solver\""' '"\"formulation\""' 
+  '"\"overlap\""' '"\"vector\""' '"\"paper\""' '"\"stages\""' '"\"stage\""' '"\"elastica\""' '"\"twisted\""' 
+  '"\"interlaced\""' '"\"status\""' '"\"converged\""' '"\"energy\""' '"\"bending\""' '"\"twisting\""' 
+  '"\"total\""' '"\"max_constraint_violation\""' '"\"kkt_residual\""' '"\"strands\""' '"\"id\""' 
+  '"\"rest_edge_length\""' '"\"bending_stiffness\""' '"\"twisting_stiffness\""' '"\"vertices\""' 
+  '"\"directors\""' '"\"overlaps\""' '"\"top\""' '"\"bottom\""' '"\"top_vertex\""' '"\"bottom_vertex\""' 
+  '"\"offset\""' '"\"name\""')
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 status=0
 for t in "${targets[@]}"; do
   case $t in
-    scene) seeds=(studies/scenes studies/stress/scenes tests/data/invalid-scenes tests/data/hostile); words="$common_dict $scene_dict" ;;
-    result) seeds=(tests/data/results tests/data/hostile/results); words="$common_dict $result_dict" ;;
+    scene) seeds=(studies/scenes studies/stress/scenes tests/data/invalid-scenes tests/data/hostile); words=("${common_dict[@]}" "${scene_dict[@]}") ;;
+    result) seeds=(tests/data/results tests/data/hostile/results); words=("${common_dict[@]}" "${result_dict[@]}") ;;
     *) echo "run-fuzzer: unknown target '$t' (scene, result)" >&2; exit 2 ;;
   esac
   corpus=$build/corpus-$t
@@ -58,7 +61,7 @@ for t in "${targets[@]}"; do
   for d in "${seeds[@]}"; do
     find "$root/$d" -maxdepth 1 -type f -name '*.json' -exec cp -f {} "$corpus/" \;
   done
-  eval "printf '%s\n' $words" >"$build/$t.dict"
+  printf '%s\n' "${words[@]}" >"$build/$t.dict"
   echo "run-fuzzer: $t for $seconds s, corpus $corpus ($(ls "$corpus" | wc -l) files), log $build/$t.log"
   # -rss_limit_mb: no reader may need 2 GB for any input; -max_len lets inputs grow to 64 kB.
   rc=0

@@ -248,3 +248,54 @@ TEST_CASE("stage II ends on the director the scene asks for, not on its opposite
     }
   }
 }
+
+TEST_CASE("a strand and its reversal reach the same shape: start and end swapped, twists negated and swapped",
+          "[stress][metamorphic]") {
+  // Reversing a strand maps its tangents t to -t and n0 = z x chord to -n0, so a director d at the old
+  // start is -d at the new end, and the twist about the reversed tangent changes sign:
+  // twist_start' = -twist_end, twist_end' = -twist_start. Vertex i becomes vertex n - i, director j
+  // becomes -(director n - 1 - j). Twists that put a non-zero angle on the clamped start (180 and
+  // 360 degrees after reversal) check that stage II starts from the image of the original's start.
+  // (The start is the exact image only when twist_end - twist_start is a multiple of 180 degrees:
+  // otherwise the remainder the solver closes sits at the original's end but at the reversed
+  // strand's end, i.e. the original's start. Then only the problem is the same, not the path, and a
+  // strand with several equilibria may end on another one: at 300 degrees newton reaches 144.485 J
+  // and its reversal 144.965 J, both converged.)
+  for (double twist : {45.0, 180.0, 360.0}) {
+    StrandSpec a;
+    a.id = "1";
+    a.start = Vec3(-1.95, 0, 0);
+    a.end = Vec3(1.95, 0, 0);
+    a.length = 6.0;
+    a.twist_end_deg = twist;
+    StrandSpec b = a;
+    std::swap(b.start, b.end);
+    b.twist_start_deg = -a.twist_end_deg;
+    b.twist_end_deg = -a.twist_start_deg;
+    Scene sa, sb;
+    sa.name = sb.name = "reversal";
+    sa.strands = {a};
+    sb.strands = {b};
+    for (const char* solver : {"newton", "ipopt-exact"}) {
+      DYNAMIC_SECTION(twist << " degrees, " << solver) {
+        const auto ra = run(sa, solver, 200, 30), rb = run(sb, solver, 200, 30);
+        for (size_t k = 0; k < 2; ++k) {
+          const auto &x = ra.stages[k], &y = rb.stages[k];
+          INFO(stage_name(x.kind) << ": " << x.status << " " << x.energy.total() << " J against " << y.status << " "
+                                  << y.energy.total() << " J");
+          REQUIRE(x.status == "converged");
+          REQUIRE(y.status == "converged");
+          CHECK(y.energy.total() == Approx(x.energy.total()).epsilon(1e-9));
+          const auto &va = x.strands[0].vertices, &vb = y.strands[0].vertices;
+          const auto &da = x.strands[0].directors, &db = y.strands[0].directors;
+          const size_t n = da.size();
+          double dv = 0, dd = 0;
+          for (size_t i = 0; i <= n; ++i) dv = std::max(dv, (va[i] - vb[n - i]).norm());
+          for (size_t j = 0; j < n; ++j) dd = std::max(dd, (da[j] + db[n - 1 - j]).norm());
+          CHECK(dv <= 1e-8 * a.length);
+          CHECK(dd <= 1e-7);
+        }
+      }
+    }
+  }
+}

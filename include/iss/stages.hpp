@@ -24,7 +24,11 @@ BishopRod make_rod(const StrandSpec& s);
 // vertical plane). Feasible for every stage I constraint.
 std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod);
 
-// Stage II start from the stage I shape q. The end twist T = twist_end - twist_start is split into the
+// Stage II start from the stage I shape q. Every angle first turns by the twist that stage II fixes on
+// edge 0 (twist_start_deg), so that the start is continuous at the clamped edge: without it a start
+// twist of 180 degrees sat entirely between edges 0 and 1, and a strand reversed (start and end
+// swapped, twists negated and swapped) did not start from the image of its original's start. The
+// end twist T = twist_end - twist_start is then split into the
 // multiple of 180 degrees nearest to it, S, spread linearly over the angles (theta^j += S j / (n - 1)),
 // and a remainder of at most 90 degrees that the solver closes. Without the spread a twist of 180
 // degrees would start on the far side of its own constraint, and 360 degrees would not be applied at
