@@ -15,4 +15,6 @@ if(Python3_Interpreter_FOUND)
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/figures/test_accuracy.py)
   add_test(NAME "output_file.py: the scripts' writer refuses devices, FIFOs, directories, follows links, survives a full disk"
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/test_output_file.py)
+  add_test(NAME "metamorphic.py: the case study's five twins agree with it, newton and ipopt-exact"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/stress/test_metamorphic.py $<TARGET_FILE:iss>)
 endif()
