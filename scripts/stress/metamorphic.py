@@ -192,14 +192,22 @@ def compare(manifest, suite_dir, studies, iss=None):
                     p = subprocess.run([iss, "check", os.path.join(suite_dir, r["file"]), path], capture_output=True,
                                        text=True)
                     checks[path] = "passed" if p.returncode == 0 else "FAILED (exit %d)" % p.returncode
-    return labels, twin_rows, cross_rows, checks, len(runs)
+    status_counts = {}
+    for (scene, lab), path in runs.items():
+        c = status_counts.setdefault(lab, {"runs": 0, "all": 0})
+        stages = res.get(path)
+        c["runs"] += 1
+        c["all"] += all(v[0] == "converged" for v in stages.values())
+        for st, v in stages.items():
+            c[st] = c.get(st, 0) + (v[0] == "converged")
+    return labels, twin_rows, cross_rows, checks, len(runs), status_counts
 
 
 def g(x, spec=".2g"):
     return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
 
-def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nruns, out):
+def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nruns, status_counts, out):
     md = []
     w = md.append
     w("## Metamorphic suite (issue 18)\n")
@@ -214,6 +222,17 @@ def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nr
       "when the pipeline's start is also the image of the base's (every twin but a reversal whose twist is "
       "not a multiple of 180°: then only the problem is the same, and a strand with several equilibria may "
       "end on another one).\n" % (TOL_ENERGY, TOL_VERTEX, TOL_DIRECTOR))
+
+    w("### Statuses\n")
+    w("Stages converged by the workbench's verdict, of every run of the suite (bases and twins).\n")
+    w("| back-end | runs | all stages converged | I converged | II converged | III converged |")
+    w("|---|---|---|---|---|---|")
+    for lab in labels:
+        st = status_counts.get(lab)
+        if st:
+            w("| %s | %d | %d | %s |" % (lab, st["runs"], st["all"], " | ".join(
+                "%d" % st.get(s, 0) for s in STAGES)))
+    w("")
 
     def count(rows, **kw):
         return sum(1 for r in rows if all(r[k] == v for k, v in kw.items()))
@@ -296,9 +315,9 @@ def main():
     try:
         manifest = read_json(a.manifest)
         suite = os.path.dirname(os.path.abspath(a.manifest))
-        labels, twin_rows, cross_rows, checks, nruns = compare(manifest, suite, a.studies, a.iss)
+        labels, twin_rows, cross_rows, checks, nruns, status_counts = compare(manifest, suite, a.studies, a.iss)
         os.makedirs(a.out, exist_ok=True)
-        dis, cd, fc = write_section(manifest, suite, labels, twin_rows, cross_rows, checks, nruns, a.out)
+        dis, cd, fc = write_section(manifest, suite, labels, twin_rows, cross_rows, checks, nruns, status_counts, a.out)
     except InputError as e:
         print("metamorphic.py: %s" % e, file=sys.stderr)
         return 2

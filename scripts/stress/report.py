@@ -3,7 +3,7 @@
 writes OUT/report.md (tables) and OUT/figures/*.png, and OUT/failures.csv (every stage that did
 not converge).
 
-Usage: scripts/stress/report.py [--out results/stress] RESULTS/STUDY/runs.csv [...]
+Usage: scripts/stress/report.py [--out results/stress] [--include MD] RESULTS/STUDY/runs.csv [...]
 
 A run is one (scene, back-end, options, edges, perturbation, seed) of a study; it succeeds when every
 one of its stages converged by the workbench's verdict (status `converged`). The study of a
@@ -157,7 +157,7 @@ def cell(stages):
     return "?"
 
 
-def write_report(rows, inputs, out):
+def write_report(rows, inputs, out, include=()):
     runs = group_runs(rows)
     labels = label_order(rows)
     studies = list(OrderedDict((r["study"], None) for r in rows))
@@ -305,6 +305,9 @@ def write_report(rows, inputs, out):
             r["wall_time_s"], fmt(r["max_violation"]), fmt(r["kkt_residual"]),
             msg[:100] + ("…" if len(msg) > 100 else "")))
     w("")
+    for path in include:  # sections written by other scripts (the metamorphic suite)
+        with open(path) as f:
+            w(f.read().rstrip("\n") + "\n")
     w("## Figures\n")
     for f, what in FIGURES:
         w("- `figures/%s`: %s" % (f, what))
@@ -485,6 +488,8 @@ def main():
     ap.add_argument("runs", nargs="+", help="runs.csv files of stress studies")
     ap.add_argument("--out", default="results/stress", help="folder for report.md, failures.csv and figures/")
     ap.add_argument("--no-figures", action="store_true", help="tables only")
+    ap.add_argument("--include", action="append", default=[], metavar="MD",
+                    help="a Markdown section to include before the figures (scripts/stress/metamorphic.py's)")
     a = ap.parse_args()
     try:
         rows = []
@@ -507,7 +512,7 @@ def main():
         print("report.py: --out %s: cannot make the folder: %s" % (a.out, e.strerror), file=sys.stderr)
         return 2
     try:
-        runs, labels, failed = write_report(rows, a.runs, a.out)
+        runs, labels, failed = write_report(rows, a.runs, a.out, a.include)
         if not a.no_figures:
             figdir = os.path.join(a.out, "figures")
             os.makedirs(figdir, exist_ok=True)

@@ -40,12 +40,14 @@ class MetamorphicCaseStudy(unittest.TestCase):
             with open(os.path.join(out, "metamorphic.md")) as f:
                 text = f.read()
             # 5 twins x 2 back-ends x 3 stages, every one converged and agreeing.
-            rows = [l for l in text.splitlines() if l.startswith("| newton |") or l.startswith("| ipopt-exact |")]
+            twins = text[text.index("### Twins against their base"):text.index("### Every disagreement")]
+            rows = [l for l in twins.splitlines() if l.startswith("| newton |") or l.startswith("| ipopt-exact |")]
             self.assertEqual(len(rows), 10, text)
             for row in rows:
                 cells = [c.strip() for c in row.strip("|").split("|")]
                 self.assertEqual(cells[3:], ["3", "3", "3", "**0**", "0", "0"], row)
             self.assertIn("they agree on 18 and **disagree on 0**", text)
+            self.assertIn("| newton | 6 | 6 | 6 | 6 | 6 |", text)  # every run converged on every stage
             with open(os.path.join(out, "metamorphic-findings.csv"), newline="") as f:
                 self.assertEqual(list(csv.DictReader(f)), [])
         finally:
