@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Runs the readers' fuzzers (libFuzzer + ASan + UBSan) for a bounded time:
 #   scripts/run-fuzzer.sh [SECONDS] [TARGET ...]     TARGET: scene, result (default: both), SECONDS each (default 120)
+#   scripts/run-fuzzer.sh --budget TOTAL [TARGET ...] TOTAL seconds in all, installing and building included:
+#                                                     the targets share what is left, at least 5 s each (CI's smoke run)
 # Configures its own build-fuzz/ with clang, seeds each target's corpus (build-fuzz/corpus-TARGET/,
 # kept between runs, so several runs add up to one campaign) from the committed files:
 #   scene:  studies/scenes, studies/stress/scenes, tests/data/invalid-scenes, tests/data/hostile
@@ -10,8 +12,10 @@
 # the campaign). Exit code: 0 when no target found anything, else the first failing target's.
 # ISS_FUZZ_EXTRA: more libFuzzer flags (e.g. "-runs=100000" or "-jobs=2").
 set -euo pipefail
-seconds=120
-if [[ $# -gt 0 && $1 =~ ^[0-9]+$ ]]; then seconds=$1; shift; fi
+began=$(date +%s)
+seconds=120 budget=0
+if [[ $# -gt 1 && $1 == --budget && $2 =~ ^[0-9]+$ ]]; then budget=$2; shift 2
+elif [[ $# -gt 0 && $1 =~ ^[0-9]+$ ]]; then seconds=$1; shift; fi
 targets=("$@")
 [[ ${#targets[@]} -eq 0 ]] && targets=(scene result)
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -31,6 +35,12 @@ command -v clang++ >/dev/null || { echo "run-fuzzer: clang++ not found after ins
 cmake -S "$root/fuzz" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$build" -j2 --target $(printf 'fuzz_%s_reader ' "${targets[@]}")
 mkdir -p "$build/crashes"
+if [[ $budget -gt 0 ]]; then
+  left=$(( budget - ($(date +%s) - began) ))
+  seconds=$(( left / ${#targets[@]} ))
+  (( seconds < 5 )) && seconds=5
+  echo "run-fuzzer: $(( $(date +%s) - began )) s to install and build; $seconds s per target"
+fi
 
 # libFuzzer dictionaries: JSON's tokens and each format's keys and words.
 common_dict=('"{"' '"}"' '"["' '"]"' '":"' '","' '"\\\""' '"true"' '"false"' '"null"' '"1e308"' '"-0"' 
