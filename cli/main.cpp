@@ -8,6 +8,7 @@
 #include "iss/check.hpp"
 #include "iss/output_file.hpp"
 #include "iss/solvers/registry.hpp"
+#include "iss/stability.hpp"
 #include "iss/result_io.hpp"
 #include "study.hpp"
 
@@ -100,6 +101,10 @@ int main(int argc, char** argv) {
   std::string check_scene, check_result;
   check->add_option("SCENE", check_scene, "the iss-scene/1 file the result was solved from")->required();
   check->add_option("RESULT", check_result, "iss-result/1 file")->required();
+  bool check_curvature = false;
+  check->add_flag("--curvature", check_curvature, "also print each stage's second-order check: the eigenvalues of "
+                                                  "the Hessian of the Lagrangian on the constraints' null space "
+                                                  "(a strict local minimum, or a saddle the verdict cannot tell)");
   check->footer("Example:\n  iss check studies/scenes/case-study-v1.json r.json");
 
   auto* study = app.add_subcommand("study", "Run a solver study: every scene x back-end x tolerance x edge count, "
@@ -143,6 +148,13 @@ int main(int argc, char** argv) {
       const auto result = iss::read_result_file(check_result);
       const auto rep = iss::check_result(scene, result);
       for (const auto& l : rep.lines) std::cout << "  " << l << "\n";
+      if (check_curvature && rep.ok()) {
+        const auto curv = iss::result_curvatures(scene, result);
+        for (size_t k = 0; k < curv.size(); ++k)
+          std::cout << fmt("  %-10s reduced Hessian (%d directions) eigenvalues %.3e .. %.3e: %s\n",
+                           iss::stage_name(result.stages[k].kind), curv[k].dimension, curv[k].smallest,
+                           curv[k].largest, curv[k].what());
+      }
       for (const auto& m : rep.mismatches) std::cerr << check_result << ": " << m << "\n";
       std::cout << (rep.ok() ? "check passed: " : "check FAILED: ") << check_result << "\n";
       return rep.ok() ? 0 : kExitNotConverged;

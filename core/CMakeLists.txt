@@ -16,6 +16,7 @@ add_library(iss_core STATIC
   output_file.cpp
   result_reader.cpp
   check.cpp
+  stability.cpp
   reference_stage_problem.cpp
 )
 # Public headers live in include/iss/ (#include "iss/problem.hpp").

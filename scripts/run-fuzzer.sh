@@ -10,7 +10,8 @@
 # and writes any crashing input to build-fuzz/crashes/. libFuzzer's log of each run goes to
 # build-fuzz/TARGET.log (its final stats: executions, coverage, corpus size; results/fuzz/ records
 # the campaign). Exit code: 0 when no target found anything, else the first failing target's.
-# ISS_FUZZ_EXTRA: more libFuzzer flags (e.g. "-runs=100000" or "-jobs=2").
+# ISS_FUZZ_EXTRA: more libFuzzer flags (e.g. "-runs=100000"). ISS_FUZZ_RECORD=1 appends each run to
+# results/fuzz/runs.csv (scripts/fuzz_record.py), with ISS_FUZZ_NOTE as its note.
 set -euo pipefail
 began=$(date +%s)
 seconds=120 budget=0
@@ -79,6 +80,8 @@ for t in "${targets[@]}"; do
     -rss_limit_mb=2048 -timeout=10 -artifact_prefix="$build/crashes/$t-" -print_final_stats=1 ${ISS_FUZZ_EXTRA:-} \
     >"$build/$t.log" 2>&1) || rc=$?
   grep -E '^stat::|^#[0-9]+.*(DONE|cov:)' "$build/$t.log" | tail -8
+  # ISS_FUZZ_RECORD=1: the run is one row of the campaign's record, results/fuzz/runs.csv.
+  [[ ${ISS_FUZZ_RECORD:-0} == 1 ]] && python3 "$root/scripts/fuzz_record.py" "$build/$t.log" "$t" "$seconds" --note "${ISS_FUZZ_NOTE:-}"
   if [[ $rc -ne 0 ]]; then
     echo "run-fuzzer: $t FOUND A PROBLEM (exit $rc): see $build/$t.log and $build/crashes/" >&2
     [[ $status -eq 0 ]] && status=$rc

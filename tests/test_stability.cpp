@@ -8,14 +8,19 @@
 #include <Eigen/Dense>
 
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <unistd.h>
 #include <numeric>
 #include <string>
 #include <vector>
 
 #include "case_study.hpp"
+#include "cli.hpp"
 #include "iss/pipeline.hpp"
 #include "iss/reference_stage_problem.hpp"
 #include "iss/solvers/registry.hpp"
+#include "iss/stability.hpp"
 #include "iss/stages.hpp"
 
 using namespace iss;
@@ -28,57 +33,13 @@ std::vector<StrandGeometry> geometry_of(const StageResult& st) {
   return g;
 }
 
-struct ReducedCurvature {
-  double smallest = 0, largest = 0;
-  int dimension = 0;
-};
-
-// Eigenvalues of Z^T H Z at the stage III point of a pipeline result, Z an orthonormal basis of the
-// null space of the Jacobian (from a column-pivoted QR of A^T), H the Hessian of the Lagrangian at the
-// least-squares multipliers, in the scaled problem of Problem::scaling.
+// The stage III point of a pipeline result, rebuilt from stages I and II as the pipeline built it.
 ReducedCurvature stage_iii_reduced_curvature(const Scene& sc, const PipelineResult& r) {
   REQUIRE(r.stages.size() == 3);
   const auto q_fixed = dofs_from_geometry(sc, geometry_of(r.stages[0]));
   const auto overlaps = select_overlaps(sc, dofs_from_geometry(sc, geometry_of(r.stages[1])));
-  const auto q3 = dofs_from_geometry(sc, geometry_of(r.stages[2]));
-  std::vector<int> all(sc.strands.size());
-  std::iota(all.begin(), all.end(), 0);
-  const StageProblem bishop = make_stage(StageKind::Interlaced, sc, all, q_fixed, q3, overlaps, OverlapForm::Vector);
-  ReferenceStageProblem ref(bishop);
-  const auto scaled = ScaledProblem::from_suggestion(ref);
-  REQUIRE(scaled);
-  ScaledProblem& p = *scaled;
-
-  const int n = p.num_variables(), m = p.num_constraints();
-  std::vector<double> x(n), g(n);
-  p.start_point(x);
-  p.gradient(x, g);
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, n);
-  {
-    const auto& js = p.jacobian_structure();
-    std::vector<double> v(js.size());
-    p.jacobian_values(x, v);
-    for (size_t e = 0; e < js.size(); ++e) A(js[e].row, js[e].col) += v[e];
-  }
-  const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
-  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.transpose());
-  const Eigen::VectorXd lam = qr.solve(-gv);
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
-  {
-    const auto& hs = p.hessian_structure();
-    std::vector<double> v(hs.size());
-    p.hessian_values(x, 1.0, std::span<const double>(lam.data(), m), v);
-    for (size_t e = 0; e < hs.size(); ++e) {
-      H(hs[e].row, hs[e].col) += v[e];
-      if (hs[e].row != hs[e].col) H(hs[e].col, hs[e].row) += v[e];
-    }
-  }
-  const int rank = static_cast<int>(qr.rank());
-  const Eigen::MatrixXd Q = qr.householderQ();
-  const Eigen::MatrixXd Z = Q.rightCols(n - rank);
-  const Eigen::MatrixXd R = Z.transpose() * H * Z;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (R + R.transpose()));
-  return {eig.eigenvalues().minCoeff(), eig.eigenvalues().maxCoeff(), n - rank};
+  return stage_reduced_curvature(StageKind::Interlaced, sc, q_fixed, geometry_of(r.stages[2]), overlaps,
+                                 OverlapForm::Vector);
 }
 
 }  // namespace
@@ -102,4 +63,27 @@ TEST_CASE("newton's stage III equilibria of the case study are strict local mini
       if (std::string(solver) == "newton") CHECK(c.smallest > 1e-8 * c.largest);
     }
   }
+}
+
+TEST_CASE("iss check --curvature prints each stage's second-order class", "[stability][cli]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("iss-curvature-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string scene = std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v1.json";
+  const std::string result = (dir / "r.json").string(), out = (dir / "out.txt").string();
+  using iss::test::quoted;
+  const std::string iss = quoted(iss::test::iss_binary());
+  REQUIRE(std::system((iss + " solve " + quoted(scene) + " --solver newton --out " + quoted(result) + " >/dev/null").c_str()) == 0);
+  REQUIRE(std::system((iss + " check --curvature " + quoted(scene) + " " + quoted(result) + " >" + quoted(out)).c_str()) == 0);
+  const std::string text = iss::test::slurp(out);
+  INFO(text);
+  // The case study's three stages: strict local minima (stage III: the test above, 156 directions).
+  for (const char* stage : {"elastica", "twisted", "interlaced"})
+    CHECK(text.find(std::string("  ") + stage) != std::string::npos);
+  size_t count = 0;
+  for (size_t at = text.find("strict local minimum"); at != std::string::npos; at = text.find("strict local minimum", at + 1))
+    ++count;
+  CHECK(count == 3);
+  CHECK(text.find("reduced Hessian (156 directions)") != std::string::npos);
+  fs::remove_all(dir);
 }

@@ -184,14 +184,26 @@ def compare(manifest, suite_dir, studies, iss=None):
                                "kkt_a": A[st][2], "kkt_b": B[st][2], "rel_energy": rel, "dv": dv, "dd": dd,
                                "verdict": "agree" if agree(rel, dv, dd) else "disagree",
                                "file": "scenes/%s.json" % scene, "runs": (runs[(scene, EXACT[0])], runs[(scene, EXACT[1])])})
-    checks = {}
+    checks = {}  # result path -> ("passed" or why not, {stage: minimum / SADDLE / degenerate})
     if iss:
-        for r in [r for r in cross_rows if r["verdict"] == "disagree"]:
-            for path in r["runs"]:
-                if path not in checks:
-                    p = subprocess.run([iss, "check", os.path.join(suite_dir, r["file"]), path], capture_output=True,
-                                       text=True)
-                    checks[path] = "passed" if p.returncode == 0 else "FAILED (exit %d)" % p.returncode
+        def check(scene_file, path):
+            if path not in checks:
+                p = subprocess.run([iss, "check", "--curvature", os.path.join(suite_dir, scene_file), path],
+                                   capture_output=True, text=True)
+                what = {}
+                for line in p.stdout.splitlines():
+                    parts = line.split()
+                    if len(parts) > 3 and parts[1] == "reduced" and parts[0] in STAGES:
+                        what[parts[0]] = line.rsplit(": ", 1)[1].replace("strict local minimum", "minimum")
+                checks[path] = ("passed" if p.returncode == 0 else "FAILED (exit %d)" % p.returncode, what)
+            return checks[path]
+        for r in cross_rows:
+            if r["verdict"] == "disagree":
+                r["check_a"], r["check_b"] = (check(r["file"], path) for path in r["runs"])
+        for r in twin_rows:
+            if r["verdict"] == "disagree":
+                r["check_base"] = check(r["base_file"], runs[(r["base"], r["label"])])
+                r["check_twin"] = check(r["twin_file"], runs[(r["twin"], r["label"])])
     status_counts = {}
     for (scene, lab), path in runs.items():
         c = status_counts.setdefault(lab, {"runs": 0, "all": 0})
@@ -201,6 +213,11 @@ def compare(manifest, suite_dir, studies, iss=None):
         for st, v in stages.items():
             c[st] = c.get(st, 0) + (v[0] == "converged")
     return labels, twin_rows, cross_rows, checks, len(runs), status_counts
+
+
+def second(check, stage):
+    """The second-order class of a stage from `iss check --curvature`, or "not run"."""
+    return "not run" if not check else check[1].get(stage, "n/a")
 
 
 def g(x, spec=".2g"):
@@ -265,12 +282,13 @@ def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nr
     if dis:
         w("Re-run both files with the back-end named. Later stages start from the disagreeing one, so a "
           "stage I disagreement usually repeats in II and III.\n")
-        w("| back-end | twin | exact | stage | base file | twin file | E base (J) | E twin (J, unscaled) | Δx / L | Δd | KKT base / twin |")
-        w("|---|---|---|---|---|---|---|---|---|---|---|")
+        w("| back-end | twin | exact | stage | base file | twin file | E base (J) | E twin (J, unscaled) | Δx / L | Δd | KKT base / twin | second order base / twin |")
+        w("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in dis:
-            w("| %s | %s | %s | %s | `%s` | `%s` | %.10g | %.10g | %s | %s | %s / %s |" % (
+            w("| %s | %s | %s | %s | `%s` | `%s` | %.10g | %.10g | %s | %s | %s / %s | %s / %s |" % (
                 r["label"], r["kind"], "yes" if r["exact"] else "no", ROMAN[r["stage"]], r["base_file"], r["twin_file"],
-                r["base_energy"], r["twin_energy"], g(r["dv"]), g(r["dd"]), g(r["base_kkt"]), g(r["twin_kkt"])))
+                r["base_energy"], r["twin_energy"], g(r["dv"]), g(r["dd"]), g(r["base_kkt"]), g(r["twin_kkt"]),
+                second(r.get("check_base"), r["stage"]), second(r.get("check_twin"), r["stage"])))
     w("")
     w("### newton against ipopt-exact on the same scene\n")
     cd = [r for r in cross_rows if r["verdict"] == "disagree"]
@@ -279,16 +297,27 @@ def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nr
       "`converged`, or the stage has two equilibria that both pass the verdict (`iss check` below re-derives "
       "each file's verdict from its vertices and directors alone).\n" % (len(cross_rows), len(cross_rows) - len(cd), len(cd)))
     if cd:
-        w("| scene file | stage | E newton (J) | E ipopt-exact (J) | Δx / L | KKT newton / ipopt-exact | iss check newton / ipopt-exact |")
-        w("|---|---|---|---|---|---|---|")
+        w("| scene file | stage | E newton (J) | E ipopt-exact (J) | Δx / L | KKT newton / ipopt-exact | iss check newton / ipopt-exact | second order newton / ipopt-exact |")
+        w("|---|---|---|---|---|---|---|---|")
         for r in cd:
-            w("| `%s` | %s | %.10g | %.10g | %s | %s / %s | %s / %s |" % (
+            ca, cb = r.get("check_a", ("not run", {})), r.get("check_b", ("not run", {}))
+            w("| `%s` | %s | %.10g | %.10g | %s | %s / %s | %s / %s | %s / %s |" % (
                 r["file"], ROMAN[r["stage"]], r["energy_a"], r["energy_b"], g(r["dv"]), g(r["kkt_a"]), g(r["kkt_b"]),
-                checks.get(r["runs"][0], "not run"), checks.get(r["runs"][1], "not run")))
+                ca[0], cb[0], second(ca, r["stage"]), second(cb, r["stage"])))
     w("")
-    false_conv = len(set((r["twin"], r["label"], r["stage"]) for r in dis if r["exact"] and r["label"] in EXACT)) + len(cd)
-    w("**False `converged` candidates for newton and ipopt-exact** (a converged stage contradicted by an exact "
-      "twin or by the other exact back-end): %d.\n" % false_conv)
+    contradicted = [(r.get("check_base"), r.get("check_twin"), r["stage"]) for r in dis
+                    if r["exact"] and r["label"] in EXACT] + [(r.get("check_a"), r.get("check_b"), r["stage"]) for r in cd]
+    both_min = sum(1 for a, b, st in contradicted if second(a, st) == "minimum" and second(b, st) == "minimum")
+    unchecked = sum(1 for a, b, st in contradicted if not a or not b)
+    false_conv = len(contradicted) - both_min - unchecked
+    w("**Contradicted `converged` results of newton and ipopt-exact** (a converged stage contradicted by an exact "
+      "twin or by the other exact back-end): %d pairs. Second order (`iss check --curvature`, the Hessian of the "
+      "Lagrangian on the constraints' null space): in %d both end points are strict local minima, i.e. the stage has "
+      "two stable equilibria and both answers are right (which one a solver reaches depends on rounding: the path "
+      "crosses unstable shapes on the way); in %d at least one end point is a saddle or degenerate, which the "
+      "first-order verdict cannot tell from a minimum: **%d false `converged`**%s.\n"
+      % (len(contradicted), both_min, false_conv, false_conv,
+         "" if not unchecked else " (%d pairs not checked: run with --iss)" % unchecked))
     text = "\n".join(md) + "\n"
     write_output_file(os.path.join(out, "metamorphic.md"), text)
     cols = ["kind", "exact", "label", "stage", "base", "twin", "verdict", "base_status", "twin_status", "base_energy",
