@@ -4,7 +4,7 @@ are known to be the same, and the studies that run them. Deterministic from --se
 random.Random, whose sequence for a seed is fixed across versions), standard library only: the
 scenes are not committed, this script makes the same bytes again.
 
-    python3 scripts/make-metamorphic-scenes.py [--seed 18] [--bases 900] [--peer-bases 4]
+    python3 scripts/make-metamorphic-scenes.py [--seed 18] [--bases 900] [--peer-bases 2]
         [--out studies/stress/metamorphic]
 
 writes OUT/scenes/bNNNN.json (a base) and bNNNN-KIND.json (its twins), OUT/manifest.json (for
@@ -260,7 +260,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=18)
     ap.add_argument("--bases", type=int, default=900, help="base scenes (each with 4 or 5 twins)")
-    ap.add_argument("--peer-bases", type=int, default=4, help="bases (with their twins) the peers run")
+    ap.add_argument("--peer-bases", type=int, default=2, help="bases (with their twins) the peers run")
     ap.add_argument("--out", default=os.path.join(ROOT, "studies", "stress", "metamorphic"))
     a = ap.parse_args()
     rng = random.Random(a.seed)

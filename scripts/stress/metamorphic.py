@@ -128,7 +128,7 @@ def agree(rel_e, dv, dd):
     return rel_e <= TOL_ENERGY and dv <= TOL_VERTEX and dd <= TOL_DIRECTOR
 
 
-def compare(manifest, suite_dir, studies, iss=None):
+def compare(manifest, suite_dir, studies, iss=None, check_limit=200):
     """Every comparison: twin against base (same back-end) and newton against ipopt-exact (same scene)."""
     runs = {}
     for folder in studies:
@@ -197,13 +197,12 @@ def compare(manifest, suite_dir, studies, iss=None):
                         what[parts[0]] = line.rsplit(": ", 1)[1].replace("strict local minimum", "minimum")
                 checks[path] = ("passed" if p.returncode == 0 else "FAILED (exit %d)" % p.returncode, what)
             return checks[path]
-        for r in cross_rows:
-            if r["verdict"] == "disagree":
-                r["check_a"], r["check_b"] = (check(r["file"], path) for path in r["runs"])
-        for r in twin_rows:
-            if r["verdict"] == "disagree":
-                r["check_base"] = check(r["base_file"], runs[(r["base"], r["label"])])
-                r["check_twin"] = check(r["twin_file"], runs[(r["twin"], r["label"])])
+        # The first check_limit contradicted pairs of each kind (each check solves a dense eigenproblem).
+        for r in [r for r in cross_rows if r["verdict"] == "disagree"][:check_limit]:
+            r["check_a"], r["check_b"] = (check(r["file"], path) for path in r["runs"])
+        for r in [r for r in twin_rows if r["verdict"] == "disagree" and r["exact"] and r["label"] in EXACT][:check_limit]:
+            r["check_base"] = check(r["base_file"], runs[(r["base"], r["label"])])
+            r["check_twin"] = check(r["twin_file"], runs[(r["twin"], r["label"])])
     status_counts = {}
     for (scene, lab), path in runs.items():
         c = status_counts.setdefault(lab, {"runs": 0, "all": 0})
@@ -224,7 +223,7 @@ def g(x, spec=".2g"):
     return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
 
-def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nruns, status_counts, out):
+def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nruns, status_counts, out, check_limit=200):
     md = []
     w = md.append
     w("## Metamorphic suite (issue 18)\n")
@@ -308,16 +307,18 @@ def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nr
     contradicted = [(r.get("check_base"), r.get("check_twin"), r["stage"]) for r in dis
                     if r["exact"] and r["label"] in EXACT] + [(r.get("check_a"), r.get("check_b"), r["stage"]) for r in cd]
     both_min = sum(1 for a, b, st in contradicted if second(a, st) == "minimum" and second(b, st) == "minimum")
-    unchecked = sum(1 for a, b, st in contradicted if not a or not b)
-    false_conv = len(contradicted) - both_min - unchecked
+    checked = [(a, b, st) for a, b, st in contradicted if a and b]
+    unchecked = len(contradicted) - len(checked)
+    false_conv = len(checked) - both_min
     w("**Contradicted `converged` results of newton and ipopt-exact** (a converged stage contradicted by an exact "
       "twin or by the other exact back-end): %d pairs. Second order (`iss check --curvature`, the Hessian of the "
       "Lagrangian on the constraints' null space): in %d both end points are strict local minima, i.e. the stage has "
       "two stable equilibria and both answers are right (which one a solver reaches depends on rounding: the path "
       "crosses unstable shapes on the way); in %d at least one end point is a saddle or degenerate, which the "
-      "first-order verdict cannot tell from a minimum: **%d false `converged`**%s.\n"
-      % (len(contradicted), both_min, false_conv, false_conv,
-         "" if not unchecked else " (%d pairs not checked: run with --iss)" % unchecked))
+      "first-order verdict cannot tell from a minimum: **%d false `converged`** among the %d pairs checked%s.\n"
+      % (len(contradicted), both_min, false_conv, false_conv, len(checked),
+         "" if not unchecked else " (%d more pairs were not checked: the first %d of each kind are; "
+         "`--check-limit` sets it)" % (unchecked, check_limit)))
     text = "\n".join(md) + "\n"
     write_output_file(os.path.join(out, "metamorphic.md"), text)
     cols = ["kind", "exact", "label", "stage", "base", "twin", "verdict", "base_status", "twin_status", "base_energy",
@@ -339,14 +340,16 @@ def main():
     ap.add_argument("studies", nargs="+", help="results folders of the metamorphic studies")
     ap.add_argument("--manifest", required=True)
     ap.add_argument("--out", default="results/stress")
-    ap.add_argument("--iss", help="the iss binary, to re-check every contradicted result file")
+    ap.add_argument("--iss", help="the iss binary, to re-check contradicted result files (iss check --curvature)")
+    ap.add_argument("--check-limit", type=int, default=200,
+                    help="contradicted pairs of each kind (twins, newton against ipopt-exact) to re-check")
     a = ap.parse_args()
     try:
         manifest = read_json(a.manifest)
         suite = os.path.dirname(os.path.abspath(a.manifest))
-        labels, twin_rows, cross_rows, checks, nruns, status_counts = compare(manifest, suite, a.studies, a.iss)
+        labels, twin_rows, cross_rows, checks, nruns, status_counts = compare(manifest, suite, a.studies, a.iss, a.check_limit)
         os.makedirs(a.out, exist_ok=True)
-        dis, cd, fc = write_section(manifest, suite, labels, twin_rows, cross_rows, checks, nruns, status_counts, a.out)
+        dis, cd, fc = write_section(manifest, suite, labels, twin_rows, cross_rows, checks, nruns, status_counts, a.out, a.check_limit)
     except InputError as e:
         print("metamorphic.py: %s" % e, file=sys.stderr)
         return 2
