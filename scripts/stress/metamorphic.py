@@ -277,17 +277,22 @@ def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nr
           "directors %s.\n" % (g(max(r["rel_energy"] for r in agreeing)), g(max(r["dv"] for r in agreeing)),
                                g(max(r["dd"] for r in agreeing))))
     dis = [r for r in twin_rows if r["verdict"] == "disagree"]
-    w("### Every disagreement of a twin with its base (%d)\n" % len(dis))
-    if dis:
-        w("Re-run both files with the back-end named. Later stages start from the disagreeing one, so a "
-          "stage I disagreement usually repeats in II and III.\n")
-        w("| back-end | twin | exact | stage | base file | twin file | E base (J) | E twin (J, unscaled) | Δx / L | Δd | KKT base / twin | second order base / twin |")
-        w("|---|---|---|---|---|---|---|---|---|---|---|---|")
-        for r in dis:
-            w("| %s | %s | %s | %s | `%s` | `%s` | %.10g | %.10g | %s | %s | %s / %s | %s / %s |" % (
-                r["label"], r["kind"], "yes" if r["exact"] else "no", ROMAN[r["stage"]], r["base_file"], r["twin_file"],
-                r["base_energy"], r["twin_energy"], g(r["dv"]), g(r["dd"]), g(r["base_kkt"]), g(r["twin_kkt"]),
-                second(r.get("check_base"), r["stage"]), second(r.get("check_twin"), r["stage"])))
+    first = OrderedDict()  # (twin, back-end) -> its first disagreeing stage
+    for r in dis:
+        first.setdefault((r["twin"], r["label"]), r)
+    w("### Every disagreement of a twin with its base (%d stage rows, %d twin runs)\n" % (len(dis), len(first)))
+    if first:
+        w("One row per twin and back-end, at its first disagreeing stage (later stages start from it; every stage "
+          "row is in `metamorphic-findings.csv`). The twin's file is `scenes/TWIN.json`, its base's `scenes/BASE.json` "
+          "(BASE: the name up to the first '-'); re-run both with the back-end named. Exact: the same start, so the "
+          "same path in exact arithmetic.\n")
+        w("| twin | back-end | exact | stage | E base (J) | E twin (J) | Δx / L | Δd | second order base / twin |")
+        w("|---|---|---|---|---|---|---|---|---|")
+        for r in first.values():
+            w("| %s | %s | %s | %s | %.10g | %.10g | %s | %s | %s / %s |" % (
+                r["twin"], r["label"], "yes" if r["exact"] else "no", ROMAN[r["stage"]], r["base_energy"],
+                r["twin_energy"], g(r["dv"]), g(r["dd"]), second(r.get("check_base"), r["stage"]),
+                second(r.get("check_twin"), r["stage"])))
     w("")
     w("### newton against ipopt-exact on the same scene\n")
     cd = [r for r in cross_rows if r["verdict"] == "disagree"]
@@ -296,12 +301,18 @@ def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nr
       "`converged`, or the stage has two equilibria that both pass the verdict (`iss check` below re-derives "
       "each file's verdict from its vertices and directors alone).\n" % (len(cross_rows), len(cross_rows) - len(cd), len(cd)))
     if cd:
-        w("| scene file | stage | E newton (J) | E ipopt-exact (J) | Δx / L | KKT newton / ipopt-exact | iss check newton / ipopt-exact | second order newton / ipopt-exact |")
+        w("One row per scene, at its first contradicted stage (every stage row is in `metamorphic-findings.csv`); "
+          "the file is `scenes/SCENE.json`.\n")
+        w("| scene | stage | E newton (J) | E ipopt-exact (J) | Δx / L | KKT newton / ipopt-exact | iss check newton / ipopt-exact | second order newton / ipopt-exact |")
         w("|---|---|---|---|---|---|---|---|")
+        shown = set()
         for r in cd:
+            if r["scene"] in shown:
+                continue
+            shown.add(r["scene"])
             ca, cb = r.get("check_a", ("not run", {})), r.get("check_b", ("not run", {}))
-            w("| `%s` | %s | %.10g | %.10g | %s | %s / %s | %s / %s | %s / %s |" % (
-                r["file"], ROMAN[r["stage"]], r["energy_a"], r["energy_b"], g(r["dv"]), g(r["kkt_a"]), g(r["kkt_b"]),
+            w("| %s | %s | %.10g | %.10g | %s | %s / %s | %s / %s | %s / %s |" % (
+                r["scene"], ROMAN[r["stage"]], r["energy_a"], r["energy_b"], g(r["dv"]), g(r["kkt_a"]), g(r["kkt_b"]),
                 ca[0], cb[0], second(ca, r["stage"]), second(cb, r["stage"])))
     w("")
     contradicted = [(r.get("check_base"), r.get("check_twin"), r["stage"]) for r in dis
