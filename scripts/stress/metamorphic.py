@@ -332,17 +332,25 @@ def write_section(manifest, suite_dir, labels, twin_rows, cross_rows, checks, nr
          "`--check-limit` sets it)" % (unchecked, check_limit)))
     text = "\n".join(md) + "\n"
     write_output_file(os.path.join(out, "metamorphic.md"), text)
+    # Scene files are scenes/NAME.json; numbers to 7 digits keep the file small and still tell apart
+    # what the tolerances tell apart.
     cols = ["kind", "exact", "label", "stage", "base", "twin", "verdict", "base_status", "twin_status", "base_energy",
-            "twin_energy", "rel_energy", "dv", "dd", "base_kkt", "twin_kkt", "base_file", "twin_file"]
+            "twin_energy", "rel_energy", "dv", "dd", "base_kkt", "twin_kkt"]
+
+    def short(r):
+        return {k: ("%.7g" % v if isinstance(v, float) else v) for k, v in r.items()}
+
     with output_text(os.path.join(out, "metamorphic-findings.csv"), newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=cols + ["scene", "energy_a", "energy_b", "kkt_a", "kkt_b", "file"],
-                            extrasaction="ignore")
+        wr = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
         wr.writeheader()
         for r in twin_rows:
             if r["verdict"] in ("disagree", "status differs"):
-                wr.writerow(r)
-        for r in cd:
-            wr.writerow(dict(r, kind="newton vs ipopt-exact"))
+                wr.writerow(short(r))
+        for r in cd:  # newton against ipopt-exact: base = twin = the scene, base_* newton's, twin_* ipopt-exact's
+            wr.writerow(short(dict(kind="newton vs ipopt-exact", exact=True, label="", stage=r["stage"], base=r["scene"],
+                                   twin=r["scene"], verdict="disagree", base_status="converged", twin_status="converged",
+                                   base_energy=r["energy_a"], twin_energy=r["energy_b"], rel_energy=r["rel_energy"],
+                                   dv=r["dv"], dd=r["dd"], base_kkt=r["kkt_a"], twin_kkt=r["kkt_b"])))
     return len(dis), len(cd), false_conv
 
 
