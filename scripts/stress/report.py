@@ -169,6 +169,10 @@ def write_report(rows, inputs, out, include=()):
       "workbench's verdict (violation ≤ %g, relative KKT residual ≤ %g, from the returned point), "
       "never by the back-end's own claim. Budgets differ between studies (see `studies/stress/README.md`), "
       "so rates are given per study too.\n" % (", ".join("`%s`" % p for p in inputs), FEASIBILITY, OPTIMALITY))
+    for path in include:
+        with open(path) as f:
+            title = f.readline().lstrip("# ").strip()
+        w("Also below: **%s**, its own section (from `%s`), with its runs counted there.\n" % (title, path))
     w("| study | runs | stage rows | back-ends |\n|---|---|---|---|")
     for s in studies:
         n = sum(1 for k in runs if k[0] == s)
