@@ -33,9 +33,10 @@ std::string fmt(const char* f, auto... args) {
 
 void print_stage_line(const iss::StageResult& s) {
   const auto& e = s.evaluations;
-  std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  kkt %.2e  %.4f s\n",
+  std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  stat %.2e  kkt %.2e  %.4f s\n",
                    iss::stage_name(s.kind), s.status.c_str(), s.iterations, e.energy, e.gradient, e.constraints,
-                   e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.kkt_residual, s.wall_time_s);
+                   e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.stationarity, s.kkt_residual,
+                   s.wall_time_s);
 }
 
 std::string out_path_for(const std::string& out, const std::string& solver, bool many) {
@@ -59,28 +60,36 @@ int main(int argc, char** argv) {
   auto* solvers_cmd = app.add_subcommand("solvers", "List the back-ends.");
 
   auto* solve = app.add_subcommand("solve", "Find the shape of a scene: elastica, twisted elastica, interlaced.");
-  std::string scene_path, solver = "ipopt-lbfgs", stages = "elastica,twisted,interlaced", overlap = "vector", out,
+  std::string scene_path, solver = "newton", stages = "elastica,twisted,interlaced", overlap = "vector", out,
                                    frame = "auto";
   iss::SolverOptions so;
   iss::VerdictTolerances vt;
+  so.constraint_tolerance = vt.feasibility;  // every back-end is asked for the feasibility the verdict checks
+  so.max_iterations = 20000;                 // the case study's budget (studies/case-study.json)
+  so.time_limit_s = 60.0;
   solve->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
-  solve->add_option("--solver", solver, "back-end name (see `iss solvers`), or `all`")->capture_default_str();
+  solve->add_option("--solver", solver, "back-end name (see `iss solvers`; the paper's method is ipopt-lbfgs), or `all`")
+      ->capture_default_str();
   solve->add_option("--stages", stages, "stages to run, a prefix of elastica,twisted,interlaced")->capture_default_str();
   solve->add_option("--overlap", overlap, "overlap equations: vector (regular, 3 rows) or paper (the paper's pair)")
       ->check(CLI::IsMember({"vector", "paper"}))
       ->capture_default_str();
   solve->add_option("--frame", frame, "parametrisation handed to the back-end: bishop (the paper's), reference "
-                                      "(frames transported in time, exact Hessians), or auto (reference for back-ends "
-                                      "that need a Hessian); the verdict is always computed in the Bishop one")
-      ->check(CLI::IsMember({"auto", "bishop", "reference"}))
+                                      "(frames transported in time, exact Hessians), edges (the same with edge-vector unknowns, for long "
+                                      "strands), or auto (reference or, above 1000 edges a strand, edges for back-ends "
+                                      "that need a Hessian); the verdict is computed from the geometry")
+      ->check(CLI::IsMember({"auto", "bishop", "reference", "edges"}))
       ->capture_default_str();
   solve->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
   solve->add_option("--constraint-tol", so.constraint_tolerance, "the back-end's feasibility tolerance")->capture_default_str();
   solve->add_option("--max-iter", so.max_iterations, "iteration limit per subproblem")->capture_default_str();
   solve->add_option("--time-limit", so.time_limit_s, "wall-time limit per stage, s")->capture_default_str();
-  solve->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs)")->capture_default_str();
+  solve->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs, nlopt-auglag); 0: the "
+                                                         "back-end's tuned default")->capture_default_str();
   solve->add_option("--feasibility-tol", vt.feasibility, "verdict: largest violation, m or rad")->capture_default_str();
-  solve->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
+  solve->add_option("--stationarity-tol", vt.stationarity,
+                    "verdict: the stationarity measure (the relative energy the point can still lose, docs/verdict.md)")
+      ->capture_default_str();
   solve->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
                                   "FILE.<solver>.json)");
   double perturb = 0.0;
@@ -93,8 +102,21 @@ int main(int argc, char** argv) {
   solve->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
       ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
       ->capture_default_str();
+  int nested = 0;
+  solve->add_option("--nested", nested, "nested iteration: solve at halved edge counts first, down to this many "
+                                       "edges a strand, each level warm-started from the coarser one (0: off)")
+      ->check(CLI::Range(0, 1 << 30))
+      ->capture_default_str();
+  std::vector<std::string> backend_options;
+  solve->add_option("--option", backend_options, "a back-end option KEY=VALUE (repeatable; see `iss solvers`)");
+  std::string elastica = "planar";
+  solve->add_option("--elastica", elastica, "stage I as the planar elastica (in-plane coordinates, no angles) or the "
+                                            "full 3D stage; the verdict is the same either way")
+      ->check(CLI::IsMember({"planar", "full"}))
+      ->capture_default_str();
   solve->add_flag("--verbose", so.verbose, "let the back-end print its own log");
-  solve->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
+  solve->footer("Examples:\n  iss solve studies/scenes/case-study-v1.json --out r.json\n"
+                "  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r-paper.json");
 
   auto* check = app.add_subcommand("check", "Recompute energies, violations and verdicts of a result from its "
                                             "vertices and directors alone.");
@@ -203,7 +225,7 @@ int main(int argc, char** argv) {
         const auto scene = iss::read_scene_file(path);
         iss::PipelineOptions po;
         po.solver.tolerance = po.solver.constraint_tolerance = ref_tol;
-        po.frame = s->needs_hessian ? iss::Frame::Reference : iss::Frame::Bishop;
+        po.frame = s->needs_hessian ? iss::hessian_frame(scene) : iss::Frame::Bishop;
         const auto r = iss::run_pipeline(scene, s->name, s->solve, po);
         nlohmann::json stages = nlohmann::json::object();
         for (const auto& st : r.stages) {
@@ -233,12 +255,21 @@ int main(int argc, char** argv) {
   }
 
   // solve
+  for (const auto& kv : backend_options) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::cerr << "iss solve: --option: '" << kv << "' is not KEY=VALUE\n";
+      return kExitBadInput;
+    }
+    so.extra[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
   iss::PipelineOptions po;
   po.solver = so;
   po.verdict = vt;
   po.overlap = overlap == "paper" ? iss::OverlapForm::Paper : iss::OverlapForm::Vector;
   po.start_perturbation = perturb;
   po.perturbation_seed = perturb_seed;
+  po.planar_elastica = elastica == "planar";
   if (stages == "elastica") po.last_stage = iss::StageKind::Elastica;
   else if (stages == "elastica,twisted") po.last_stage = iss::StageKind::Twisted;
   else if (stages == "elastica,twisted,interlaced") po.last_stage = iss::StageKind::Interlaced;
@@ -280,14 +311,19 @@ int main(int argc, char** argv) {
     std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
               << ":\n";
     iss::PipelineResult r;
-    po.frame = frame == "reference" || (frame == "auto" && s->needs_hessian) ? iss::Frame::Reference : iss::Frame::Bishop;
+    po.frame = frame == "edges"       ? iss::Frame::Edges
+               : frame == "reference" ? iss::Frame::Reference
+               : frame == "bishop"    ? iss::Frame::Bishop
+               : s->needs_hessian     ? iss::hessian_frame(scene)
+                                      : iss::Frame::Bishop;
     if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
       std::cerr << "iss solve: --frame bishop: " << s->name
                 << " needs exact Hessians, which only the reference frame provides\n";
       return kExitBadInput;
     }
     try {
-      r = iss::run_pipeline(scene, s->name, s->solve, po);
+      r = nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, po, nested)
+                     : iss::run_pipeline(scene, s->name, s->solve, po);
     } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
       std::cerr << "iss solve: " << e.what() << "\n";
       return kExitBadInput;

@@ -1,5 +1,7 @@
 #include "iss/result_io.hpp"
 
+#include <limits>
+
 #include <cmath>
 
 namespace iss {
@@ -28,6 +30,8 @@ json result_to_json(const PipelineResult& r) {
     opts["start_perturbation"] = r.start_perturbation;
     opts["perturbation_seed"] = r.perturbation_seed;
   }
+  json formulation = {{"frame", frame_name(r.frame)}, {"overlap", overlap_form_name(r.overlap)}};
+  if (r.planar_elastica) formulation["elastica"] = "planar";  // only then: other files stay as they were
   json stages = json::array();
   for (const auto& s : r.stages) {
     json strands = json::array();
@@ -57,12 +61,16 @@ json result_to_json(const PipelineResult& r) {
                       {"iterations", s.iterations},
                       {"subproblems", s.subproblems},
                       {"largest_subproblem_iterations", s.largest_subproblem_iterations},
+                      {"edge_iterations", s.edge_iterations},
                       {"evaluations", {{"energy", e.energy}, {"gradient", e.gradient}, {"constraints", e.constraints},
                                        {"jacobian", e.jacobian}, {"hessian", e.hessian}}},
                       {"wall_time_s", s.wall_time_s},
                       {"energy", energy_json(s.energy)},
                       {"max_constraint_violation", num(s.max_violation)},
                       {"kkt_residual", num(s.kkt_residual)},
+                      {"stationarity", num(s.stationarity)},
+                      {"stationarity_floor", num(s.stationarity_floor)},
+                      {"stable", s.stable},
                       {"solver_exit", s.solver_exit},
                       {"solver_message", s.solver_message},
                       {"strands", strands},
@@ -72,7 +80,7 @@ json result_to_json(const PipelineResult& r) {
   return {{"format", "iss-result/1"},
           {"scene", r.scene},
           {"solver", {{"name", r.solver}, {"options", opts}}},
-          {"formulation", {{"frame", frame_name(r.frame)}, {"overlap", overlap_form_name(r.overlap)}}},
+          {"formulation", formulation},
           {"stages", stages}};
 }
 

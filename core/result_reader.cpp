@@ -96,6 +96,9 @@ LoadedResult parse_result(const std::string& text, const std::string& path) {
     ls.energy = rd.energy(rd.at(s, "energy", p), p + ".energy");
     ls.max_violation = rd.num(rd.at(s, "max_constraint_violation", p), p + ".max_constraint_violation");
     ls.kkt_residual = rd.num(rd.at(s, "kkt_residual", p), p + ".kkt_residual");
+    // null where the measure could not be computed (written as infinity's JSON stand-in).
+    const json& stat = rd.at(s, "stationarity", p);
+    ls.stationarity = stat.is_null() ? std::numeric_limits<double>::infinity() : rd.num(stat, p + ".stationarity");
     const json& strands = rd.at(s, "strands", p);
     if (!strands.is_array()) rd.fail(p + ".strands", "expected an array");
     for (size_t i = 0; i < strands.size(); ++i) {
