@@ -13,7 +13,10 @@ add_library(iss_core STATIC
   stages.cpp
   pipeline.cpp
   result_io.cpp
+  output_file.cpp
+  result_reader.cpp
   check.cpp
+  stability.cpp
   reference_stage_problem.cpp
   kkt_system.cpp
   edge_stage_problem.cpp

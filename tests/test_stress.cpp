@@ -15,19 +15,17 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "cli.hpp"
+#include "iss/result_io.hpp"
 #include "iss/scene.hpp"
 
 using namespace iss;
+using iss::test::iss_binary, iss::test::quoted, iss::test::slurp;
 namespace fs = std::filesystem;
 
 namespace {
 
 std::string src(const std::string& rel) { return std::string(ISS_SOURCE_DIR) + "/" + rel; }
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 // The error of a file; FAILs when it was accepted or when anything but a SceneError escaped.
 void require_scene_error(const std::string& path) {
@@ -44,15 +42,6 @@ void require_scene_error(const std::string& path) {
     CHECK(std::string(e.what()) == path + ": " + e.json_path() + ": " + e.reason());
   }  // anything else propagates: Catch2 reports the test as failed with the exception's message
   CHECK(refused);
-}
-
-// The `iss` binary sits beside iss_tests at the top of the build tree (CMAKE_RUNTIME_OUTPUT_DIRECTORY).
-std::string iss_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "iss").string(); }
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
 }
 
 fs::path scratch_dir() {
@@ -84,7 +73,8 @@ void require_cli_refuses(const std::string& scene_path) {
 
 std::vector<std::string> hostile_files() {
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(src("tests/data/hostile"))) files.push_back(e.path().string());
+  for (const auto& e : fs::directory_iterator(src("tests/data/hostile")))
+    if (e.is_regular_file()) files.push_back(e.path().string());  // results/ holds hostile result files
   std::sort(files.begin(), files.end());
   return files;
 }
@@ -171,5 +161,82 @@ TEST_CASE("an absurd but valid scene (E = 1e308) ends within its budgets, honest
       if (WEXITSTATUS(rc) == 1) CHECK(fs::exists(out));
     }
   }
+  fs::remove_all(dir);
+}
+
+namespace {
+
+std::vector<std::string> files_in(const std::string& rel) {
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(src(rel)))
+    if (e.is_regular_file()) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+TEST_CASE("every hostile result file is refused with an error naming file and path, by the reader and iss check",
+          "[stress]") {
+  const auto files = files_in("tests/data/hostile/results");
+  REQUIRE(files.size() >= 20);  // scripts/stress/make-hostile.py, and what the fuzzer found (results/fuzz/)
+  const std::string scene = src("studies/scenes/case-study-v1.json");
+  for (const auto& f : files)
+    DYNAMIC_SECTION(fs::path(f).filename().string()) {
+      bool refused = false;
+      try {
+        (void)read_result_file(f);
+      } catch (const std::runtime_error& e) {  // anything else propagates and fails the test
+        refused = true;
+        const std::string m = e.what();
+        INFO("message: " << m);
+        CHECK(m.rfind(f + ": ", 0) == 0);
+        CHECK(m.size() > f.size() + 2);
+      }
+      CHECK(refused);
+      const std::string cmd = "timeout 60 " + quoted(iss_binary()) + " check " + quoted(scene) + " " + quoted(f) +
+                              " >/dev/null 2>&1";
+      const int rc = std::system(cmd.c_str());
+      REQUIRE(WIFEXITED(rc));
+      CHECK(WEXITSTATUS(rc) == 2);
+    }
+}
+
+TEST_CASE("the fuzzer's seed result files read back", "[stress]") {
+  const auto files = files_in("tests/data/results");
+  REQUIRE(files.size() >= 3);
+  for (const auto& f : files) DYNAMIC_SECTION(fs::path(f).filename().string()) {
+      const LoadedResult r = read_result_file(f);
+      CHECK(r.stages.size() == 3);
+    }
+}
+
+TEST_CASE("a handle on a support is refused before solving, with the default back-end; the exact check stays",
+          "[stress]") {
+  const fs::path dir = scratch_dir();
+  const std::string err = (dir / "stderr.txt").string(), out = (dir / "stdout.txt").string();
+  auto solve = [&](const std::string& scene, const std::string& extra) {
+    const std::string cmd = "timeout 120 " + quoted(iss_binary()) + " solve " + quoted(scene) + extra + " >" +
+                            quoted(out) + " 2>" + quoted(err);
+    const int rc = std::system(cmd.c_str());
+    REQUIRE(WIFEXITED(rc));
+    return WEXITSTATUS(rc);
+  };
+  // Within one edge length in plan: refused by the scene reader, before stage I (no stage line).
+  const std::string on_support = src("tests/data/invalid-scenes/handle-on-support.json");
+  CHECK(solve(on_support, "") == 2);  // the default back-end
+  CHECK(slurp(err).find(on_support + ": crossings[0].handle: ") != std::string::npos);
+  CHECK(slurp(out).find("elastica") == std::string::npos);
+  // Farther than an edge in plan, but still nearest to clamped vertex 1 once stage II is solved: the
+  // pipeline's nearest-vertex check refuses it then.
+  std::string text = slurp(on_support);
+  const std::string h = "[-1.0, 0.1, 0.5]";
+  REQUIRE(text.find(h) != std::string::npos);
+  text.replace(text.find(h), h.size(), "[-0.62, 0.05, 0.05]");
+  const std::string near_support = (dir / "near-support.json").string();
+  std::ofstream(near_support) << text;
+  CHECK(solve(near_support, " --solver newton") == 2);
+  CHECK(slurp(err).find(near_support + ": crossings[0].handle: ") != std::string::npos);
+  CHECK(slurp(err).find("(after stage II) is vertex 1 of 0..10, which is clamped") != std::string::npos);
   fs::remove_all(dir);
 }

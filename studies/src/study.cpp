@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "iss/solvers/registry.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 
 namespace iss {
@@ -335,6 +336,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   const fs::path out = fs::path(opt.output_root) / spec.name;
   fs::create_directories(out / "results");
   fs::create_directories(out / "runs");
+  // A summary file that could not be written is refused now, not after every run has been solved.
+  for (const char* f : {"runs.csv", "histories.csv", "summary.md"}) check_output_target((out / f).string());
   // A run's result file, and its meta file, whose presence marks the run as finished.
   const auto result_file = [&](const std::string& id) { return out / "results" / (id + ".json"); };
   const auto meta_file = [&](const std::string& id) { return out / "runs" / (id + ".json"); };
@@ -418,8 +421,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
                  {"wall_times_s", p.times},
                  {"repeat_starts_s", p.starts}};
     // The result first, then the meta file that marks the run as finished (resume looks for both).
-    write_file_atomically(result_file(id).string(), result_to_json(p.last).dump(1) + "\n");
-    write_file_atomically(meta_file(id).string(), meta.dump(1) + "\n");
+    write_output_file(result_file(id).string(), result_to_json(p.last).dump(1) + "\n");
+    write_output_file(meta_file(id).string(), meta.dump(1) + "\n");
     ++done, ++fresh;
     fresh_time += p.seconds;
   };
@@ -549,7 +552,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
         << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
         << r.largest_subproblem_iterations << "," << r.stationarity << "," << r.stationarity_floor << ","
         << r.edge_iterations << "\n";
-    write_file_atomically((out / "runs.csv").string(), c.str());
+    write_output_file((out / "runs.csv").string(), c.str());
   }
   {
     std::ostringstream c;
@@ -567,7 +570,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
           << h["evaluations"].get<long>() << "\n";
       }
     }
-    write_file_atomically((out / "histories.csv").string(), c.str());
+    write_output_file((out / "histories.csv").string(), c.str());
   }
   {
     std::ostringstream m;
@@ -621,7 +624,7 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
       m << "| " << parts[0] << " | " << parts[1] << " | " << parts[2] << " | " << parts[3] << " | "
         << fmt_g(v.first, 15) << " | " << v.second << " |\n";
     }
-    write_file_atomically((out / "summary.md").string(), m.str());
+    write_output_file((out / "summary.md").string(), m.str());
   }
   return not_converged;
 }
