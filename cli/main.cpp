@@ -8,8 +8,10 @@
 #include <sstream>
 
 #include "iss/check.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 #include "iss/solvers/registry.hpp"
+#include "iss/stability.hpp"
 #include "study.hpp"
 
 #ifndef ISS_VERSION
@@ -18,7 +20,12 @@
 
 namespace {
 
-constexpr int kExitConverged = 0, kExitNotConverged = 1, kExitBadInput = 2;
+constexpr int kExitConverged = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitWriteFailed = 3;
+
+// A refused output target is bad input (2); a write that failed on the way (a full disk) is 3.
+int exit_code_of(const iss::OutputError& e) {
+  return e.kind() == iss::OutputError::Kind::BadTarget ? kExitBadInput : kExitWriteFailed;
+}
 
 std::string fmt(const char* f, auto... args) {
   char buf[512];
@@ -52,9 +59,11 @@ std::string all_stages() {
 
 void print_stage_line(const iss::StageResult& s) {
   const auto& e = s.evaluations;
-  std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  kkt %.2e  %.4f s\n",
+  std::cout << fmt("  %-10s %-14s iter %6d  evals f/g/c/J/H %ld/%ld/%ld/%ld/%ld  E %.10g J  viol %.2e  stat %.2e  "
+                   "kkt %.2e  %.4f s\n",
                    iss::to_string(s.kind), iss::to_string(s.status), s.iterations, e.energy, e.gradient, e.constraints,
-                   e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.kkt_residual, s.wall_time_s);
+                   e.jacobian, e.hessian, s.energy.total(), s.max_violation, s.stationarity, s.kkt_residual,
+                   s.wall_time_s);
 }
 
 // The table `iss solve --solver all` ends with.
@@ -93,17 +102,26 @@ struct SolversCommand {
 
 struct SolveCommand {
   CLI::App* cmd = nullptr;
-  std::string scene_path, solver = "ipopt-lbfgs", stages = all_stages(),
-              overlap = iss::to_string(iss::OverlapForm::Vector), out, frame = "auto";
+  std::string scene_path, solver = "newton", stages = all_stages(),
+              overlap = iss::to_string(iss::OverlapForm::Vector), out, frame = "auto", elastica = "planar";
   iss::SolverOptions so;
   iss::VerdictTolerances vt;
   double perturb = 0.0;
   std::uint64_t perturb_seed = 1;
+  int nested = 0;
+  std::vector<std::string> backend_options;
+
+  SolveCommand() {
+    so.constraint_tolerance = vt.feasibility;  // every back-end is asked for the feasibility the verdict checks
+    so.max_iterations = 20000;                 // the case study's budget (studies/case-study.json)
+    so.time_limit_s = 60.0;
+  }
 
   void define(CLI::App& app) {
     cmd = app.add_subcommand("solve", "Find the shape of a scene: elastica, twisted elastica, interlaced.");
     cmd->add_option("SCENE", scene_path, "iss-scene/1 file")->required();
-    cmd->add_option("--solver", solver, "back-end name (see `iss solvers`), or `all`")->capture_default_str();
+    cmd->add_option("--solver", solver, "back-end name (see `iss solvers`; the paper's method is ipopt-lbfgs), or `all`")
+        ->capture_default_str();
     cmd->add_option("--stages", stages, "stages to run, a prefix of " + all_stages())->capture_default_str();
     cmd->add_option("--overlap", overlap, "overlap equations: vector (regular, 3 rows) or paper (the paper's pair)")
         ->check(CLI::IsMember(words_of<iss::OverlapForm>()))
@@ -111,8 +129,10 @@ struct SolveCommand {
     std::vector<std::string> frames = words_of<iss::Frame>();
     frames.insert(frames.begin(), "auto");
     cmd->add_option("--frame", frame, "parametrisation handed to the back-end: bishop (the paper's), reference "
-                                      "(frames transported in time, exact Hessians), or auto (reference for back-ends "
-                                      "that need a Hessian); the verdict is always computed in the Bishop one")
+                                      "(frames transported in time, exact Hessians), edges (the same with edge-vector "
+                                      "unknowns, for long strands), or auto (reference or, above 1000 edges a strand, "
+                                      "edges for back-ends that need a Hessian); the verdict is computed from the "
+                                      "geometry")
         ->check(CLI::IsMember(frames))
         ->capture_default_str();
     cmd->add_option("--tol", so.tolerance, "the back-end's optimality tolerance")->capture_default_str();
@@ -120,9 +140,13 @@ struct SolveCommand {
         ->capture_default_str();
     cmd->add_option("--max-iter", so.max_iterations, "iteration limit per subproblem")->capture_default_str();
     cmd->add_option("--time-limit", so.time_limit_s, "wall-time limit per stage, s")->capture_default_str();
-    cmd->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs)")->capture_default_str();
+    cmd->add_option("--lbfgs-history", so.lbfgs_history, "limited-memory history (ipopt-lbfgs, nlopt-auglag); 0: the "
+                                                         "back-end's tuned default")
+        ->capture_default_str();
     cmd->add_option("--feasibility-tol", vt.feasibility, "verdict: largest violation, m or rad")->capture_default_str();
-    cmd->add_option("--optimality-tol", vt.optimality, "verdict: relative KKT residual")->capture_default_str();
+    cmd->add_option("--stationarity-tol", vt.stationarity,
+                    "verdict: the stationarity measure (the relative energy the point can still lose, docs/verdict.md)")
+        ->capture_default_str();
     cmd->add_option("--out", out, "write the iss-result/1 file here (with --solver all: one file per back-end, "
                                   "FILE.<solver>.json)");
     cmd->add_option("--perturb", perturb, "perturb every stage's start: interior vertices by up to AMP rest edge "
@@ -133,17 +157,36 @@ struct SolveCommand {
     cmd->add_option("--seed", perturb_seed, "seed of --perturb (the same seed gives the same start, bit for bit)")
         ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{2'000'000'000}))
         ->capture_default_str();
+    cmd->add_option("--nested", nested, "nested iteration: solve at halved edge counts first, down to this many "
+                                        "edges a strand, each level warm-started from the coarser one (0: off)")
+        ->check(CLI::Range(0, 1 << 30))
+        ->capture_default_str();
+    cmd->add_option("--option", backend_options, "a back-end option KEY=VALUE (repeatable; see `iss solvers`)");
+    cmd->add_option("--elastica", elastica, "stage I as the planar elastica (in-plane coordinates, no angles) or the "
+                                            "full 3D stage; the verdict is the same either way")
+        ->check(CLI::IsMember({"planar", "full"}))
+        ->capture_default_str();
     cmd->add_flag("--verbose", so.verbose, "let the back-end print its own log");
-    cmd->footer("Example:\n  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r.json");
+    cmd->footer("Examples:\n  iss solve studies/scenes/case-study-v1.json --out r.json\n"
+                "  iss solve studies/scenes/case-study-v1.json --solver ipopt-lbfgs --out r-paper.json");
   }
 
   int run() const {
     iss::PipelineOptions po;
     po.solver = so;
+    for (const auto& kv : backend_options) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        std::cerr << "iss solve: --option: '" << kv << "' is not KEY=VALUE\n";
+        return kExitBadInput;
+      }
+      po.solver.extra[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
     po.verdict = vt;
     po.overlap = iss::parse_word<iss::OverlapForm>(overlap);  // CLI11 has checked the word
     po.start_perturbation = perturb;
     po.perturbation_seed = perturb_seed;
+    po.planar_elastica = elastica == "planar";
     const auto last = last_stage_of(stages);
     if (!last) {
       std::cerr << "iss solve: --stages: '" << stages << "' is not a prefix of " << all_stages()
@@ -169,12 +212,23 @@ struct SolveCommand {
       std::cerr << "iss solve: " << e.what() << "\n";
       return kExitBadInput;
     }
+    // Every output is checked before anything is solved: a bad --out costs no solve.
+    for (const auto* s : chosen) {
+      const std::string path = out_path_for(out, s->name, chosen.size() > 1);
+      if (path.empty()) continue;
+      try {
+        iss::check_output_target(path);
+      } catch (const iss::OutputError& e) {
+        std::cerr << "iss solve: --out: " << e.what() << "\n";
+        return exit_code_of(e);
+      }
+    }
     bool all_ok = true;
     std::vector<iss::PipelineResult> results;
     for (const auto* s : chosen) {
       std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
                 << ":\n";
-      po.frame = frame_auto ? iss::auto_frame(s->needs_hessian) : frame_given;
+      po.frame = frame_auto ? iss::auto_frame(s->needs_hessian, scene) : frame_given;
       if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
         std::cerr << "iss solve: --frame bishop: " << s->name
                   << " needs exact Hessians, which only the reference frame provides\n";
@@ -182,7 +236,8 @@ struct SolveCommand {
       }
       iss::PipelineResult r;
       try {
-        r = iss::run_pipeline(scene, s->name, s->solve, po);
+        r = nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, po, nested)
+                       : iss::run_pipeline(scene, s->name, s->solve, po);
       } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
         std::cerr << "iss solve: " << e.what() << "\n";
         return kExitBadInput;
@@ -191,11 +246,11 @@ struct SolveCommand {
       const std::string path = out_path_for(out, s->name, chosen.size() > 1);
       if (!path.empty()) {
         try {
-          iss::write_file_atomically(path, iss::result_to_json(r).dump(1) + "\n");
+          iss::write_output_file(path, iss::result_to_json(r).dump(1) + "\n");
           std::cout << "  wrote " << path << "\n";
-        } catch (const std::exception& e) {
+        } catch (const iss::OutputError& e) {
           std::cerr << "iss solve: " << e.what() << "\n";
-          return kExitBadInput;
+          return exit_code_of(e);
         }
       }
       all_ok = all_ok && r.all_converged();
@@ -211,12 +266,16 @@ struct SolveCommand {
 struct CheckCommand {
   CLI::App* cmd = nullptr;
   std::string scene_path, result_path;
+  bool curvature = false;
 
   void define(CLI::App& app) {
     cmd = app.add_subcommand("check", "Recompute energies, violations and verdicts of a result from its "
                                       "vertices and directors alone.");
     cmd->add_option("SCENE", scene_path, "the iss-scene/1 file the result was solved from")->required();
     cmd->add_option("RESULT", result_path, "iss-result/1 file")->required();
+    cmd->add_flag("--curvature", curvature, "also print each stage's second-order check: the eigenvalues of "
+                                            "the Hessian of the Lagrangian on the constraints' null space "
+                                            "(a strict local minimum, or a saddle the verdict cannot tell)");
     cmd->footer("Example:\n  iss check studies/scenes/case-study-v1.json r.json");
   }
 
@@ -226,6 +285,13 @@ struct CheckCommand {
       const auto result = iss::read_result_file(result_path);
       const auto rep = iss::check_result(scene, result);
       for (const auto& l : rep.lines) std::cout << "  " << l << "\n";
+      if (curvature && rep.ok()) {
+        const auto curv = iss::result_curvatures(scene, result);
+        for (size_t k = 0; k < curv.size(); ++k)
+          std::cout << fmt("  %-10s reduced Hessian (%d directions) eigenvalues %.3e .. %.3e: %s\n",
+                           iss::to_string(result.stages[k].kind), curv[k].dimension, curv[k].smallest,
+                           curv[k].largest, curv[k].what());
+      }
       for (const auto& m : rep.mismatches) std::cerr << result_path << ": " << m << "\n";
       std::cout << (rep.ok() ? "check passed: " : "check FAILED: ") << result_path << "\n";
       return rep.ok() ? 0 : kExitNotConverged;
@@ -260,7 +326,10 @@ struct StudyCommand {
       std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
                 << out_root << "/" << spec.name << "/summary.md\n";
       return 0;  // a back-end failing a case is a finding, written in the summary, not an error
-    } catch (const std::exception& e) {
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss study: " << e.what() << "\n";
+      return exit_code_of(e);
+    } catch (const std::exception& e) {  // bad study or scene files among them
       std::cerr << "iss study: " << e.what() << "\n";
       return kExitBadInput;
     }
@@ -293,6 +362,12 @@ struct ReferenceEnergiesCommand {
       std::cerr << "iss reference-energies: --solver: " << iss::unknown_solver_message(solver) << "\n";
       return kExitBadInput;
     }
+    try {
+      iss::check_output_target(out);
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss reference-energies: --out: " << e.what() << "\n";
+      return exit_code_of(e);
+    }
     nlohmann::json file = {{"format", "iss-reference-energies/1"}, {"solver", solver}, {"tolerance", tolerance},
                            {"scenes", nlohmann::json::object()}};
     bool ok = true;
@@ -301,7 +376,7 @@ struct ReferenceEnergiesCommand {
         const auto scene = iss::read_scene_file(path);
         iss::PipelineOptions po;
         po.solver.tolerance = po.solver.constraint_tolerance = tolerance;
-        po.frame = iss::auto_frame(s->needs_hessian);
+        po.frame = iss::auto_frame(s->needs_hessian, scene);
         const auto r = iss::run_pipeline(scene, s->name, s->solve, po);
         nlohmann::json stages = nlohmann::json::object();
         for (const auto& st : r.stages) {
@@ -320,7 +395,12 @@ struct ReferenceEnergiesCommand {
       std::cerr << "iss reference-energies: a stage did not converge; the reference is not written\n";
       return kExitNotConverged;
     }
-    iss::write_file_atomically(out, file.dump(2) + "\n");
+    try {
+      iss::write_output_file(out, file.dump(2) + "\n");
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss reference-energies: " << e.what() << "\n";
+      return exit_code_of(e);
+    }
     std::cout << "wrote " << out << "\n";
     return 0;
   }
@@ -334,7 +414,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("iss ") + ISS_VERSION);
   app.require_subcommand(1);
   app.footer("Exit codes: 0 every stage converged (or the check passed), 1 a stage did not converge (the result "
-             "is still written) or the check found a mismatch, 2 bad input.");
+             "is still written) or the check found a mismatch, 2 bad input (including an output path that names "
+             "a device, FIFO, directory or socket, or a missing folder), 3 an output could not be written (a full "
+             "disk, an I/O error; the previous file is left as it was).");
 
   SolversCommand solvers;
   SolveCommand solve;

@@ -13,8 +13,15 @@ add_library(iss_core STATIC
   stages.cpp
   pipeline.cpp
   result_io.cpp
+  output_file.cpp
+  result_reader.cpp
   check.cpp
+  stability.cpp
   reference_stage_problem.cpp
+  kkt_system.cpp
+  edge_stage_problem.cpp
+  refinement.cpp
+  planar_elastica_problem.cpp
 )
 add_library(iss::core ALIAS iss_core)
 set_target_properties(iss_core PROPERTIES EXPORT_NAME core)

@@ -11,7 +11,7 @@ endforeach()
 configure_file(${PROJECT_SOURCE_DIR}/cmake/iss_solvers_config.hpp.in
                ${PROJECT_BINARY_DIR}/include/iss/solvers/config.hpp @ONLY)
 
-add_library(iss_solvers STATIC registry.cpp newton_solver.cpp)
+add_library(iss_solvers STATIC registry.cpp newton_solver.cpp option_reader.cpp)
 add_library(iss::solvers ALIAS iss_solvers)
 set_target_properties(iss_solvers PROPERTIES EXPORT_NAME solvers)
 target_link_libraries(iss_solvers PUBLIC iss_core)

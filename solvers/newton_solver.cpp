@@ -7,6 +7,8 @@
 // and the iterate moves to (x + a dx, l + a dl).
 #include "iss/solvers/newton_solver.hpp"
 
+#include "iss/kkt_system.hpp"
+
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
@@ -23,8 +25,6 @@ namespace iss {
 namespace {
 
 using Vec = Eigen::VectorXd;
-using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-using Ldlt = Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>>;  // ordered by KktSystem
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
@@ -40,16 +40,6 @@ std::string sci(double v) {
   return buf;
 }
 
-double extra_option(const SolverOptions& o, const char* key, double fallback) {
-  const auto it = o.extra.find(key);
-  if (it == o.extra.end()) return fallback;
-  try {
-    return std::stod(it->second);
-  } catch (...) {
-    return fallback;
-  }
-}
-
 // Adds the lifetime of the object to a time account.
 struct Timed {
   explicit Timed(double& to) : to_(to) {}
@@ -60,266 +50,11 @@ struct Timed {
   Stopwatch t_;
 };
 
-// An N x N compressed-column matrix with the given pattern (outer: N + 1 column starts, inner: row
-// indices, sorted within each column) and every stored value equal to `value`.
-SpMat pattern_matrix(int N, const std::vector<int>& outer, const std::vector<int>& inner, double value) {
-  SpMat M(N, N);
-  M.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
-  std::copy(outer.begin(), outer.end(), M.outerIndexPtr());
-  std::copy(inner.begin(), inner.end(), M.innerIndexPtr());
-  std::fill(M.valuePtr(), M.valuePtr() + inner.size(), value);
-  return M;
-}
-
-// The compressed-column pattern (values zero, rows sorted within each column, duplicates merged) of
-// an N x N matrix with entries at rc[k] = (row, col); slot[k] is the position of entry k. A counting
-// sort by column, then a sort of each (short) column.
-SpMat compress(int N, const std::vector<std::pair<int, int>>& rc, std::vector<int>& slot) {
-  std::vector<int> start(static_cast<size_t>(N) + 1, 0), ids(rc.size());
-  for (const auto& [r, c] : rc) ++start[static_cast<size_t>(c) + 1];
-  for (int c = 0; c < N; ++c) start[c + 1] += start[c];
-  {
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (size_t k = 0; k < rc.size(); ++k) ids[fill[rc[k].second]++] = static_cast<int>(k);
-  }
-  std::vector<int> outer(static_cast<size_t>(N) + 1, 0), inner;
-  inner.reserve(rc.size());
-  slot.assign(rc.size(), -1);
-  for (int c = 0; c < N; ++c) {
-    const auto b = ids.begin() + start[c], e = ids.begin() + start[c + 1];
-    std::sort(b, e, [&](int x, int y) { return rc[x].first < rc[y].first; });
-    for (auto it = b; it != e; ++it) {
-      if (inner.size() == static_cast<size_t>(outer[c]) || inner.back() != rc[*it].first) inner.push_back(rc[*it].first);
-      slot[*it] = static_cast<int>(inner.size()) - 1;
-    }
-    outer[c + 1] = static_cast<int>(inner.size());
-  }
-  return pattern_matrix(N, outer, inner, 0.0);
-}
-
-// The symmetric pattern (both triangles and the full diagonal) of H + A^T A over the n variables, from
-// the lower-triangle Hessian structure and the Jacobian's: each column j gathers its Hessian
-// neighbours and the columns of every constraint row that touches j.
-SpMat symmetric_pattern(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js) {
-  // Rows of A by constraint, and the constraints of each column.
-  std::vector<int> row_start(static_cast<size_t>(m) + 1, 0), col_start(static_cast<size_t>(n) + 1, 0);
-  for (const auto& e : js) ++row_start[e.row + 1], ++col_start[e.col + 1];
-  for (int k = 0; k < m; ++k) row_start[k + 1] += row_start[k];
-  for (int j = 0; j < n; ++j) col_start[j + 1] += col_start[j];
-  std::vector<int> row_cols(js.size()), col_rows(js.size());
-  {
-    std::vector<int> rf(row_start.begin(), row_start.end() - 1), cf(col_start.begin(), col_start.end() - 1);
-    for (const auto& e : js) row_cols[rf[e.row]++] = e.col, col_rows[cf[e.col]++] = e.row;
-  }
-  // Hessian neighbours of each column, both triangles.
-  std::vector<int> h_start(static_cast<size_t>(n) + 1, 0), h_adj(2 * hs.size());
-  for (const auto& e : hs) ++h_start[e.col + 1], ++h_start[e.row + 1];
-  for (int j = 0; j < n; ++j) h_start[j + 1] += h_start[j];
-  {
-    std::vector<int> hf(h_start.begin(), h_start.end() - 1);
-    for (const auto& e : hs) h_adj[hf[e.col]++] = e.row, h_adj[hf[e.row]++] = e.col;
-  }
-  std::vector<int> mark(static_cast<size_t>(n), -1), outer(static_cast<size_t>(n) + 1, 0), inner;
-  inner.reserve(h_adj.size() + static_cast<size_t>(n) + 4 * js.size());
-  const auto add = [&](int i, int j) {
-    if (mark[i] != j) mark[i] = j, inner.push_back(i);
-  };
-  for (int j = 0; j < n; ++j) {
-    add(j, j);
-    for (int q = h_start[j]; q < h_start[j + 1]; ++q) add(h_adj[q], j);
-    for (int q = col_start[j]; q < col_start[j + 1]; ++q) {
-      const int k = col_rows[q];
-      for (int p = row_start[k]; p < row_start[k + 1]; ++p) add(row_cols[p], j);
-    }
-    std::sort(inner.begin() + outer[j], inner.end());
-    outer[j + 1] = static_cast<int>(inner.size());
-  }
-  return pattern_matrix(n, outer, inner, 1.0);
-}
-
-// The KKT matrix in a fixed compressed pattern: the Hessian pattern, the full diagonal and the
-// Jacobian, stored as the upper triangle of a symmetrically permuted matrix. The elimination order
-// puts every constraint node first: the constraint block is diagonal, so those pivots are exactly
-// -dc, and what remains is H + dw I + A^T A / dc, positive definite exactly when K has the right
-// inertia. An LDL^T without pivoting is therefore never derailed by zero diagonal entries of H (a
-// linear variable), and its pivot signs are the inertia. The variables follow in an AMD order of the
-// pattern of H + A^T A. The symbolic analysis is done once; every iteration only refills the values.
-class KktSystem {
- public:
-  KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js)
-      : n_(n), m_(m), hs_(hs), js_(js), pos_(static_cast<size_t>(n + m)) {
-    // AMD order of the variables on the pattern of H + A^T A, built directly in compressed form
-    // (both triangles, as the ordering wants them): with triplet assembly and a sparse product the
-    // set-up before the first iteration took 357 us on stage III of the case study, now 155 us.
-    {
-      SpMat S = symmetric_pattern(n, m, hs, js);
-      Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
-      // AMDOrdering would first symmetrise its input (a transpose and a sum); S is symmetric already.
-      Eigen::internal::minimum_degree_ordering(S, order);  // order.indices()[k]: the variable eliminated k-th
-      for (int k = 0; k < m; ++k) pos_[n + k] = k;
-      for (int k = 0; k < n; ++k) pos_[order.indices()[k]] = m + k;
-    }
-    // The upper triangle of the permuted K: the Hessian's entries, the Jacobian's, then the diagonal;
-    // each entry's slot in the value array comes out of the compression.
-    std::vector<std::pair<int, int>> rc;
-    rc.reserve(hs.size() + js.size() + static_cast<size_t>(n + m));
-    for (const auto& e : hs) rc.push_back(upper(e.row, e.col));
-    for (const auto& e : js) rc.push_back(upper(n + e.row, e.col));
-    for (int i = 0; i < n + m; ++i) rc.emplace_back(pos_[i], pos_[i]);
-    std::vector<int> slot;
-    K_ = compress(n + m, rc, slot);
-    h_slot_.assign(slot.begin(), slot.begin() + static_cast<long>(hs.size()));
-    a_slot_.assign(slot.begin() + static_cast<long>(hs.size()), slot.begin() + static_cast<long>(hs.size() + js.size()));
-    d_slot_.assign(slot.begin() + static_cast<long>(hs.size() + js.size()), slot.end());
-    ldlt_.analyzePattern(K_);
-  }
-
-  bool analysed() const { return ldlt_.info() == Eigen::Success; }
-  long nonzeros() const { return K_.nonZeros(); }
-
-  // Fills K with H (or the identity when h is null) + dw I in the top block, A below it and -dc I in
-  // the bottom block, and remembers what it holds so that apply() multiplies by it with dc = 0.
-  void assemble(const double* h, const double* a, double dw, double dc) {
-    h_ = h;
-    a_ = a;
-    dw_ = dw;
-    double* v = K_.valuePtr();
-    std::fill(v, v + K_.nonZeros(), 0.0);
-    if (h) {
-      for (size_t e = 0; e < h_slot_.size(); ++e) v[h_slot_[e]] += h[e];
-    } else {
-      for (int i = 0; i < n_; ++i) v[d_slot_[i]] += 1.0;
-    }
-    for (int i = 0; i < n_; ++i) v[d_slot_[i]] += dw;
-    for (size_t e = 0; e < a_slot_.size(); ++e) v[a_slot_[e]] += a[e];
-    for (int k = 0; k < m_; ++k) v[d_slot_[n_ + k]] -= dc;
-    norm_ = -1;  // computed by the first solve: most assemblies of the inertia search are never solved
-  }
-
-  // Infinity norm of the assembled symmetric matrix, for the relative residual of the refinement.
-  double norm() {
-    if (norm_ >= 0) return norm_;
-    Vec rows = Vec::Zero(n_ + m_);
-    const double* v = K_.valuePtr();
-    const int* outer = K_.outerIndexPtr();
-    const int* inner = K_.innerIndexPtr();
-    for (int col = 0; col < n_ + m_; ++col)
-      for (int q = outer[col]; q < outer[col + 1]; ++q) {
-        rows[inner[q]] += std::abs(v[q]);
-        if (inner[q] != col) rows[col] += std::abs(v[q]);
-      }
-    return norm_ = inf_norm(rows);
-  }
-
-  // Numeric LDL^T; false on a zero or non-finite pivot. Counts the signs of the pivots: by
-  // Sylvester's law of inertia they are the inertia of K.
-  bool factorize(int& positive, int& negative) {
-    const Timed timed(factor_s);
-    ++factorizations;
-    positive = negative = 0;
-    ldlt_.factorize(K_);
-    if (ldlt_.info() != Eigen::Success) return false;
-    const Vec d = ldlt_.vectorD();
-    for (Eigen::Index i = 0; i < d.size(); ++i) {
-      if (!std::isfinite(d[i]) || d[i] == 0.0) return false;
-      (d[i] > 0 ? positive : negative)++;
-    }
-    return true;
-  }
-
-  // y = K0 s, K0 the assembled matrix without the -dc I block.
-  void apply(const Vec& s, Vec& y) const {
-    y.setZero(n_ + m_);
-    if (h_) {
-      for (size_t e = 0; e < hs_.size(); ++e) {
-        const int r = hs_[e].row, c = hs_[e].col;
-        y[r] += h_[e] * s[c];
-        if (r != c) y[c] += h_[e] * s[r];
-      }
-    } else {
-      y.head(n_) += s.head(n_);
-    }
-    y.head(n_) += dw_ * s.head(n_);
-    for (size_t e = 0; e < js_.size(); ++e) {
-      const int k = n_ + js_[e].row, j = js_[e].col;
-      y[j] += a_[e] * s[k];
-      y[k] += a_[e] * s[j];
-    }
-  }
-
-  // Solves K0 s = rhs with the factorisation of K (dc > 0) and iterative refinement against K0:
-  // the iteration contracts at a rate ~ dc / (dc + sigma_min(A H^-1 A^T)), so with A of full row
-  // rank the regularisation leaves no trace in the step. Where A is (nearly) rank deficient the
-  // refinement stalls, and the step is that of the regularised system; `exact` says which happened.
-  // Refinement stops once |rhs - K0 s| <= eta |rhs| (an inexact Newton step with forcing term eta:
-  // eta = O(KKT residual) keeps the convergence quadratic) or at rounding level.
-  Vec solve(const Vec& rhs, double eta, bool& exact) {
-    const Timed timed(solve_s);
-    Vec s = ldl_solve(rhs);
-    ++solves;
-    Vec y(n_ + m_);
-    apply(s, y);
-    Vec r = rhs - y;
-    double rn = inf_norm(r);
-    const double rhs_norm = inf_norm(rhs), k_norm = norm();
-    for (int it = 0; it < 12; ++it) {
-      if (!(rn > std::max(4 * kEps * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm))) break;
-      Vec s2 = s + ldl_solve(r);
-      ++solves;
-      apply(s2, y);
-      Vec r2 = rhs - y;
-      const double rn2 = inf_norm(r2);
-      const bool better = rn2 < rn;
-      if (better) {
-        s.swap(s2);
-        r.swap(r2);
-      }
-      if (!(rn2 < 0.5 * rn)) {
-        if (better) rn = rn2;
-        break;
-      }
-      rn = rn2;
-    }
-    exact = rn <= std::max(1e-10 * (k_norm * inf_norm(s) + rhs_norm), eta * rhs_norm);
-    return s;
-  }
-
-  // Where the time goes, for the message.
-  double factor_s = 0, solve_s = 0;
-  int factorizations = 0, solves = 0;
-
- private:
-  // K^-1 b in the original numbering.
-  Vec ldl_solve(const Vec& b) const {
-    Vec bp(n_ + m_);
-    for (int i = 0; i < n_ + m_; ++i) bp[pos_[i]] = b[i];
-    const Vec sp = ldlt_.solve(bp);
-    Vec out(n_ + m_);
-    for (int i = 0; i < n_ + m_; ++i) out[i] = sp[pos_[i]];
-    return out;
-  }
-  // (row, col) of the permuted upper-triangle position of the original entry (i, j).
-  std::pair<int, int> upper(int i, int j) const {
-    const int a = pos_[i], b = pos_[j];
-    return {std::min(a, b), std::max(a, b)};
-  }
-  int n_, m_;
-  const std::vector<SparsityEntry>& hs_;
-  const std::vector<SparsityEntry>& js_;
-  std::vector<int> pos_;  // original index (variables, then constraints) -> position in K_
-  SpMat K_;
-  std::vector<int> h_slot_, a_slot_, d_slot_;
-  Ldlt ldlt_;
-  const double* h_ = nullptr;
-  const double* a_ = nullptr;
-  double dw_ = 0, norm_ = 0;
-};
-
 class NewtonRun {
  public:
-  NewtonRun(Problem& p, const SolverOptions& o, const IterationObserver& obs, const Stopwatch& clock,
-            SolverReport& rep, Vec cl)
-      : p_(p), o_(o), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
+  NewtonRun(Problem& p, const SolverOptions& o, const NewtonOptions& no, const IterationObserver& obs,
+            const Stopwatch& clock, SolverReport& rep, Vec cl)
+      : p_(p), o_(o), no_(no), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
         hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)), kkt_(n_, m_, hs_, js_),
         setup_s_(clock.seconds()) {}
 
@@ -374,21 +109,19 @@ class NewtonRun {
     return q;
   }
   void least_squares_multipliers();
-  bool newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::string& why);
+  // The Newton step with inertia correction from a shift of at least dw_floor. zero_factorised: K
+  // with dw = 0 is already factorised (by measure_stationarity) with those pivot signs.
+  bool newton_step(double dw_floor, bool zero_factorised, int zero_positive, int zero_negative, Vec& dx, Vec& dl,
+                   double& dw, std::string& why);
+  // Factorises K with dw = 0 at the current point and returns the verdict's stationarity measure
+  // (verdict.hpp, docs/verdict.md) at the current multipliers, infinity when K has the wrong inertia.
+  double measure_stationarity(const Vec& grad_l, bool& factorised, int& positive, int& negative);
   bool line_search(const Vec& dx, const Vec& dl, double dw);
   void finish(SolverExit exit, const std::string& head);
-  double rounding_floor() const;
-  std::string at_floor_message(int k, double stat) const {
-    return "stopped at the rounding floor after " + std::to_string(k) + " iterations: relative KKT residual " +
-           sci(stat) + " (best " + sci(best_stat_) + " at iteration " + std::to_string(best_k_) +
-           "), rounding floor estimated at " + sci(floor_) + " = eps |H| |x| / max(1, |g|) (tolerance " +
-           sci(o_.tolerance) + ")";
-  }
-  // A residual within this factor of the estimated floor counts as being at the floor.
-  static constexpr double kFloorFactor = 1;
 
   Problem& p_;
   const SolverOptions& o_;
+  const NewtonOptions& no_;
   const IterationObserver& obs_;
   const Stopwatch& clock_;
   SolverReport& rep_;
@@ -415,9 +148,8 @@ class NewtonRun {
   Vec x_new_, c_new_;
   double f_new_ = 0, alpha_ = 0;
   bool soc_used_ = false;
-  std::vector<double> residuals_;
-  double floor_ = 0, best_stat_ = std::numeric_limits<double>::infinity();
-  int best_k_ = 0;
+  std::vector<double> residuals_;  // max(violation, relative KKT residual) per iteration
+  NewtonDetails details_;
   double fc_s_ = 0, gj_s_ = 0, h_s_ = 0;  // time in the problem's evaluations, for the message
   std::string start_note_;  // for the message
   int n_inertia_ = 0, n_soc_ = 0, n_backtracks_ = 0, n_inexact_ = 0, n_negligible_ = 0;
@@ -440,9 +172,24 @@ void NewtonRun::least_squares_multipliers() {
 
 // The Newton step with inertia correction: dw starts at dw_floor (normally 0) and grows until K has
 // n positive and m negative pivots. False (with the reason) when no admissible shift is found.
-bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::string& why) {
+double NewtonRun::measure_stationarity(const Vec& grad_l, bool& factorised, int& positive, int& negative) {
+  kkt_.assemble(hval_.data(), aval_.data(), 0.0, dc_);
+  factorised = kkt_.factorize(positive, negative);
+  if (!factorised || positive != n_ || negative != m_) return std::numeric_limits<double>::infinity();
+  Vec rhs = Vec::Zero(n_ + m_);
+  rhs.head(n_) = -grad_l;
+  bool exact = true;
+  const Vec s = kkt_.solve(rhs, 1e-14, exact);
+  // Plus the multipliers' price of the remaining violation, as the verdict counts it.
+  const double decrease = 0.5 * std::abs(grad_l.dot(s.head(n_))) + (m_ > 0 ? std::abs(lam_.dot(c_)) : 0.0);
+  if (!std::isfinite(decrease)) return std::numeric_limits<double>::infinity();
+  return decrease == 0.0 ? 0.0 : decrease / std::abs(f_);
+}
+
+bool NewtonRun::newton_step(double dw_floor, bool zero_factorised, int zero_positive, int zero_negative, Vec& dx,
+                            Vec& dl, double& dw, std::string& why) {
   const double dw0 = 1e-4 * h_scale_, dw_min = 1e-20 * h_scale_;
-  const double dw_max = extra_option(o_, "newton_max_delta_w", 1e20) * h_scale_;
+  const double dw_max = no_.max_delta_w * h_scale_;
   dw = dw_floor;
   const auto admissible = [&](double w) {
     kkt_.assemble(hval_.data(), aval_.data(), w, dc_);
@@ -450,35 +197,20 @@ bool NewtonRun::newton_step(double dw_floor, Vec& dx, Vec& dl, double& dw, std::
     return kkt_.factorize(pos, neg) && pos == n_ && neg == m_;
   };
   double dw_failed = -1;  // the largest shift seen to fail in this search
-  for (;;) {
-    kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
-    int pos = 0, neg = 0;
-    const bool ok = kkt_.factorize(pos, neg);
+  for (bool first = true;; first = false) {
+    int pos = zero_positive, neg = zero_negative;
+    bool ok = zero_factorised;
+    if (!(first && dw == 0 && zero_factorised)) {
+      kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
+      ok = kkt_.factorize(pos, neg);
+    }
     if (ok && pos == n_ && neg == m_) {
-      // The growth by 100x (8x with history) overshoots the smallest admissible shift by up to that
-      // factor, and an overshooting shift costs twice: the step shrinks towards a scaled gradient step,
-      // and its multipliers are inflated by the shift (lam + dl ~ dw (A A^T)^-1 c when dw I dominates),
-      // which makes the next Hessian of the Lagrangian more indefinite still (stage III of the case
-      // study climbed to energies 30x the final one that way). Bracket the smallest admissible shift
-      // to a factor 8 by geometric bisection and take 1.5 times its upper end: a few extra
-      // factorisations (~20 us each on stage III of the case study) against a Hessian evaluation of
-      // ~125 us there (the stage III messages in results/case-study). Bracketing (then to a factor 4,
-      // taking twice its upper end), measured on the seven case study scenes together with the
-      // penalty rule in line_search: iterations per stage I 19 -> 15, II 34 -> 31, III 160 -> 144 in
-      // total, same equilibria (before the unit-free scaling). The factor 8 and the 1.5 came later
-      // from a grid (bracket 4, 8, 16; overshoot 1.25, 1.5, 2) on the seven scenes and on the
-      // 288 perturbed-start stages of the stress study: against the former 4 and 2, stage III took 120
-      // iterations in all instead of 125 (the largest 24 instead of 27), the perturbed stages 2870,
-      // 3792, 1649 instead of 2892, 3839, 1726 (I, II, III), with 8 % fewer factorisations; all
-      // converged either way. Bracket 10-16 saved factorisations but cost iterations (134-143 in all:
-      // from the usual start ratio 1e4 they stop after two halvings, at a factor 10, not three, at
-      // 3.2); 2-3 cost 20 % more factorisations for 120-126, and left 1-2 perturbed stages unconverged.
-      // The lower end 1e-4 dw too: 1e-3 and 3e-3 (one bisection fewer) took 127-131, 1e-5 131.
-      // Probing dw / 8 first (one factorisation where the bisection takes three when it brackets
-      // there): 6 % fewer factorisations, but 132 stage III iterations in all, v2 29.
-      // When the growth step (x8 with history) found the shift, the bracket is already a factor 8
-      // and is not narrowed: that shift can be up to 12 times the smallest admissible one. The
-      // measurements above are of this rule as it stands.
+      // The growth overshoots the smallest admissible shift by up to its factor, and an overshooting
+      // shift costs twice: a shorter, more gradient-like step, and multipliers inflated by the shift,
+      // which make the next Hessian of the Lagrangian more indefinite still. So the smallest
+      // admissible shift is bracketed to a factor 8 and 1.5 times the upper end taken (docs/newton.md
+      // has the measurements behind both numbers). A shift found by the 8x growth step is not
+      // narrowed further.
       if (dw > 0 && dw_failed >= 0) {
         double lo = dw_failed > 0 ? dw_failed : 1e-4 * dw, hi = dw;
         while (hi > 8 * lo) {
@@ -543,13 +275,12 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   // Multipliers of a step with a Hessian shift are inflated by the shift (see newton_step): there the
   // penalty follows only what the descent condition below needs, so that it does not license large
   // increases of f for small decreases of |c| far from the solution. Near it dw = 0 and the penalty
-  // exceeds the multipliers again, as exactness of the l1 merit wants. (Any fraction of |lam + dl|
-  // up to 0.1 instead of none gives the same iterations on the case study.)
+  // exceeds the multipliers again, as exactness of the l1 merit wants.
   double nu_needed = m_ > 0 && dw == 0 ? inf_norm(lam_ + dl) : 0.0;
   if (pred > 0) nu_needed = std::max(nu_needed, (gdx + 0.5 * std::max(quad, 0.0)) / ((1 - rho) * pred));
   // The penalty follows the multipliers both ways: one kept at the peak of a transient (multipliers of
   // 1e4 at a poor early iterate) turns the line search into a crawl along the constraints, tiny steps
-  // that hardly change |c| (a Maratos-like stall of hundreds of iterations on interlaced stages).
+  // that hardly change |c|.
   if (nu_ < nu_needed || nu_ > 10 * nu_needed) nu_ = 1.1 * nu_needed;
   const double phi0 = f_ + nu_ * theta0;
   // Upper bound on the directional derivative of phi along dx (phi is convex in the constraints).
@@ -602,40 +333,43 @@ bool NewtonRun::line_search(const Vec& dx, const Vec& dl, double dw) {
   return false;
 }
 
-// The stationarity residual that rounding x to working precision leaves on its own: the gradient of
-// the Lagrangian moves by about |H| eps |x| (|H| the largest absolute row sum of the Hessian of the
-// Lagrangian), relative to max(1, |g|).
-double NewtonRun::rounding_floor() const {
-  // In the caller's units: H_ij = g_unit_i H~_ij x_scale_j (both 1 when the numbers are the caller's).
-  Vec rows = Vec::Zero(n_);
-  const bool scaled = x_scale_.size() > 0;
-  for (size_t e = 0; e < hs_.size(); ++e) {
-    const int r = hs_[e].row, c = hs_[e].col;
-    const double h = std::abs(hval_[e]);
-    rows[r] += scaled ? h * x_scale_[c] : h;
-    if (r != c) rows[c] += scaled ? h * x_scale_[r] : h;
-  }
-  if (scaled) rows = rows.cwiseProduct(g_unit_);
-  return kEps * inf_norm(rows) * std::max(1.0, caller_x_norm()) / std::max(1.0, inf_norm(caller_gradient(g_)));
-}
-
 void NewtonRun::finish(SolverExit exit, const std::string& head) {
   rep_.exit = exit;
   rep_.x.assign(x_.data(), x_.data() + n_);
   rep_.wall_time_s = clock_.seconds();
+  NewtonDetails& d = details_;
+  d.inertia_corrections = n_inertia_;
+  d.second_order_corrections = n_soc_;
+  d.backtracks = n_backtracks_;
+  d.regularised_steps = n_inexact_;
+  d.factorizations = kkt_.factorizations;
+  d.solves = kkt_.solves;
+  d.dense_rows = kkt_.dense_rows();
+  d.delta_c = dc_;
+  d.setup_s = setup_s_;
+  d.factorization_s = kkt_.factor_s;
+  d.solve_s = kkt_.solve_s;
+  d.energy_and_constraints_s = fc_s_;
+  d.gradient_and_jacobian_s = gj_s_;
+  d.hessian_s = h_s_;
   std::string msg = "newton: " + head + " (" + std::to_string(n_inertia_) + " iterations with inertia correction, " +
                     std::to_string(n_soc_) + " second-order corrections, " + std::to_string(n_backtracks_) +
                     " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
                     "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
                     " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
                     sci(kkt_.solve_s) + " s; evaluations: f and c " + sci(fc_s_) + " s, g and J " + sci(gj_s_) +
-                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all" + start_note_ + "); KKT residuals";
-  const size_t shown = 25;
-  const size_t from = residuals_.size() > shown ? residuals_.size() - shown : 0;
-  if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(residuals_.size()) + ")";
-  msg += ":";
-  for (size_t i = from; i < residuals_.size(); ++i) msg += " " + sci(residuals_[i]);
+                    " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all" + start_note_ + ")";
+  const auto tail = [&](const char* what, const std::vector<double>& v) {
+    const size_t shown = 25, from = v.size() > shown ? v.size() - shown : 0;
+    msg += std::string("; ") + what;
+    if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(v.size()) + ")";
+    msg += ":";
+    for (size_t i = from; i < v.size(); ++i) msg += " " + sci(v[i]);
+  };
+  tail("stationarity", d.stationarity);
+  tail("KKT residuals", residuals_);
   rep_.message = msg;
+  rep_.details = d;
 }
 
 void NewtonRun::run() {
@@ -648,24 +382,20 @@ void NewtonRun::run() {
   }
   hval_.resize(static_cast<Eigen::Index>(hs_.size()));
   least_squares_multipliers();
-  // In the unit-free numbers the multipliers are forces in units of B / L^2: O(0.1) at the smooth
-  // starts of the case study. Estimates far above that belong to a kinked start (perturbed vertices:
-  // bending forces of ~500, tensions of ~1000), and their share of the Hessian of the Lagrangian
-  // (multiplier x constraint curvature) is so indefinite that the first shift was 5x max|H|, whose
-  // inflated multipliers fed the next one: 4 of 90 perturbed runs of the stress study ran off to
-  // 1e4 - 1e6 J and failed. Starting those from zero multipliers (Ipopt's constr_mult_init_max rule)
-  // converged all four, in about half the iterations.
-  // Only the unit-free numbers give "large" a meaning: in a problem's own units (no suggested scales)
-  // the estimate is kept unless the option says otherwise (a hanging chain of 2000 unit weights has
-  // tensions of ~500 that are right from the start).
-  const double lam_max = extra_option(o_, "newton_max_initial_multiplier",
-                                      x_scale_.size() ? 100.0 : std::numeric_limits<double>::infinity());
+  // In the unit-free numbers the multipliers are forces in units of B / L^2, small at smooth starts.
+  // Estimates far above that belong to a kinked start, and the indefinite share they give the Hessian
+  // of the Lagrangian sends the first shifts and multipliers climbing (docs/newton.md): start those
+  // from zero multipliers, as Ipopt's constr_mult_init_max does. Only unit-free numbers give "large" a
+  // meaning, so in a problem's own units the estimate is kept unless the option says otherwise.
+  const double lam_max = !std::isnan(no_.max_initial_multiplier) ? no_.max_initial_multiplier
+                         : x_scale_.size()                         ? 100.0
+                                                                   : std::numeric_limits<double>::infinity();
   if (m_ > 0 && inf_norm(lam_) > lam_max) {
     start_note_ = "; started from zero multipliers (least-squares estimate " + sci(inf_norm(lam_)) + " > " + sci(lam_max) + ")";
+    details_.zero_start_multipliers = true;
     lam_.setZero();
   }
-  double dc_rel = extra_option(o_, "newton_delta_c", 1e-4);
-  if (!(dc_rel > 0)) dc_rel = 1e-8;  // the elimination order relies on dc > 0
+  const double dc_rel = no_.delta_c;
   bool dc_set = false;
 
   for (int k = 0;; ++k) {
@@ -674,31 +404,6 @@ void NewtonRun::run() {
     const double viol = caller_violation();
     const double stat = inf_norm(caller_gradient(grad_l)) / std::max(1.0, inf_norm(caller_gradient(g_)));
     residuals_.push_back(std::max(viol, stat));
-    IterationRecord rec{k, f_ * f_unit_, viol, clock_.seconds(), 0};
-    rec.kkt_residual = stat;
-    rep_.history.push_back(rec);
-    if (obs_) obs_(rec);
-
-    if (viol <= o_.constraint_tolerance && stat <= o_.tolerance)
-      return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
-    // The rounding floor: a feasible iterate whose stationarity residual is within a small factor of
-    // what rounding x alone leaves (floor_, from the last Hessian) and that has not halved the best
-    // residual for three iterations will not get any better: say so instead of spinning. The floor
-    // estimate is an upper bound, far above the truth on long strands, so stopping after one such
-    // iteration (tried: it saves two iterations per strand in stage I) left energies 2e-7 off at
-    // 2000 edges, where the soft directions were still converging.
-    if (stat < 0.5 * best_stat_) {
-      best_stat_ = stat;
-      best_k_ = k;
-    }
-    if (viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_ && k - best_k_ >= 3)
-      return finish(SolverExit::Failure, at_floor_message(k, stat));
-    if (k >= o_.max_iterations)
-      return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");
-    if (clock_.seconds() >= o_.time_limit_s)
-      return finish(SolverExit::TimeLimit, "time limit " + sci(o_.time_limit_s) + " s reached after " +
-                                               std::to_string(k) + " iterations");
-
     if (!hs_.empty()) {
       const Timed timed(h_s_);
       p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
@@ -706,13 +411,31 @@ void NewtonRun::run() {
     if (!all_finite(hval_)) return finish(SolverExit::Diverged, "non-finite Hessian at iteration " + std::to_string(k));
     const double h_max = hval_.size() ? hval_.lpNorm<Eigen::Infinity>() : 0.0;
     h_scale_ = h_max > 0 ? h_max : 1.0;
-    floor_ = rounding_floor();
     if (!dc_set) {
       // dc has the units of c^2 / f: scale it by max|A|^2 / max|H|.
       const double a_max = aval_.size() ? aval_.lpNorm<Eigen::Infinity>() : 0.0;
       dc_ = dc_rel * (a_max > 0 ? a_max * a_max : 1.0) / h_scale_;
       dc_set = true;
     }
+    // The stopping test is the verdict's stationarity measure (the energy Newton's model on the
+    // constraints still predicts can be lost, relative), from the factorisation the step reuses.
+    bool zero_factorised = false;
+    int zero_positive = 0, zero_negative = 0;
+    const double measure = measure_stationarity(grad_l, zero_factorised, zero_positive, zero_negative);
+    details_.kkt_residuals.push_back(stat);
+    details_.stationarity.push_back(measure);
+    IterationRecord rec{k, f_ * f_unit_, viol, clock_.seconds(), 0};
+    rec.kkt_residual = stat;
+    rep_.history.push_back(rec);
+    if (obs_) obs_(rec);
+
+    if (viol <= o_.constraint_tolerance && measure <= o_.tolerance)
+      return finish(SolverExit::Success, "converged in " + std::to_string(k) + " iterations");
+    if (k >= o_.max_iterations)
+      return finish(SolverExit::IterationLimit, "iteration limit " + std::to_string(o_.max_iterations) + " reached");
+    if (clock_.seconds() >= o_.time_limit_s)
+      return finish(SolverExit::TimeLimit, "time limit " + sci(o_.time_limit_s) + " s reached after " +
+                                               std::to_string(k) + " iterations");
 
     // A failed line search is retried with a larger Hessian shift (a shorter, more gradient-like step).
     bool accepted = false, shifted = false;
@@ -720,15 +443,13 @@ void NewtonRun::run() {
     std::string why;
     Vec dx, dl;
     for (int attempt = 0; attempt < 4 && !accepted; ++attempt) {
-      if (!newton_step(dw_floor, dx, dl, dw, why))
+      if (!newton_step(dw_floor, attempt == 0 && zero_factorised, zero_positive, zero_negative, dx, dl, dw, why))
         return finish(clock_.seconds() >= o_.time_limit_s ? SolverExit::TimeLimit : SolverExit::Failure, why);
       shifted = shifted || dw > 0;
       accepted = line_search(dx, dl, dw);
       if (!accepted) dw_floor = std::max(10 * dw, 1e-4 * h_scale_);
     }
     if (shifted) ++n_inertia_;
-    if (!accepted && viol <= o_.constraint_tolerance && stat <= kFloorFactor * floor_)
-      return finish(SolverExit::Failure, at_floor_message(k, stat) + "; the line search found no acceptable step");
     if (!accepted)
       return finish(SolverExit::Failure,
                     "line search failed at iteration " + std::to_string(k) +
@@ -739,8 +460,8 @@ void NewtonRun::run() {
                              : ", far from converged: are the derivatives consistent with the energy and constraints?)"));
     if (soc_used_) ++n_soc_;
     if (o_.verbose)
-      std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  stat %.2e  floor %.1e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",
-                   k, f_, viol, stat, floor_, dw, alpha_, soc_used_ ? " soc" : "", inf_norm(dx), inf_norm(dl), nu_);
+      std::fprintf(stderr, "newton %4d  f %+.10e  |c| %.2e  kkt %.2e  measure %.2e  dw %.1e  alpha %.3g%s  |dx| %.2e  |dl| %.2e  nu %.2e\n",
+                   k, f_, viol, stat, measure, dw, alpha_, soc_used_ ? " soc" : "", inf_norm(dx), inf_norm(dl), nu_);
 
     // Steps below the rounding of x and l change nothing: the residual is at its floor for this
     // scaling of the problem. Three in a row end the run instead of spinning to the iteration limit.
@@ -768,6 +489,46 @@ void NewtonRun::run() {
 }
 
 }  // namespace
+
+bool NewtonOptions::is_valid(std::string& error) const {
+  if (!(delta_c > 0) || !std::isfinite(delta_c)) error = "newton_delta_c must be positive and finite (the elimination order relies on dc > 0)";
+  else if (!(max_delta_w > 0)) error = "newton_max_delta_w must be positive";
+  else if (!std::isnan(max_initial_multiplier) && !(max_initial_multiplier >= 0))
+    error = "newton_max_initial_multiplier must be non-negative";
+  else return true;
+  return false;
+}
+
+bool NewtonOptions::parse(const SolverOptions& options, NewtonOptions& out, std::string& error) {
+  out = NewtonOptions{};
+  for (const auto& [key, text] : options.extra) {
+    double v = 0;
+    std::size_t used = 0;
+    try {
+      v = std::stod(text, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used == 0 || used != text.size()) {
+      error = "option " + key + ": '" + text + "' is not a number";
+      return false;
+    }
+    if (key == "newton_delta_c") out.delta_c = v;
+    else if (key == "newton_max_delta_w") out.max_delta_w = v;
+    else if (key == "newton_max_initial_multiplier") out.max_initial_multiplier = v;
+    else if (key == "newton_scaling" && (v == 0 || v == 1)) out.scaling = v != 0;
+    else if (key == "newton_scaling") {
+      error = "option newton_scaling: must be 0 or 1, not " + text;
+      return false;
+    } else {
+      error = "unknown option '" + key +
+              "' (newton reads newton_delta_c, newton_max_delta_w, newton_max_initial_multiplier, newton_scaling)";
+      return false;
+    }
+  }
+  if (!out.is_valid(error)) return false;
+  return true;
+}
 
 SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, const IterationObserver& observer) {
   Stopwatch clock;
@@ -807,7 +568,10 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
     // merit's penalty and the regularisation then mean the same in metres and in millimetres; the
     // stopping tests stay in the caller's units (report_unscaled). The iterates are mapped back
     // before they leave.
-    if (extra_option(options, "newton_scaling", 1.0) != 0.0)
+    NewtonOptions no;
+    std::string error;
+    if (!NewtonOptions::parse(options, no, error)) return refuse(error);
+    if (no.scaling)
       if (auto sp = ScaledProblem::from_suggestion(problem)) {
         sp->constraint_bounds(cl, cu);
         sp->start_point(rep.x);
@@ -815,7 +579,7 @@ SolverReport solve_with_newton(Problem& problem, const SolverOptions& options, c
       }
     Problem& solved = scaled ? static_cast<Problem&>(*scaled) : problem;
     Vec clv = Eigen::Map<const Vec>(cl.data(), m);
-    NewtonRun run(solved, options, observer, clock, rep, std::move(clv));
+    NewtonRun run(solved, options, no, observer, clock, rep, std::move(clv));
     if (scaled) run.report_unscaled(*scaled);
     run.run();
   } catch (const std::exception& e) {

@@ -286,7 +286,9 @@ TEST_CASE("a feasible start takes the curvature-balanced initial penalty and sti
 #endif
   for (const Backend& b : al) {
     SphereProjection p(kA5, feasible, {});
-    const SolverReport r = b.solve(p, tight_options(), nullptr);
+    SolverOptions o = tight_options();
+    o.extra["rho0"] = "0";  // the start rule (ceres-al's tuned default starts at a given rho0)
+    const SolverReport r = b.solve(p, o, nullptr);
     INFO(b.name << ": " << r.message);
     CHECK(r.message.find("curvature balance") != std::string::npos);
     CHECK(success_or_stall(r));

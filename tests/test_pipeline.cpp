@@ -11,6 +11,7 @@
 #include "case_study.hpp"
 #include "iss/check.hpp"
 #include "iss/solvers/registry.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 
 using namespace iss;
@@ -30,7 +31,7 @@ PipelineResult run(const Scene& sc, const std::string& solver, int max_iter, Ove
 
 LoadedResult round_trip(const PipelineResult& r) {
   const auto path = (std::filesystem::temp_directory_path() / ("iss-test-" + r.solver + ".json")).string();
-  write_file_atomically(path, result_to_json(r).dump());
+  write_output_file(path, result_to_json(r).dump());
   auto loaded = read_result_file(path);
   std::remove(path.c_str());
   return loaded;
@@ -136,7 +137,7 @@ TEST_CASE("a result file with an unknown stage, status or overlap form is refuse
     if (field == "stages[0].stage") j["stages"][0]["stage"] = word;
     if (field == "stages[0].status") j["stages"][0]["status"] = word;
     if (field == "formulation.overlap") j["formulation"]["overlap"] = word;
-    write_file_atomically(path, j.dump());
+    write_output_file(path, j.dump());
     CHECK_THROWS_WITH(read_result_file(path), Catch::StartsWith(path + ": " + field + ": unknown ") &&
                                                   Catch::Contains("'" + word + "' (expected \""));
   }
@@ -205,7 +206,7 @@ TEST_CASE("newton and ipopt-exact converge on every stage of variant 1 in both p
       INFO(solver << " " << to_string(st.kind) << ": " << st.solver_message);
       CHECK(st.status == StageStatus::Converged);
       CHECK(st.max_violation <= 1e-10);
-      CHECK(st.kkt_residual <= 1e-9);
+      CHECK(st.stationarity <= VerdictTolerances{}.stationarity);
     }
     check_clamps_and_end_directors(sc, r.stages[0], r.stages[1]);
     check_clamps_and_end_directors(sc, r.stages[0], r.stages[2]);

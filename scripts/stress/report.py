@@ -3,7 +3,7 @@
 writes OUT/report.md (tables) and OUT/figures/*.png, and OUT/failures.csv (every stage that did
 not converge).
 
-Usage: scripts/stress/report.py [--out results/stress] RESULTS/STUDY/runs.csv [...]
+Usage: scripts/stress/report.py [--out results/stress] [--include MD] RESULTS/STUDY/runs.csv [...]
 
 A run is one (scene, back-end, options, edges, perturbation, seed) of a study; it succeeds when every
 one of its stages converged by the workbench's verdict (status `converged`). The study of a
@@ -20,6 +20,9 @@ import re
 import statistics
 import sys
 from collections import OrderedDict, defaultdict
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from output_file import OutputFileError, output_text, save_figure, write_output_file  # noqa: E402
 
 STAGES = ["elastica", "twisted", "interlaced"]
 ROMAN = {"elastica": "I", "twisted": "II", "interlaced": "III"}
@@ -154,7 +157,7 @@ def cell(stages):
     return "?"
 
 
-def write_report(rows, inputs, out):
+def write_report(rows, inputs, out, include=()):
     runs = group_runs(rows)
     labels = label_order(rows)
     studies = list(OrderedDict((r["study"], None) for r in rows))
@@ -166,6 +169,10 @@ def write_report(rows, inputs, out):
       "workbench's verdict (violation ≤ %g, relative KKT residual ≤ %g, from the returned point), "
       "never by the back-end's own claim. Budgets differ between studies (see `studies/stress/README.md`), "
       "so rates are given per study too.\n" % (", ".join("`%s`" % p for p in inputs), FEASIBILITY, OPTIMALITY))
+    for path in include:
+        with open(path) as f:
+            title = f.readline().lstrip("# ").strip()
+        w("Also below: **%s**, its own section (from `%s`), with its runs counted there.\n" % (title, path))
     w("| study | runs | stage rows | back-ends |\n|---|---|---|---|")
     for s in studies:
         n = sum(1 for k in runs if k[0] == s)
@@ -302,13 +309,15 @@ def write_report(rows, inputs, out):
             r["wall_time_s"], fmt(r["max_violation"]), fmt(r["kkt_residual"]),
             msg[:100] + ("…" if len(msg) > 100 else "")))
     w("")
+    for path in include:  # sections written by other scripts (the metamorphic suite)
+        with open(path) as f:
+            w(f.read().rstrip("\n") + "\n")
     w("## Figures\n")
     for f, what in FIGURES:
         w("- `figures/%s`: %s" % (f, what))
         w("\n  ![%s](figures/%s)\n" % (what, f))
-    with open(os.path.join(out, "report.md"), "w") as f:
-        f.write("\n".join(md) + "\n")
-    with open(os.path.join(out, "failures.csv"), "w", newline="") as f:
+    write_output_file(os.path.join(out, "report.md"), "\n".join(md) + "\n")
+    with output_text(os.path.join(out, "failures.csv"), newline="") as f:
         cols = ["study", "run", "scene", "label", "edges", "perturbation", "seed", "stage", "status", "solver_exit",
                 "iterations", "wall_time_s", "energy", "max_violation", "kkt_residual", "solver_message"]
         wr = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
@@ -357,7 +366,7 @@ def draw(rows, runs, labels, figdir):
     ax.legend(fontsize=8, loc="lower left")
     ax.set_title("Stress studies: stages converged per back-end")
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "success_rate.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "success_rate.png"), dpi=120)
     plt.close(fig)
 
     # Iterations vs sweep parameter.
@@ -398,7 +407,7 @@ def draw(rows, runs, labels, figdir):
                 handles.append(h), names.append(n)
     fig.legend(handles, names, loc="upper center", ncol=len(names), fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 0.9))
-    fig.savefig(os.path.join(figdir, "iterations_vs_sweep.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "iterations_vs_sweep.png"), dpi=120)
     plt.close(fig)
 
     # Time vs edges.
@@ -421,7 +430,7 @@ def draw(rows, runs, labels, figdir):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "time_vs_edges.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "time_vs_edges.png"), dpi=120)
     plt.close(fig)
 
     # Violation and KKT distributions (empirical CDFs of log10).
@@ -441,7 +450,7 @@ def draw(rows, runs, labels, figdir):
     axes[1].legend(fontsize=8, loc="lower right")
     fig.suptitle("Distributions of the final residuals, every stage row of every study")
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "residuals.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "residuals.png"), dpi=120)
     plt.close(fig)
 
     # Success vs perturbation.
@@ -474,7 +483,7 @@ def draw(rows, runs, labels, figdir):
         ax.text(0.5, 0.5, "no stress-perturbed study among the inputs", ha="center", va="center")
         ax.set_axis_off()
     fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "success_vs_perturbation.png"), dpi=120)
+    save_figure(fig, os.path.join(figdir, "success_vs_perturbation.png"), dpi=120)
     plt.close(fig)
 
 
@@ -483,6 +492,8 @@ def main():
     ap.add_argument("runs", nargs="+", help="runs.csv files of stress studies")
     ap.add_argument("--out", default="results/stress", help="folder for report.md, failures.csv and figures/")
     ap.add_argument("--no-figures", action="store_true", help="tables only")
+    ap.add_argument("--include", action="append", default=[], metavar="MD",
+                    help="a Markdown section to include before the figures (scripts/stress/metamorphic.py's)")
     a = ap.parse_args()
     try:
         rows = []
@@ -499,12 +510,20 @@ def main():
                   % (r["run"], r["study"], r["stage"]), file=sys.stderr)
             return 2
         seen.add(key)
-    os.makedirs(a.out, exist_ok=True)
-    runs, labels, failed = write_report(rows, a.runs, a.out)
-    if not a.no_figures:
-        figdir = os.path.join(a.out, "figures")
-        os.makedirs(figdir, exist_ok=True)
-        draw(rows, runs, labels, figdir)
+    try:
+        os.makedirs(a.out, exist_ok=True)
+    except OSError as e:
+        print("report.py: --out %s: cannot make the folder: %s" % (a.out, e.strerror), file=sys.stderr)
+        return 2
+    try:
+        runs, labels, failed = write_report(rows, a.runs, a.out, a.include)
+        if not a.no_figures:
+            figdir = os.path.join(a.out, "figures")
+            os.makedirs(figdir, exist_ok=True)
+            draw(rows, runs, labels, figdir)
+    except OutputFileError as e:
+        print("report.py: %s" % e, file=sys.stderr)
+        return e.exit_code
     ok = len(runs) - len(failed)
     print("report: %d runs, %d succeeded (%.1f%%), %d failed: %s" % (
         len(runs), ok, 100.0 * ok / len(runs), len(failed), os.path.join(a.out, "report.md")))

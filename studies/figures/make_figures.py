@@ -27,6 +27,8 @@ import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "scripts"))
+from output_file import OutputFileError, output_text, save_figure, write_output_file  # noqa: E402
 from study_csv import StudyTableError, read_histories, read_runs  # noqa: E402
 
 STAGES = ["elastica", "twisted", "interlaced"]
@@ -44,8 +46,8 @@ def fnum(s):
 
 def save(fig, out_dir, name):
     os.makedirs(out_dir, exist_ok=True)
-    fig.savefig(os.path.join(out_dir, name + ".png"), dpi=DPI, bbox_inches="tight")
-    fig.savefig(os.path.join(out_dir, name + ".pdf"), bbox_inches="tight")
+    save_figure(fig, os.path.join(out_dir, name + ".png"), dpi=DPI, bbox_inches="tight")
+    save_figure(fig, os.path.join(out_dir, name + ".pdf"), bbox_inches="tight")
     plt.close(fig)
 
 
@@ -131,8 +133,7 @@ def time_to_target(runs, histories, out_dir):
             )
             cells.append("never" if hit is None else f"{fnum(hit['time_s']):.3g} ({hit['iteration']})")
         lines.append(f"| {r['scene']} | {r['stage']} | {r['label']} | " + " | ".join(cells) + " |")
-    with open(os.path.join(out_dir, "time-to-target.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_output_file(os.path.join(out_dir, "time-to-target.md"), "\n".join(lines) + "\n")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -380,8 +381,7 @@ def write_meshes(study_dir, scenes):
                 a = base + 2 * j
                 lines.append(f"f {a} {a + 2} {a + 3} {a + 1}")
             base += 2 * len(v)
-        with open(os.path.join(mesh_dir, f[:-5] + ".obj"), "w") as out:
-            out.write("\n".join(lines) + "\n")
+        write_output_file(os.path.join(mesh_dir, f[:-5] + ".obj"), "\n".join(lines) + "\n")
         count += 1
     return count
 
@@ -410,7 +410,7 @@ def newton_benchmark(runs, histories, out_dir, fast="newton", slow="ipopt-lbfgs"
              f"{exact} time (s) | {slow} to {target:g} (s) | ratio {slow}/{fast} | ratio {exact}/{fast} | E {fast} (J) | "
              f"E {slow} (J) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    ratios_slow, ratios_exact, iters, sub_iters = [], [], [], []
+    ratios_slow, ratios_exact, ratios_exact_hit, iters, sub_iters = [], [], [], [], []
     for sc in scenes:
         for st in STAGES:
             f, e, l = (table.get((sc, st, lab)) for lab in (fast, exact, slow))
@@ -428,6 +428,7 @@ def newton_benchmark(runs, histories, out_dir, fast="newton", slow="ipopt-lbfgs"
                 cell_e = f"{te:.4g}"
                 rex = f"{te / tf:.1f}" if e["status"] == "converged" else f">= {te / tf:.1f}"
                 ratios_exact.append(te / tf)
+                ratios_exact_hit.append((te / tf, e["status"] == "converged"))
             cell_l, rsl, el = "n/a", "n/a", "n/a"
             if l:
                 el = f"{float(l['energy']):.10g}"
@@ -442,12 +443,9 @@ def newton_benchmark(runs, histories, out_dir, fast="newton", slow="ipopt-lbfgs"
                          f"{e['status'] if e else 'n/a'} | {cell_e} | {cell_l} | {rsl} | {rex} | "
                          f"{float(f['energy']):.10g} | {el} |")
     if ratios_slow:
-        gm = math.exp(sum(math.log(r) for r, _ in ratios_slow) / len(ratios_slow))
-        lines += ["", f"Geometric mean of {slow}/{fast}: {gm:.0f} ({sum(1 for _, h in ratios_slow if not h)} of "
-                      f"{len(ratios_slow)} stages are lower bounds)."]
+        lines += ["", f"{slow}/{fast}: " + ratio_summary(ratios_slow, f"reached {target:g}", "never did")]
     if ratios_exact:
-        gm = math.exp(sum(math.log(r) for r in ratios_exact) / len(ratios_exact))
-        lines += [f"Geometric mean of {exact}/{fast}: {gm:.1f}."]
+        lines += [f"{exact}/{fast}: " + ratio_summary(ratios_exact_hit, "converged", "did not")]
     if iters:
         lines += [f"{fast} iterations per stage (summed over the stage's subproblems): max {max(iters)}, "
                   f"median {sorted(iters)[len(iters) // 2]}."]
@@ -455,8 +453,59 @@ def newton_benchmark(runs, histories, out_dir, fast="newton", slow="ipopt-lbfgs"
         lines += [f"{fast} iterations of the largest subproblem of a stage: max {max(sub_iters)}, median "
                   f"{sorted(sub_iters)[len(sub_iters) // 2]}; {sum(1 for i in sub_iters if i > 20)} of {len(sub_iters)} "
                   "stages above 20."]
-    with open(os.path.join(out_dir, "newton-benchmark.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    lines += peer_table(table, scenes, fast)
+    write_output_file(os.path.join(out_dir, "newton-benchmark.md"), "\n".join(lines) + "\n")
+
+
+def geometric_mean(values):
+    return math.exp(sum(math.log(v) for v in values) / len(values)) if values else float("nan")
+
+
+def ratio_summary(pairs, hit_word, miss_word):
+    """pairs: (ratio, measured). Measured ratios and lower bounds are counted and averaged apart."""
+    hit = [r for r, h in pairs if h]
+    miss = [r for r, h in pairs if not h]
+    out = f"{len(hit)} of {len(pairs)} stages measured ({hit_word})"
+    if hit:
+        out += f", geometric mean {geometric_mean(hit):.3g}"
+    out += f"; {len(miss)} lower bounds ({miss_word})"
+    if miss:
+        out += f", geometric mean >= {geometric_mean(miss):.3g}"
+    return out + "."
+
+
+def peer_table(table, scenes, fast):
+    """Every other back-end's stage time over newton's: measured where the peer converged (the
+    verdict), '>=' its whole stage time where it did not (it never got there within its budget)."""
+    labels = sorted({lab for (_, _, lab) in table if lab != fast})
+    if not labels:
+        return []
+    out = ["", f"## Every back-end against {fast}", "",
+           f"Stage wall time of each back-end over {fast}'s, from the same run: a plain number where the back-end "
+           "converged (the workbench's verdict), `>=` where it did not within its budget (its whole stage time: "
+           "a lower bound).", "",
+           "| scene | stage | " + " | ".join(labels) + " |", "|---|---|" + "---|" * len(labels)]
+    pairs = {lab: [] for lab in labels}
+    for sc in scenes:
+        for st in STAGES:
+            f = table.get((sc, st, fast))
+            if not f:
+                continue
+            tf = float(f["wall_time_s"])
+            cells = []
+            for lab in labels:
+                r = table.get((sc, st, lab))
+                if not r or tf <= 0:
+                    cells.append("n/a")
+                    continue
+                ratio = float(r["wall_time_s"]) / tf
+                ok = r["status"] == "converged"
+                pairs[lab].append((ratio, ok))
+                cells.append(f"{ratio:.3g}" if ok else f">= {ratio:.3g}")
+            out.append(f"| {sc} | {st} | " + " | ".join(cells) + " |")
+    out += [""] + [f"- {lab}/{fast}: " + ratio_summary(pairs[lab], "converged", "did not converge")
+                   for lab in labels if pairs[lab]]
+    return out
 
 
 def scaling_figure(scaling_dir, out_dir, label="newton"):
@@ -484,8 +533,7 @@ def scaling_figure(scaling_dir, out_dir, label="newton"):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     save(fig, out_dir, "newton-scaling")
-    with open(os.path.join(out_dir, "newton-scaling.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_output_file(os.path.join(out_dir, "newton-scaling.md"), "\n".join(lines) + "\n")
     return ["newton-scaling"]
 
 
@@ -538,4 +586,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except OutputFileError as e:
+        print(f"make_figures.py: {e}", file=sys.stderr)
+        sys.exit(e.exit_code)

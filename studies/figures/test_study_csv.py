@@ -28,11 +28,25 @@ class Contract(unittest.TestCase):
         results = os.path.join(HERE, "..", "..", "results")
         found = 0
         for study in sorted(os.listdir(results)):
-            if os.path.exists(os.path.join(results, study, "runs.csv")):
+            summary = os.path.join(results, study, "summary.md")
+            if not os.path.exists(summary):
+                continue
+            with open(summary) as f:
+                if not f.readline().startswith("# Study `"):  # a study's output, not another table
+                    continue
                 rows = study_csv.read_runs(os.path.join(results, study))
                 self.assertTrue(rows, study)
                 found += 1
         self.assertGreater(found, 0)
+
+    def test_an_older_table_reads_without_its_newer_columns(self):
+        with tempfile.TemporaryDirectory() as d:
+            with open(os.path.join(d, "runs.csv"), "w") as f:
+                old = study_csv.RUNS_COLUMNS[:study_csv.OLDEST_RUNS_COLUMNS]
+                f.write(",".join(old) + "\n" + ",".join(str(k) for k in range(len(old))) + "\n")
+            rows = study_csv.read_runs(d)
+            self.assertEqual(rows[0]["run"], "0")
+            self.assertNotIn("stationarity", rows[0])
 
     def test_another_header_is_refused_with_the_file_name(self):
         with tempfile.TemporaryDirectory() as d:

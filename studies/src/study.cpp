@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@
 #include <sstream>
 
 #include "iss/solvers/registry.hpp"
+#include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 
 namespace iss {
@@ -132,9 +134,12 @@ double median(std::vector<double> v) {
   return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
-std::string options_text(const SolverOptions& o) {
+std::string options_text(const StudySolver& sv) {
+  const SolverOptions& o = sv.options;
   std::ostringstream s;
   s << "max_iter=" << o.max_iterations << ";time_limit_s=" << o.time_limit_s << ";lbfgs_history=" << o.lbfgs_history;
+  if (sv.tolerance > 0) s << ";tol=" << sv.tolerance;
+  if (sv.constraint_tolerance > 0) s << ";constraint_tol=" << sv.constraint_tolerance;
   for (const auto& [k, v] : o.extra) s << ";" << k << "=" << v;
   return s.str();
 }
@@ -178,13 +183,25 @@ StudySpec read_study_file(const std::string& path) {
     if (e.is_string()) {
       sv.name = e;
     } else if (e.is_object()) {
-      only_keys(e, {"name", "label", "options", "frame", "repeats"}, path, p);
+      // "note": free text (where a configuration came from, e.g. results/tuning/), not read.
+      only_keys(e, {"name", "label", "options", "frame", "elastica", "repeats", "note", "nested"}, path, p);
+      if (e.contains("note") && !e["note"].is_string()) fail(path, p + ".note", "expected a string");
+      if (e.contains("elastica")) {
+        if (e["elastica"] != "planar" && e["elastica"] != "full" && e["elastica"] != "default")
+          fail(path, p + ".elastica", "expected \"planar\", \"full\" or \"default\"");
+        sv.elastica = e["elastica"];
+      }
       if (e.contains("repeats")) sv.repeats = positive_int(e["repeats"], path, p + ".repeats");
       if (e.contains("frame")) {
         const json& f = e["frame"];
         if (!f.is_string() || (f != "auto" && !from_string<Frame>(f.get<std::string>())))
           fail(path, p + ".frame", "expected \"auto\", " + expected_words<Frame>());
         if (f != "auto") sv.frame = from_string<Frame>(f.get<std::string>());
+      }
+      if (e.contains("nested")) {
+        if (!e["nested"].is_number_integer() || e["nested"].get<long long>() < 0 || e["nested"].get<long long>() > 1000000)
+          fail(path, p + ".nested", "expected a non-negative integer (edges of the coarsest level; 0: off)");
+        sv.nested = e["nested"].get<int>();
       }
       if (!e.contains("name") || !e["name"].is_string()) fail(path, p + ".name", "expected a back-end name");
       sv.name = e["name"];
@@ -200,6 +217,8 @@ StudySpec read_study_file(const std::string& path) {
           if (it.key() == "max_iter") sv.options.max_iterations = positive_int(*it, path, op);
           else if (it.key() == "time_limit_s") sv.options.time_limit_s = positive(*it, path, op);
           else if (it.key() == "lbfgs_history") sv.options.lbfgs_history = positive_int(*it, path, op);
+          else if (it.key() == "tol") sv.tolerance = positive(*it, path, op);
+          else if (it.key() == "constraint_tol") sv.constraint_tolerance = positive(*it, path, op);
           else if (it->is_string()) sv.options.extra[it.key()] = it->get<std::string>();
           else if (it->is_number()) sv.options.extra[it.key()] = it->dump();
           else fail(path, op, "expected a number or a string");
@@ -277,9 +296,12 @@ StudySpec read_study_file(const std::string& path) {
   if (j.contains("verdict")) {
     const auto& v = j["verdict"];
     if (!v.is_object()) fail(path, "verdict", "expected an object");
-    only_keys(v, {"feasibility", "optimality"}, path, "verdict");
+    only_keys(v, {"feasibility", "optimality", "stationarity"}, path, "verdict");
     if (v.contains("feasibility")) s.verdict.feasibility = positive(v["feasibility"], path, "verdict.feasibility");
-    if (v.contains("optimality")) s.verdict.optimality = positive(v["optimality"], path, "verdict.optimality");
+    if (v.contains("optimality"))
+      throw std::runtime_error(path + ": verdict.optimality: the verdict's stationarity test is now the measure of "
+                                      "docs/verdict.md; give its tolerance as verdict.stationarity");
+    if (v.contains("stationarity")) s.verdict.stationarity = positive(v["stationarity"], path, "verdict.stationarity");
   }
   if (j.contains("reference_solvers")) {
     if (!j["reference_solvers"].is_array()) fail(path, "reference_solvers", "expected an array of labels");
@@ -370,10 +392,14 @@ PendingRun prepare_run(const StudySpec& spec, const std::vector<Scene>& scenes, 
   p.po.overlap = key.overlap;
   p.po.verdict = spec.verdict;
   p.po.solver = key.solver->options;
-  p.po.solver.tolerance = p.po.solver.constraint_tolerance = key.tolerance;
+  // The back-end's own tolerances when the study sets them for it, else the swept one.
+  p.po.solver.tolerance = key.solver->tolerance > 0 ? key.solver->tolerance : key.tolerance;
+  p.po.solver.constraint_tolerance =
+      key.solver->constraint_tolerance > 0 ? key.solver->constraint_tolerance : key.tolerance;
+  if (key.solver->elastica != "default") p.po.planar_elastica = key.solver->elastica == "planar";
   p.po.start_perturbation = key.perturbation;
   p.po.perturbation_seed = key.seed;
-  p.po.frame = key.solver->frame.value_or(auto_frame(p.info->needs_hessian));
+  p.po.frame = key.solver->frame.value_or(auto_frame(p.info->needs_hessian, p.scene));
   return p;
 }
 
@@ -386,18 +412,19 @@ void write_run(const PendingRun& p, const StudyFiles& files) {
                      {"scene_file", key.scene_path},
                      {"solver", key.solver->name},
                      {"label", key.solver->label},
-                     {"options", options_text(key.solver->options)},
+                     {"options", options_text(*key.solver)},
                      {"tolerance", key.tolerance},
                      {"edges", key.edges == 0 ? p.scene.strands.front().edges : key.edges},
                      {"overlap", to_string(key.overlap)},
                      {"perturbation", key.perturbation},
                      {"seed", key.seed},
                      {"frame", to_string(p.po.frame)},
+                     {"elastica", p.po.planar_elastica ? "planar" : "full"},
                      {"repeats", p.repeats},
                      {"wall_times_s", p.times},
                      {"repeat_starts_s", p.starts}};
-  write_file_atomically(files.result(id).string(), result_to_json(p.last).dump(1) + "\n");
-  write_file_atomically(files.meta(id).string(), meta.dump(1) + "\n");
+  write_output_file(files.result(id).string(), result_to_json(p.last).dump(1) + "\n");
+  write_output_file(files.meta(id).string(), meta.dump(1) + "\n");
 }
 
 // Makes every run that is not finished (every run, without resume). Runs that differ only in the
@@ -427,7 +454,9 @@ void execute_runs(const StudySpec& spec, const std::vector<Scene>& scenes, const
         bar.show(p.key->id());
         p.starts.push_back(bar.seconds());
         Stopwatch repeat_clock;
-        p.last = run_pipeline(p.scene, p.key->solver->label, p.info->solve, p.po);
+        const StudySolver& sv = *p.key->solver;
+        p.last = sv.nested > 0 ? run_nested_pipeline(p.scene, sv.label, p.info->solve, p.po, sv.nested)
+                               : run_pipeline(p.scene, sv.label, p.info->solve, p.po);
         p.times.resize(p.last.stages.size());
         for (size_t s = 0; s < p.last.stages.size(); ++s) p.times[s].push_back(p.last.stages[s].wall_time_s);
         p.seconds += repeat_clock.seconds();
@@ -454,8 +483,9 @@ struct Row {
   double tolerance = 0, perturbation = 0;
   std::uint64_t seed = 1;
   int edges = 0, iterations = 0, largest_subproblem_iterations = 0, repeats = 0;
+  double edge_iterations = 0, stationarity_floor = 0;
   long ev_f = 0, ev_g = 0, ev_c = 0, ev_j = 0, ev_h = 0;
-  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0;
+  double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0, stationarity = 0;
   double energy_error = NAN;  // relative to the reference energy of its problem and stage, when there is one
   std::string reference_run;
   json history;
@@ -501,6 +531,8 @@ std::vector<Row> collect_rows(const std::vector<RunKey>& keys, const StudyFiles&
       r.iterations = st["iterations"];
       // Results written before the field existed lack it: 0, "not recorded".
       r.largest_subproblem_iterations = st.value("largest_subproblem_iterations", 0);
+      r.edge_iterations = st.value("edge_iterations", 0.0);
+      r.stationarity_floor = st["stationarity_floor"].is_null() ? std::nan("") : jnum(st["stationarity_floor"]);
       const json& ev = st["evaluations"];
       r.ev_f = ev["energy"], r.ev_g = ev["gradient"], r.ev_c = ev["constraints"], r.ev_j = ev["jacobian"];
       r.ev_h = ev["hessian"];
@@ -511,6 +543,7 @@ std::vector<Row> collect_rows(const std::vector<RunKey>& keys, const StudyFiles&
       r.energy = jnum(st["energy"]["total"]);
       r.violation = jnum(st["max_constraint_violation"]);
       r.kkt = jnum(st["kkt_residual"]);
+      r.stationarity = st["stationarity"].is_null() ? std::numeric_limits<double>::infinity() : jnum(st["stationarity"]);
       r.history = st["history"];
       rows.push_back(std::move(r));
     }
@@ -582,7 +615,7 @@ constexpr const char* kRunsColumns =
     "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
     "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
     "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
-    "largest_subproblem_iterations";
+    "largest_subproblem_iterations,stationarity,stationarity_floor,edge_iterations";
 constexpr const char* kHistoriesColumns =
     "run,scene,label,tolerance,edges,overlap,perturbation,seed,stage,iteration,energy,energy_error,max_violation,"
     "time_s,evaluations";
@@ -599,8 +632,9 @@ void write_runs_csv(const fs::path& file, const std::vector<Row>& rows) {
       << r.time_median << "," << r.time_min << "," << r.time_max << "," << r.energy << ","
       << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
       << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
-      << r.largest_subproblem_iterations << "\n";
-  write_file_atomically(file.string(), c.str());
+      << r.largest_subproblem_iterations << "," << r.stationarity << "," << r.stationarity_floor << ","
+      << r.edge_iterations << "\n";
+  write_output_file(file.string(), c.str());
 }
 
 // One line per iteration of every run.
@@ -620,7 +654,7 @@ void write_histories_csv(const fs::path& file, const std::vector<Row>& rows, con
         << h["evaluations"].get<long>() << "\n";
     }
   }
-  write_file_atomically(file.string(), c.str());
+  write_output_file(file.string(), c.str());
 }
 
 void write_summary(const fs::path& file, const StudySpec& spec, size_t num_runs, const std::vector<Row>& rows,
@@ -638,15 +672,15 @@ void write_summary(const fs::path& file, const StudySpec& spec, size_t num_runs,
     << "; " << num_runs << " runs, each timed by the median of its "
     << "repeats (column `repeats` of runs.csv; study default " << spec.repeats
     << "). Status is the workbench's verdict: violation <= " << spec.verdict.feasibility
-    << " and relative KKT residual <= " << spec.verdict.optimality << ". Energy error is relative to the "
+    << " and stationarity <= " << spec.verdict.stationarity << " (docs/verdict.md). Energy error is relative to the "
     << "reference of each scene and stage (table at the end).\n\n"
     << "Linear-algebra libraries of the process that wrote this summary: " << linear_algebra_libraries() << ".\n\n";
   for (const auto& [stage, stage_word] : EnumWords<StageKind>::words) {
     if (std::none_of(rows.begin(), rows.end(), [&](const Row& r) { return r.stage == stage; })) continue;
     m << "## Stage " << stage_word << "\n\n"
       << "| scene | back-end | tol | edges | overlap | " << (perturbed ? "perturbation | seed | " : "")
-      << "status | energy (J) | energy error | violation | KKT | iterations | evaluations | time (s) |\n"
-      << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|\n";
+      << "status | energy (J) | energy error | violation | stationarity | KKT | iterations | evaluations | time (s) |\n"
+      << "|---|---|---|---|---|" << (perturbed ? "---|---|" : "") << "---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : rows) {
       if (r.stage != stage) continue;
       m << "| " << r.scene << " | " << r.label << " | " << fmt_g(r.tolerance, 2) << " | " << r.edges << " | "
@@ -656,7 +690,8 @@ void write_summary(const fs::path& file, const StudySpec& spec, size_t num_runs,
                       : std::string())
         << to_string(r.status) << " | " << fmt_g(r.energy, 12) << " | "
         << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
-        << fmt_g(r.violation, 2) << " | " << fmt_g(r.kkt, 2) << " | " << r.iterations << " | "
+        << fmt_g(r.violation, 2) << " | " << fmt_g(r.stationarity, 2) << " | " << fmt_g(r.kkt, 2) << " | "
+        << r.iterations << " | "
         << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";
     }
     m << "\n";
@@ -672,7 +707,7 @@ void write_summary(const fs::path& file, const StudySpec& spec, size_t num_runs,
   for (const auto& [key, e] : ref)
     m << "| " << key.scene << " | " << key.edges << " | " << to_string(key.overlap) << " | " << to_string(key.stage)
       << " | " << fmt_g(e.energy, 15) << " | " << e.source() << " |\n";
-  write_file_atomically(file.string(), m.str());
+  write_output_file(file.string(), m.str());
 }
 
 }  // namespace
@@ -684,6 +719,8 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   const StudyFiles files{fs::path(opt.output_root) / spec.name};
   fs::create_directories(files.root / "results");
   fs::create_directories(files.root / "runs");
+  // A summary file that could not be written is refused now, not after every run has been solved.
+  for (const char* f : {"runs.csv", "histories.csv", "summary.md"}) check_output_target((files.root / f).string());
 
   const std::vector<RunKey> keys = enumerate_runs(spec, scenes);
   execute_runs(spec, scenes, keys, files, opt.resume, progress);

@@ -20,7 +20,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     iss::PipelineOptions options;
-    options.frame = iss::auto_frame(newton->needs_hessian);
+    options.frame = iss::auto_frame(newton->needs_hessian, scene);
     const iss::PipelineResult result = iss::run_pipeline(scene, newton->name, newton->solve, options);
     for (const auto& stage : result.stages)
       std::printf("%-10s %-10s bending %.10g J  twisting %.10g J  total %.10g J\n", iss::to_string(stage.kind),
