@@ -30,7 +30,7 @@ json result_to_json(const PipelineResult& r) {
     opts["start_perturbation"] = r.start_perturbation;
     opts["perturbation_seed"] = r.perturbation_seed;
   }
-  json formulation = {{"frame", frame_name(r.frame)}, {"overlap", overlap_form_name(r.overlap)}};
+  json formulation = {{"frame", to_string(r.frame)}, {"overlap", to_string(r.overlap)}};
   if (r.planar_elastica) formulation["elastica"] = "planar";  // only then: other files stay as they were
   json stages = json::array();
   for (const auto& s : r.stages) {
@@ -56,8 +56,8 @@ json result_to_json(const PipelineResult& r) {
       hist.push_back({{"iteration", h.iteration}, {"energy", num(h.energy)}, {"max_constraint_violation", num(h.max_violation)},
                       {"time_s", h.time_s}, {"evaluations", h.evaluations}});
     const auto& e = s.evaluations;
-    stages.push_back({{"stage", stage_name(s.kind)},
-                      {"status", s.status},
+    stages.push_back({{"stage", to_string(s.kind)},
+                      {"status", to_string(s.status)},
                       {"iterations", s.iterations},
                       {"subproblems", s.subproblems},
                       {"largest_subproblem_iterations", s.largest_subproblem_iterations},
@@ -71,7 +71,7 @@ json result_to_json(const PipelineResult& r) {
                       {"stationarity", num(s.stationarity)},
                       {"stationarity_floor", num(s.stationarity_floor)},
                       {"stable", s.stable},
-                      {"solver_exit", s.solver_exit},
+                      {"solver_exit", to_string(s.solver_exit)},
                       {"solver_message", s.solver_message},
                       {"strands", strands},
                       {"overlaps", overlaps},

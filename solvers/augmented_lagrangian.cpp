@@ -69,10 +69,16 @@
 // method relies on the multiplier updates alone, which is what an augmented Lagrangian is for.
 #include "iss/solvers/augmented_lagrangian.hpp"
 
+#include "iss/solvers/config.hpp"
+
+#if ISS_WITH_CERES
 #include <ceres/ceres.h>
+#endif
+#if ISS_WITH_GSL
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_multimin.h>
 #include <gsl/gsl_vector.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -163,6 +169,7 @@ class InnerSolver {
                                double gradient_tolerance, int max_iterations, double seconds_left) = 0;
 };
 
+#if ISS_WITH_CERES
 // -- Ceres --
 
 // Evaluates every residual row and its Jacobian once per point, for all row cost functions.
@@ -411,6 +418,9 @@ class CeresInner final : public InnerSolver {
   bool penalty_only_ = false;
 };
 
+#endif  // ISS_WITH_CERES
+
+#if ISS_WITH_GSL
 // -- GSL --
 
 class GslErrorHandlerOff {
@@ -604,6 +614,8 @@ class GslInner final : public InnerSolver {
   bool have_values_ = false, have_grad_ = false, values_ok_ = false, grad_ok_ = false, nonfinite_ = false;
   std::string error_;
 };
+
+#endif  // ISS_WITH_GSL
 
 // ---- The outer loop --------------------------------------------------------------------------------
 
@@ -937,6 +949,7 @@ AugmentedLagrangianOptions read_options(const SolverOptions& o, const char* who,
   return alo;
 }
 
+#if ISS_WITH_CERES
 SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObserver& obs, Mode mode) {
   const char* who = mode == Mode::Penalty ? "ceres-penalty" : "ceres-al";
   return guarded(p, who, [&] {
@@ -955,6 +968,7 @@ SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObse
     });
   });
 }
+#endif  // ISS_WITH_CERES
 
 }  // namespace
 
@@ -999,6 +1013,7 @@ bool AugmentedLagrangianOptions::IsValid(std::string* error) const {
   return true;
 }
 
+#if ISS_WITH_CERES
 SolverReport solve_with_ceres_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return solve_ceres(p, o, obs, Mode::AugmentedLagrangian);
 }
@@ -1006,7 +1021,9 @@ SolverReport solve_with_ceres_al(Problem& p, const SolverOptions& o, const Itera
 SolverReport solve_with_ceres_penalty(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return solve_ceres(p, o, obs, Mode::Penalty);
 }
+#endif  // ISS_WITH_CERES
 
+#if ISS_WITH_GSL
 SolverReport solve_with_gsl_al(Problem& p, const SolverOptions& o, const IterationObserver& obs) {
   return guarded(p, "gsl-al", [&] {
     std::string error;
@@ -1021,5 +1038,6 @@ SolverReport solve_with_gsl_al(Problem& p, const SolverOptions& o, const Iterati
                         });
   });
 }
+#endif  // ISS_WITH_GSL
 
 }  // namespace iss

@@ -49,7 +49,7 @@ TEST_CASE("edge-vector stage: same energy and constraints as the Bishop stage at
   for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
     for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
       if (k != StageKind::Interlaced && f == OverlapForm::Paper) continue;
-      INFO(stage_name(k) << " " << overlap_form_name(f));
+      INFO(to_string(k) << " " << to_string(f));
       auto bp = S.make(k, f);
       EdgeStageProblem ep(bp);
       REQUIRE(ep.bishop_rows() == bp.num_constraints());
@@ -108,7 +108,7 @@ TEST_CASE("edge-vector stage: gradient, Jacobian and Hessian of the Lagrangian m
       std::uniform_real_distribution<double> U(-1.0, 1.0);
       std::vector<double> lambda(m);
       for (auto& l : lambda) l = 100 * U(rng);
-      INFO(stage_name(k) << " " << overlap_form_name(f));
+      INFO(to_string(k) << " " << to_string(f));
       std::vector<double> g(n);
       p.gradient(x, g);
       CHECK(fd_relative_error([&](std::span<const double> y, std::span<double> o) { o[0] = p.energy(y); }, x, 1, g) <= 1e-6);

@@ -640,8 +640,8 @@ TEST_CASE("newton converges on the seven case-study scenes without crawling", "[
     REQUIRE(r.stages.size() == 3);
     for (int k = 0; k < 3; ++k) {
       const auto& st = r.stages[k];
-      INFO(file << " " << stage_name(st.kind) << ": " << st.iterations << " iterations; " << st.solver_message);
-      CHECK(st.status == "converged");
+      INFO(file << " " << to_string(st.kind) << ": " << st.iterations << " iterations; " << st.solver_message);
+      CHECK(st.status == StageStatus::Converged);
       CHECK(st.largest_subproblem_iterations <= 60);
       // The largest subproblem: between the mean and the sum, the whole count for one subproblem; each
       // strand of stages I and II within the issue's 20.

@@ -143,7 +143,7 @@ TEST_CASE("planar elastica: newton reaches the Bishop stage I minimum, and the v
     one.strands = {spec};
     one.crossings.clear();
     const auto full = run_pipeline(one, "newton", solve_with_newton, po);
-    REQUIRE(full.stages.at(0).status == "converged");
+    REQUIRE(full.stages.at(0).status == StageStatus::Converged);
     CHECK(pp.energy(rp.x) == Approx(full.stages[0].energy.total()).epsilon(1e-10));
     // The planar point, mapped back, passes the verdict of the Bishop stage I.
     const auto q = pp.bishop_point(rp.x);

@@ -68,7 +68,7 @@ TEST_CASE("stage problems' reduced Jacobians match finite differences in every s
       auto p = make_stage(k, sc, {0, 1, 2}, q, q, k == StageKind::Interlaced ? ov : std::vector<SceneOverlap>{}, f);
       std::vector<double> x(p.num_variables());
       p.start_point(x);
-      INFO(stage_name(k) << " " << overlap_form_name(f));
+      INFO(to_string(k) << " " << to_string(f));
       CHECK(reduced_jacobian_error(p, x) <= 1e-6);
       // and the reduced gradient
       std::vector<double> g(x.size());
@@ -150,8 +150,8 @@ TEST_CASE("verdict: the exact planar elastica passes, a perturbed copy fails", "
   const auto vt = verdict_at(qt);
   CHECK(vt.feasible);
   CHECK_FALSE(vt.stationary);
-  CHECK(stage_status(SolverExit::Success, vt) == "failed");
-  CHECK(stage_status(SolverExit::IterationLimit, vt) == "max_iterations");
+  CHECK(stage_status(SolverExit::Success, vt) == StageStatus::Failed);
+  CHECK(stage_status(SolverExit::IterationLimit, vt) == StageStatus::MaxIterations);
 }
 
 // The verdict solves its least squares block by block (one per connected group of constraint rows);
@@ -182,7 +182,7 @@ TEST_CASE("verdict: block-wise least squares equals the whole-matrix one", "[sta
       const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
       const Eigen::VectorXd ref = gv + At * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(At).solve(-gv);
       const double scale = std::max(1.0, gv.lpNorm<Eigen::Infinity>());
-      INFO(stage_name(k) << " " << overlap_form_name(f) << ": |r| " << ref.lpNorm<Eigen::Infinity>() << ", |g| " << scale);
+      INFO(to_string(k) << " " << to_string(f) << ": |r| " << ref.lpNorm<Eigen::Infinity>() << ", |g| " << scale);
       REQUIRE(ref.lpNorm<Eigen::Infinity>() > 1e-6 * scale);
       const std::vector<bool> equality(m, true);
       for (long limit : {kDenseLeastSquaresLimit, 0L}) {  // 0: every block through SuiteSparseQR
@@ -218,4 +218,41 @@ TEST_CASE("continuum elastica energies match the case study's known values", "[e
   CHECK(continuum_elastica_energy(21.6, 6.0, 3.9) == Approx(13.6928972).epsilon(1e-8));
   CHECK(continuum_elastica_energy(21.6, 5.5, 4.0) == Approx(11.3756582).epsilon(1e-8));
   CHECK(continuum_elastica_energy(21.6, 7.5, 5.1) == Approx(9.92524031).epsilon(1e-8));
+}
+
+namespace {
+
+// Every value of E has a word of its own that reads back to it; a word that is none is refused
+// with a message naming the kind of word and listing the accepted ones.
+template <WordEnum E>
+void check_words(const std::string& what) {
+  std::vector<std::string> seen;
+  for (const auto& [value, word] : EnumWords<E>::words) {
+    INFO(what << " " << word);
+    CHECK(std::string(to_string(value)) == word);
+    CHECK(parse_word<E>(word) == value);
+    CHECK(std::find(seen.begin(), seen.end(), word) == seen.end());
+    seen.push_back(word);
+  }
+  CHECK_FALSE(from_string<E>("sideways").has_value());
+  CHECK_THROWS_WITH(parse_word<E>("sideways"), Catch::StartsWith("unknown " + what + " 'sideways' (expected \"" +
+                                                                 std::string(EnumWords<E>::words[0].second) + "\""));
+}
+
+}  // namespace
+
+TEST_CASE("enum words: one word per value, read back to it; an unknown word is refused with the accepted ones",
+          "[stages][words]") {
+  check_words<StageKind>("stage");
+  check_words<OverlapForm>("overlap form");
+  check_words<Frame>("frame");
+  check_words<SolverExit>("solver exit");
+  check_words<StageStatus>("stage status");
+  check_words<TorsionModel>("torsion model");
+  // The words of the result format (docs/studies.md), spelled out once here against a silent rename.
+  CHECK(expected_words<StageStatus>() ==
+        "\"converged\", \"max_iterations\", \"time_limit\", \"infeasible\", \"diverged\" or \"failed\"");
+  CHECK(expected_words<StageKind>() == "\"elastica\", \"twisted\" or \"interlaced\"");
+  CHECK(expected_words<SolverExit>() ==
+        "\"success\", \"max_iterations\", \"time_limit\", \"infeasible\", \"diverged\", \"failed\" or \"refused\"");
 }

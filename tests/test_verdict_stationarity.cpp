@@ -75,7 +75,7 @@ TEST_CASE("stationarity: the measure of a point moved off a minimum is the energ
   const Scene sc = single_strand(21);
   const auto r = solve_strand(21, 1e-20);
   for (int stage : {0, 1}) {
-    REQUIRE(r.stages[stage].status == "converged");
+    REQUIRE(r.stages[stage].status == StageStatus::Converged);
     auto b = rebuild(sc, r, stage);
     for (bool smooth : {true, false})
       for (double rise : {1e-9, 1e-7, 1e-5}) {
@@ -102,7 +102,7 @@ TEST_CASE("stationarity: solutions are certified and offset points refused at 21
   for (int stage : {0, 1}) {
     INFO(edges << " edges, stage " << stage + 1 << ": " << r.stages[stage].solver_message.substr(0, 300));
     // Certified by the pipeline's verdict, from the geometry, and by a rebuild of it.
-    CHECK(r.stages[stage].status == "converged");
+    CHECK(r.stages[stage].status == StageStatus::Converged);
     auto b = rebuild(sc, r, stage);
     const auto s = newton_stationarity(*b.measured, b.x);
     REQUIRE(s.computed);
@@ -133,13 +133,13 @@ TEST_CASE("newton converges on one strand at 200, 2000 and 20 000 edges, at the 
   const auto& s = sc.strands[0];
   const double E_inf = continuum_elastica_energy(rectangular_section(s.material).B2, s.length, s.span());
   const auto r200 = solve_strand(200);
-  REQUIRE(r200.stages[0].status == "converged");
+  REQUIRE(r200.stages[0].status == StageStatus::Converged);
   const double C = (r200.stages[0].energy.total() - E_inf) * 200.0 * 200.0;
   for (int edges : {2000, 20000}) {
     const auto r = solve_strand(edges);
     for (const auto& st : r.stages) {
-      INFO(edges << " edges, " << stage_name(st.kind) << ": " << st.solver_message.substr(0, 400));
-      CHECK(st.status == "converged");
+      INFO(edges << " edges, " << to_string(st.kind) << ": " << st.solver_message.substr(0, 400));
+      CHECK(st.status == StageStatus::Converged);
     }
     const double expected = E_inf + C / (static_cast<double>(edges) * edges);
     CHECK(r.stages[0].energy.total() == Approx(expected).epsilon(1e-8));

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "iss/free_energy.hpp"
+#include "iss/stage_status.hpp"
 #include "iss/stages.hpp"
 #include "iss/verdict.hpp"
 
@@ -20,7 +21,12 @@ namespace iss {
 //   Edges:     reference frames with edge-vector unknowns, exact Hessians, a KKT matrix whose
 //              condition grows like n^2 instead of n^4 (edge_stage_problem.hpp).
 enum class Frame { Bishop, Reference, Edges };
-const char* frame_name(Frame f);  // bishop, reference, edges
+template <>
+struct EnumWords<Frame> {
+  static constexpr const char* what = "frame";
+  static constexpr std::array<std::pair<Frame, const char*>, 3> words{
+      {{Frame::Bishop, "bishop"}, {Frame::Reference, "reference"}, {Frame::Edges, "edges"}}};
+};
 
 // The parametrisation with exact Hessians for a scene: vertex unknowns (Reference) while every strand
 // has at most kEdgeUnknownsAbove edges, edge-vector unknowns (Edges) beyond, where the vertex form's
@@ -28,6 +34,11 @@ const char* frame_name(Frame f);  // bishop, reference, edges
 // automatic choice for back-ends that need Hessians and by the verdict's stationarity measure.
 constexpr int kEdgeUnknownsAbove = 1000;
 Frame hessian_frame(const Scene& scene);
+// What `--frame auto` (and a study's default) hands a back-end: the Hessian frame of the scene when
+// it needs exact Hessians, which only those provide; the paper's Bishop frames otherwise.
+inline Frame auto_frame(bool needs_hessian, const Scene& scene) {
+  return needs_hessian ? hessian_frame(scene) : Frame::Bishop;
+}
 
 struct PipelineResult;
 
@@ -72,9 +83,9 @@ struct OverlapResult {
 
 struct StageResult {
   StageKind kind = StageKind::Elastica;
-  std::string status;          // the verdict (verdict.hpp)
-  std::string solver_message;  // the back-end's own words
-  std::string solver_exit;     // the back-end's own claim (success, max_iterations, ...)
+  StageStatus status = StageStatus::Failed;      // the verdict (verdict.hpp)
+  std::string solver_message;                    // the back-end's own words
+  SolverExit solver_exit = SolverExit::Failure;  // the back-end's own claim: the first subproblem's other than Success
   int iterations = 0;  // summed over the subproblems
   int subproblems = 0;
   int largest_subproblem_iterations = 0;  // the most any one subproblem (strand, component) took

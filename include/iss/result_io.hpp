@@ -13,7 +13,7 @@ nlohmann::json result_to_json(const PipelineResult& r);
 // One stage as read from a result file.
 struct LoadedStage {
   StageKind kind = StageKind::Elastica;
-  std::string status;
+  StageStatus status = StageStatus::Failed;
   RodEnergy energy;
   double max_violation = 0, kkt_residual = 0, stationarity = 0;
   std::vector<std::string> ids;

@@ -3,6 +3,7 @@
 // x overlap forms x start perturbations x seeds, each run repeated and timed by its median, written to results/<study>/.
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,7 +18,7 @@ struct StudySolver {
   // The back-end's own tolerances when the study file sets them for it ("tol", "constraint_tol" in
   // its options); otherwise both follow the study's swept `tolerances`.
   double tolerance = 0, constraint_tolerance = 0;  // 0: not set
-  std::string frame = "auto";  // bishop, reference, edges, or auto (pipeline.hpp, hessian_frame)
+  std::optional<Frame> frame;        // none: "auto" (auto_frame: the Hessian frame for back-ends that need one)
   std::string elastica = "default";  // stage I: planar, full, or default (PipelineOptions' default)
   int repeats = 0;             // 0: the study's
   int nested = 0;              // nested iteration down to this many edges a strand (0: off)

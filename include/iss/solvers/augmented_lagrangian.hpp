@@ -11,6 +11,7 @@
 #include <string>
 
 #include "iss/problem.hpp"
+#include "iss/solvers/config.hpp"
 
 namespace iss {
 
@@ -40,8 +41,12 @@ struct AugmentedLagrangianOptions {
   bool IsValid(std::string* error) const;
 };
 
+#if ISS_WITH_CERES
 SolverReport solve_with_ceres_al(Problem& problem, const SolverOptions& options, const IterationObserver& observer);
 SolverReport solve_with_ceres_penalty(Problem& problem, const SolverOptions& options, const IterationObserver& observer);
+#endif
+#if ISS_WITH_GSL
 SolverReport solve_with_gsl_al(Problem& problem, const SolverOptions& options, const IterationObserver& observer);
+#endif
 
 }  // namespace iss
