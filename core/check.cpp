@@ -85,6 +85,7 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
          << a.max_violation << ", stationarity " << a.verdict.stationarity.measure << ", KKT "
          << a.verdict.kkt_residual;
     rep.lines.push_back(line.str());
+    rep.stages.push_back(a);
     fixed_source = dofs_from_geometry(scene, st.geometry);
   }
   return rep;

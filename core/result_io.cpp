@@ -84,4 +84,50 @@ json result_to_json(const PipelineResult& r) {
           {"stages", stages}};
 }
 
+PipelineResult to_pipeline_result(const LoadedResult& r) {
+  PipelineResult out;
+  out.scene = r.scene;
+  out.solver = r.solver;
+  out.options = r.options;
+  out.overlap = r.overlap;
+  out.frame = r.frame;
+  out.start_perturbation = r.start_perturbation;
+  out.perturbation_seed = r.perturbation_seed;
+  out.planar_elastica = r.planar_elastica;
+  for (const auto& ls : r.stages) {
+    StageResult st;
+    st.kind = ls.kind;
+    st.status = ls.status;
+    st.solver_message = ls.solver_message;
+    st.solver_exit = ls.solver_exit;
+    st.iterations = ls.iterations;
+    st.subproblems = ls.subproblems;
+    st.largest_subproblem_iterations = ls.largest_subproblem_iterations;
+    st.edge_iterations = ls.edge_iterations;
+    st.evaluations = ls.evaluations;
+    st.wall_time_s = ls.wall_time_s;
+    st.energy = ls.energy;
+    st.max_violation = ls.max_violation;
+    st.kkt_residual = ls.kkt_residual;
+    st.stationarity = ls.stationarity;
+    st.stationarity_floor = ls.stationarity_floor;
+    st.stable = ls.stable;
+    for (size_t s = 0; s < ls.geometry.size(); ++s) {
+      const auto& g = ls.geometry[s];
+      StrandResult sr;
+      sr.id = ls.ids[s];
+      sr.rest_edge_length = g.rest_edge_length;
+      sr.stiffness = g.stiffness;
+      sr.vertices = g.vertices;
+      sr.directors = g.directors;
+      sr.energy = s < ls.strand_energy.size() ? ls.strand_energy[s] : geometry_energy(g);
+      st.strands.push_back(std::move(sr));
+    }
+    st.overlaps = ls.overlaps;
+    st.history = ls.history;
+    out.stages.push_back(std::move(st));
+  }
+  return out;
+}
+
 }  // namespace iss

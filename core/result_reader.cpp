@@ -53,10 +53,83 @@ struct Reader {
     if (const auto v = from_string<E>(w)) return *v;
     fail(path, "unknown " + std::string(EnumWords<E>::what) + " '" + w + "' (expected " + expected_words<E>() + ")");
   }
+  // Optional keys: absent leaves `out` as it was.
+  void opt_num(const json& j, const char* key, const std::string& path, double& out) const {
+    if (j.contains(key)) out = num(j[key], path + "." + key);
+  }
+  template <class Int>
+  void opt_int(const json& j, const char* key, const std::string& path, Int& out) const {
+    if (!j.contains(key)) return;
+    const json& v = j[key];
+    if (!v.is_number_integer() || v.get<long long>() < 0 ||
+        static_cast<unsigned long long>(v.get<long long>()) > static_cast<unsigned long long>(std::numeric_limits<Int>::max()))
+      fail(path + "." + key, "expected a non-negative integer");
+    out = static_cast<Int>(v.get<long long>());
+  }
   RodEnergy energy(const json& j, const std::string& path) const {
     return {num(at(j, "bending", path), path + ".bending"), num(at(j, "twisting", path), path + ".twisting")};
   }
 };
+
+// The solver's options and the formulation, as result_to_json writes them (result_io.cpp).
+void read_run_extras(const Reader& rd, const json& j, LoadedResult& r) {
+  const json& solver = j["solver"];
+  if (solver.contains("options")) {
+    const json& o = solver["options"];
+    if (!o.is_object()) rd.fail("solver.options", "expected an object");
+    const std::string p = "solver.options";
+    rd.opt_num(o, "tol", p, r.options.tolerance);
+    rd.opt_num(o, "constraint_tol", p, r.options.constraint_tolerance);
+    rd.opt_int(o, "max_iter", p, r.options.max_iterations);
+    rd.opt_num(o, "time_limit_s", p, r.options.time_limit_s);
+    rd.opt_int(o, "lbfgs_history", p, r.options.lbfgs_history);
+    rd.opt_num(o, "start_perturbation", p, r.start_perturbation);
+    rd.opt_int(o, "perturbation_seed", p, r.perturbation_seed);
+    for (const auto& [key, value] : o.items())  // back-end options are written as strings
+      if (value.is_string()) r.options.extra[key] = value.get<std::string>();
+  }
+  const json& f = j["formulation"];
+  if (f.contains("frame")) r.frame = rd.word<Frame>(f["frame"], "formulation.frame");
+  if (f.contains("elastica")) r.planar_elastica = rd.str(f["elastica"], "formulation.elastica") == "planar";
+}
+
+void read_stage_extras(const Reader& rd, const json& s, const std::string& p, LoadedStage& ls) {
+  rd.opt_int(s, "iterations", p, ls.iterations);
+  rd.opt_int(s, "subproblems", p, ls.subproblems);
+  rd.opt_int(s, "largest_subproblem_iterations", p, ls.largest_subproblem_iterations);
+  rd.opt_num(s, "edge_iterations", p, ls.edge_iterations);
+  rd.opt_num(s, "wall_time_s", p, ls.wall_time_s);
+  rd.opt_num(s, "stationarity_floor", p, ls.stationarity_floor);
+  if (s.contains("stable")) {
+    if (!s["stable"].is_boolean()) rd.fail(p + ".stable", "expected true or false");
+    ls.stable = s["stable"].get<bool>();
+  }
+  if (s.contains("evaluations")) {
+    const json& e = s["evaluations"];
+    const std::string ep = p + ".evaluations";
+    rd.opt_int(e, "energy", ep, ls.evaluations.energy);
+    rd.opt_int(e, "gradient", ep, ls.evaluations.gradient);
+    rd.opt_int(e, "constraints", ep, ls.evaluations.constraints);
+    rd.opt_int(e, "jacobian", ep, ls.evaluations.jacobian);
+    rd.opt_int(e, "hessian", ep, ls.evaluations.hessian);
+  }
+  if (s.contains("solver_exit")) ls.solver_exit = rd.word<SolverExit>(s["solver_exit"], p + ".solver_exit");
+  if (s.contains("solver_message")) ls.solver_message = rd.str(s["solver_message"], p + ".solver_message");
+  if (s.contains("history")) {
+    const json& h = s["history"];
+    if (!h.is_array()) rd.fail(p + ".history", "expected an array");
+    for (size_t i = 0; i < h.size(); ++i) {
+      const std::string hp = p + ".history[" + std::to_string(i) + "]";
+      IterationRecord rec;
+      rd.opt_int(h[i], "iteration", hp, rec.iteration);
+      rd.opt_num(h[i], "energy", hp, rec.energy);
+      rd.opt_num(h[i], "max_constraint_violation", hp, rec.max_violation);
+      rd.opt_num(h[i], "time_s", hp, rec.time_s);
+      rd.opt_int(h[i], "evaluations", hp, rec.evaluations);
+      ls.history.push_back(rec);
+    }
+  }
+}
 
 }  // namespace
 
@@ -86,6 +159,7 @@ LoadedResult parse_result(const std::string& text, const std::string& path) {
   r.scene = rd.str(rd.at(j, "scene", "$"), "scene");
   r.solver = rd.str(rd.at(rd.at(j, "solver", "$"), "name", "solver"), "solver.name");
   r.overlap = rd.word<OverlapForm>(rd.at(rd.at(j, "formulation", "$"), "overlap", "formulation"), "formulation.overlap");
+  read_run_extras(rd, j, r);
   const json& stages = rd.at(j, "stages", "$");
   if (!stages.is_array()) rd.fail("stages", "expected an array");
   for (size_t k = 0; k < stages.size(); ++k) {
@@ -135,6 +209,7 @@ LoadedResult parse_result(const std::string& text, const std::string& path) {
       o.offset = rd.num(rd.at(ovl[i], "offset", op), op + ".offset");
       ls.overlaps.push_back(o);
     }
+    read_stage_extras(rd, s, p, ls);
     r.stages.push_back(std::move(ls));
   }
   return r;

@@ -39,6 +39,7 @@ ReducedCurvature reduced_curvature(Problem& p, std::span<const double> x) {
                                   : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n));
   const Eigen::MatrixXd R = Z.transpose() * H * Z;
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (R + R.transpose()), Eigen::EigenvaluesOnly);
+  c.eigenvalues.assign(eig.eigenvalues().data(), eig.eigenvalues().data() + eig.eigenvalues().size());
   c.smallest = eig.eigenvalues().minCoeff();
   c.largest = eig.eigenvalues().maxCoeff();
   return c;

@@ -10,6 +10,7 @@ namespace iss {
 struct CheckReport {
   std::vector<std::string> mismatches;  // empty: the file is consistent
   std::vector<std::string> lines;       // one summary line per stage
+  std::vector<StageAssessment> stages;  // the recomputed numbers and verdict of each stage checked
   bool ok() const { return mismatches.empty(); }
 };
 

@@ -15,6 +15,7 @@ namespace iss {
 struct ReducedCurvature {
   double smallest = 0, largest = 0;  // eigenvalues of Z^T H Z
   int dimension = 0;                 // of the null space
+  std::vector<double> eigenvalues;   // all of them, ascending
   // The eigenvalues carry rounding errors of about 1e-16 of the largest; 1e-12 of it is well above.
   bool strict_minimum() const { return dimension == 0 || smallest > 1e-12 * largest; }
   bool saddle() const { return dimension > 0 && smallest < -1e-12 * largest; }
