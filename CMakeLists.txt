@@ -10,13 +10,24 @@ if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYP
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 
-# Tests and benchmarks are this project's own business: off when iss is pulled into another build.
-option(ISS_BUILD_TESTS "Build the Catch2 test suite" ${PROJECT_IS_TOP_LEVEL})
-option(ISS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${PROJECT_IS_TOP_LEVEL})
-option(ISS_BUILD_CLI "Build the iss command and the study runner" ${PROJECT_IS_TOP_LEVEL})
+# Tests and benchmarks are this project's own business: off when iss is pulled into another build,
+# and in a fresh `pip install .` (scikit-build-core defines SKBUILD), which needs only the Python
+# module. A build directory configured before keeps its cached choices (scripts/run-tests.sh builds
+# the package in build/, with everything on).
+set(ISS_OWN_PARTS ${PROJECT_IS_TOP_LEVEL})
+set(ISS_PYTHON_DEFAULT OFF)
+if(DEFINED SKBUILD)
+  set(ISS_OWN_PARTS OFF)
+  set(ISS_PYTHON_DEFAULT ON)
+endif()
+option(ISS_BUILD_TESTS "Build the Catch2 test suite" ${ISS_OWN_PARTS})
+option(ISS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${ISS_OWN_PARTS})
+option(ISS_BUILD_CLI "Build the iss command and the study runner" ${ISS_OWN_PARTS})
+option(ISS_BUILD_PYTHON "Build the Python module iss._iss (python/; nanobind, found through Python_EXECUTABLE)"
+       ${ISS_PYTHON_DEFAULT})
 option(ISS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ISS_PRECOMPILE_HEADERS "Precompile the heavy third-party headers (Eigen, Catch2)" ON)
-option(ISS_INSTALL "Install rules and the CMake package (find_package(iss))" ${PROJECT_IS_TOP_LEVEL})
+option(ISS_INSTALL "Install rules and the CMake package (find_package(iss))" ${ISS_OWN_PARTS})
 # Optional back-ends: each OFF removes its sources, its dependency and its registry entries; the
 # model, newton, the CLI and the tests of everything else build and pass without it.
 option(ISS_WITH_IPOPT "Back-ends ipopt-exact and ipopt-lbfgs (Ipopt, pkg-config 'ipopt')" ON)
@@ -45,6 +56,9 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 add_subdirectory(core)
 add_subdirectory(solvers)
+if(ISS_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 if(ISS_BUILD_CLI)
   add_subdirectory(studies)
   add_subdirectory(cli)

@@ -1,7 +1,13 @@
 // iss: form-finding of interlaced space structures, and a workbench for the solvers behind it.
 // One struct per subcommand: define() declares its options, run() does it and returns the exit code.
 #include <CLI/CLI.hpp>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -17,6 +23,13 @@
 #ifndef ISS_VERSION
 #define ISS_VERSION "0.0.0"
 #endif
+// The Python that `iss export` runs the package's exporter with, when ISS_PYTHON is not set: the
+// one the Python module was built for (CMake's Python_EXECUTABLE), else python3 from PATH.
+#ifndef ISS_PYTHON_DEFAULT
+#define ISS_PYTHON_DEFAULT "python3"
+#endif
+
+extern char** environ;
 
 namespace {
 
@@ -406,6 +419,64 @@ struct ReferenceEnergiesCommand {
   }
 };
 
+// ---- iss export ----------------------------------------------------------------------------------
+
+// Every format is written by the Python package (python/iss/export.py): one implementation of the
+// ribbon mesh for all four, and the Rhino format exists only as rhino3dm. This runs it.
+struct ExportCommand {
+  CLI::App* cmd = nullptr;
+  std::string result_path, scene_path, format, out, stage;
+
+  void define(CLI::App& app) {
+    cmd = app.add_subcommand("export", "Write a result's shape as OBJ, glTF 2.0 (GLB), Rhino .3dm or CSV: ribbons "
+                                       "at the strands' true widths, in metres (runs the Python package's exporter).");
+    cmd->add_option("RESULT", result_path, "iss-result/1 file")->required();
+    cmd->add_option("--scene", scene_path, "the iss-scene/1 file it was solved from (for the strands' widths)")
+        ->required();
+    cmd->add_option("--format", format, "obj, gltf (binary .glb), 3dm (Rhino, needs rhino3dm) or csv")
+        ->check(CLI::IsMember({"obj", "gltf", "3dm", "csv"}))
+        ->required();
+    cmd->add_option("--out", out, "output file")->required();
+    cmd->add_option("--stage", stage, "the stage to export (default: the result's last)")
+        ->check(CLI::IsMember(words_of<iss::StageKind>()));
+    cmd->footer(std::string("Runs ISS_PYTHON (default ") + ISS_PYTHON_DEFAULT +
+                ") -m iss.export; that Python needs the package (pip install .).\n"
+                "Example:\n  iss export r.json --scene studies/scenes/case-study-v1.json --format 3dm --out r.3dm");
+  }
+
+  int run() const {
+    try {  // a bad target costs no work, and no Python start
+      iss::check_output_target(out);
+    } catch (const iss::OutputError& e) {
+      std::cerr << "iss export: --out: " << e.what() << "\n";
+      return exit_code_of(e);
+    }
+    const char* env = std::getenv("ISS_PYTHON");
+    const std::string python = env && *env ? env : ISS_PYTHON_DEFAULT;
+    std::vector<std::string> args{python, "-m", "iss.export", result_path, "--scene", scene_path,
+                                  "--format", format, "--out", out};
+    if (!stage.empty()) args.insert(args.end(), {"--stage", stage});
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    std::cout.flush();
+    pid_t pid = 0;
+    const int err = posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ);
+    if (err != 0) {
+      std::cerr << "iss export: cannot run " << python << ": " << std::strerror(err) << " (set ISS_PYTHON)\n";
+      return kExitBadInput;
+    }
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    if (rc == 0 || rc == kExitBadInput || rc == kExitWriteFailed) return rc;
+    std::cerr << "iss export: " << python << " -m iss.export failed (exit " << rc
+              << "); is the package installed there (pip install .)? Set ISS_PYTHON to choose the Python.\n";
+    return kExitBadInput;
+  }
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -423,11 +494,13 @@ int main(int argc, char** argv) {
   CheckCommand check;
   StudyCommand study;
   ReferenceEnergiesCommand reference_energies;
+  ExportCommand export_cmd;
   solvers.define(app);
   solve.define(app);
   check.define(app);
   study.define(app);
   reference_energies.define(app);
+  export_cmd.define(app);
 
   try {
     app.parse(argc, argv);
@@ -440,5 +513,6 @@ int main(int argc, char** argv) {
   if (check.cmd->parsed()) return check.run();
   if (study.cmd->parsed()) return study.run();
   if (reference_energies.cmd->parsed()) return reference_energies.run();
+  if (export_cmd.cmd->parsed()) return export_cmd.run();
   return solve.run();
 }

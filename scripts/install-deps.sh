@@ -17,7 +17,7 @@ PACKAGES=(
   libsuitesparse-dev     # CHOLMOD etc.
 )
 if [[ "${ISS_WITH_PYTHON:-0}" == 1 ]]; then
-  PACKAGES+=(python3 python3-venv)
+  PACKAGES+=(python3 python3-venv python3-dev)  # python3-dev: the headers the package's module builds against
 fi
 
 missing=()

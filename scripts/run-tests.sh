@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# The README's test command: installs the Debian packages, builds, runs the Catch2 suite through CTest.
+# The README's test command: installs the Debian packages and the project's .venv, builds everything
+# (with the Python module), runs the Catch2 suite through CTest, then installs the Python package
+# into .venv from the same build directory (nothing is compiled again) and runs its pytest suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
-bash scripts/build.sh
-cd build
-ctest --output-on-failure -j "$(nproc)"
+ISS_WITH_PYTHON=1 bash scripts/install-deps.sh
+bash scripts/setup-venv.sh
+bash scripts/build.sh -DISS_BUILD_PYTHON=ON -DPython_EXECUTABLE="$PWD/.venv/bin/python"
+(cd build && ctest --output-on-failure -j "$(nproc)")
+python_start=$SECONDS
+echo "== Python package (pip install into .venv from build/, then pytest) =="
+.venv/bin/pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps -C build-dir=build .
+ISS_REQUIRE_CLI=1 ISS_REQUIRE_RHINO=1 .venv/bin/python -m pytest -q python/tests
+echo "run-tests: Python package install and tests $((SECONDS - python_start)) s"
