@@ -1,6 +1,6 @@
 """What a solve costs from Python against the same solve from the CLI (docs/python.md, "Overhead").
 
-    .venv/bin/python bench/python_overhead.py [--repeats 15] [--scene studies/scenes/case-study-v1.json] [--out FILE]
+    .venv/bin/python bench/python_overhead.py --out results/python-overhead/overhead.md [--repeats 15] [--scene S]
 
 Interleaved repeats, one of each kind per round, so that both see the same machine load; medians and
 their ratios, measured in this one run:
@@ -43,12 +43,19 @@ with tempfile.TemporaryDirectory() as tmp:
         iss.solve(iss.Scene.load(a.scene)).save(out)
         times["in-process"].append(time.perf_counter() - t)
 
+load = os.getloadavg()
 med = {k: statistics.median(v) for k, v in times.items()}
 lines = [f"# Python against the CLI: {pathlib.Path(a.scene).name}, newton, {a.repeats} interleaved repeats", "",
+         "Made by `.venv/bin/python bench/python_overhead.py --out results/python-overhead/overhead.md`, "
+         f"on {os.cpu_count()} cores with a load average of {load[0]:.1f} at the end (other jobs share them; the "
+         "ratios come from interleaved repeats, so each kind saw the same load).", "",
          "| how | median (s) | min (s) | max (s) | ratio to cli |", "|---|---|---|---|---|"]
 for k, v in times.items():
     lines.append(f"| {k} | {med[k]:.4f} | {min(v):.4f} | {max(v):.4f} | {med[k] / med['cli']:.3f} |")
+lines += ["", "`python` includes the interpreter's start and the imports of numpy and iss (with the back-ends' "
+          "shared libraries), paid once per session; `in-process` is what each further solve costs from Python."]
 text = "\n".join(lines) + "\n"
 print(text, end="")
 if a.out:
+    os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     iss._iss.write_output_file(a.out, text.encode())

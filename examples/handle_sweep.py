@@ -3,6 +3,8 @@ eigenvalue of the reduced Hessian (stability) against its position.
 
     .venv/bin/python examples/handle_sweep.py --out sweep.png [--steps 11] [--from -0.4] [--to 0.6]
 
+Without --out it prints the table only (matplotlib is then not needed).
+
 Each solve warm-starts from the one before (`start=`): stages I and II do not depend on the handle,
 and stage III starts from the neighbouring shape.
 """
@@ -21,7 +23,7 @@ ap.add_argument("--scene", default=str(ROOT / "studies/scenes/case-study-v1.json
 ap.add_argument("--steps", type=int, default=11)
 ap.add_argument("--from", dest="x0", type=float, default=-0.4, help="handle x at the start of the sweep, m")
 ap.add_argument("--to", dest="x1", type=float, default=0.6, help="handle x at its end, m")
-ap.add_argument("--out", required=True, help="the figure (PNG)")
+ap.add_argument("--out", help="the figure (PNG; needs matplotlib)")
 a = ap.parse_args()
 
 base = iss.Scene.load(a.scene)
@@ -38,6 +40,8 @@ for x in xs:
     print(f"handle x = {x:+.3f} m: {st.status}, E = {st.energy:.6f} J, smallest eigenvalue {smallest[-1]:.3e}, "
           f"{st.iterations} iterations")
     previous = r
+if not a.out:
+    raise SystemExit(0)
 
 import matplotlib  # noqa: E402
 

@@ -5,11 +5,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ISS_WITH_PYTHON=1 bash scripts/install-deps.sh
-bash scripts/setup-venv.sh
+bash scripts/setup-venv.sh python/requirements.txt
 bash scripts/build.sh -DISS_BUILD_PYTHON=ON -DPython_EXECUTABLE="$PWD/.venv/bin/python"
 (cd build && ctest --output-on-failure -j "$(nproc)")
 python_start=$SECONDS
 echo "== Python package (pip install into .venv from build/, then pytest) =="
-.venv/bin/pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps -C build-dir=build .
+.venv/bin/python -m pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps --config-settings=build-dir=build .
 ISS_REQUIRE_CLI=1 ISS_REQUIRE_RHINO=1 .venv/bin/python -m pytest -q python/tests
 echo "run-tests: Python package install and tests $((SECONDS - python_start)) s"

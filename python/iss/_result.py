@@ -151,7 +151,8 @@ class Result:
 
     def internal_forces(self, stage: str = "interlaced") -> "StageForces":
         """Per strand: bending moments about m1 and m2, twisting moment (N m, at the interior
-        vertices 1 ... n-1) and axial force (N, per edge, positive in tension), docs/python.md."""
+        vertices 1 ... n-1) and axial force (N, per edge, positive in tension, from the multipliers
+        of the edge-length constraints), docs/python.md."""
         index = self._stage_index(stage)
         d = _iss.internal_forces(self._scene("internal_forces")._native(), self._native, index)
         return StageForces(stage=stage, strands=[StrandForces(**s) for s in d["strands"]],
@@ -192,8 +193,9 @@ class StrandForces:
     twisting_moment: np.ndarray
     """(n-1,): GJ twist_rate, N m."""
     axial_force: np.ndarray
-    """(n,) per edge: the edge-length constraint's multiplier, N, positive in tension; NaN on the
-    edges the stage clamps (0 and n-1 in stages II and III)."""
+    """(n,) per edge, N, positive in tension: the edge-length constraint's multiplier plus the bending
+    energy's sensitivity to the edge's length (docs/python.md); NaN on the edges the stage clamps
+    (0 and n-1 in stages II and III)."""
 
 
 @dataclass(frozen=True)

@@ -17,10 +17,12 @@ def test_case_study_example(tmp_path):
 
 
 def test_handle_sweep_example(tmp_path):
-    png = tmp_path / "sweep.png"
-    out = run(EXAMPLES / "handle_sweep.py", "--steps", "3", "--out", png)
+    # The plot needs matplotlib, which the test command does not install (scripts/run-examples.sh
+    # draws it); the sweep, its warm starts and its stability numbers run here.
+    out = run(EXAMPLES / "handle_sweep.py", "--steps", "3")
     assert out.count("converged") == 3
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    smallest = [float(line.split("smallest eigenvalue ")[1].split(",")[0]) for line in out.splitlines()]
+    assert all(v > 0 for v in smallest)
 
 
 def test_export_rhino_example(tmp_path):
