@@ -80,10 +80,8 @@ EdgeStageProblem::EdgeStageProblem(const StageProblem& bishop) {
   std::vector<double> x0(bishop.num_variables());
   bishop.start_point(x0);
   const std::vector<double> q_start = bishop.full_point(x0);  // fixed entries from the stage's clamps
-  std::vector<double> probe(N);
-  std::iota(probe.begin(), probe.end(), 0.0);
   std::vector<bool> is_free(N, false);
-  for (double v : bishop.reduced_point(probe)) is_free[static_cast<int>(v)] = true;
+  for (int d : bishop.free_dofs()) is_free[d] = true;
 
   SystemState st;
   evaluate_state(sys, q_start, st);
@@ -137,9 +135,9 @@ EdgeStageProblem::EdgeStageProblem(const StageProblem& bishop) {
   has_scales_ = bishop.scaling(objective_scale_, vs, cs);
   if (has_scales_) {
     // A position's scale: the Bishop stage scales every vertex coordinate alike.
-    const auto& f = bishop.reduced_point(probe);
+    const auto& f = bishop.free_dofs();
     for (size_t i = 0; i < f.size(); ++i) {
-      const int d = static_cast<int>(f[i]);
+      const int d = f[i];
       size_t r = 0;
       while (r + 1 < sys.rods.size() && d >= sys.offset[r + 1]) ++r;
       if (d - sys.offset[r] < 3 * sys.rods[r].num_vertices()) {

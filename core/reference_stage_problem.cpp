@@ -34,9 +34,8 @@ void ReferenceStageProblem::for_each_constraint(const std::vector<double>& q, Co
   }
 }
 
-ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bishop_(&bishop) {
+ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) {
   const RodSystem& sys = bishop.system();
-  const int N = sys.num_dofs;
   q_fixed_ = bishop.fixed_values();
   std::vector<double> x0(bishop.num_variables());
   bishop.start_point(x0);
@@ -50,14 +49,8 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bisho
     offset_.push_back(sys.offset[r]);
   }
   // Free DOFs: the same as the Bishop stage's.
-  std::vector<double> probe(N);
-  for (int k = 0; k < N; ++k) probe[k] = k;
-  const auto free_vals = bishop.reduced_point(probe);
-  reduced_.assign(N, -1);
-  for (double v : free_vals) {
-    reduced_[static_cast<int>(v)] = static_cast<int>(free_.size());
-    free_.push_back(static_cast<int>(v));
-  }
+  free_ = bishop.free_dofs();
+  reduced_ = bishop.reduced_index();
   for (const auto& b : bishop.constraint_set().blocks()) desc_.push_back(b->describe());
 
   // Structures. The energy entries come first, in the rods' order; the rods own disjoint DOFs, so
@@ -119,6 +112,9 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) : bisho
   });
   if (rows_ != bishop.num_constraints())
     throw std::logic_error("ReferenceStageProblem: constraint rows differ from the Bishop stage");
+  variable_scales_.resize(free_.size());
+  constraint_scales_.resize(static_cast<size_t>(rows_));
+  has_scales_ = bishop.scaling(objective_scale_, variable_scales_, constraint_scales_);
 }
 
 std::vector<double> ReferenceStageProblem::full(std::span<const double> x) const {
@@ -243,9 +239,12 @@ std::vector<double> ReferenceStageProblem::bishop_full_point(std::span<const dou
 
 bool ReferenceStageProblem::scaling(double& objective, std::span<double> variables,
                                     std::span<double> constraints) const {
-  // Rows and variables are the Bishop stage's, in its order (the constructor builds them from it).
-  if (bishop_->num_variables() != num_variables() || bishop_->num_constraints() != num_constraints()) return false;
-  return bishop_->scaling(objective, variables, constraints);
+  // Rows and variables are the Bishop stage's, in its order: its scales, kept at construction.
+  if (!has_scales_) return false;
+  objective = objective_scale_;
+  std::copy(variable_scales_.begin(), variable_scales_.end(), variables.begin());
+  std::copy(constraint_scales_.begin(), constraint_scales_.end(), constraints.begin());
+  return true;
 }
 
 }  // namespace iss

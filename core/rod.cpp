@@ -5,7 +5,7 @@
 
 namespace iss {
 
-BishopRod::BishopRod(const RodParameters& p) : p_(p) {
+BishopRod::BishopRod(const RodParameters& p) : StrandLayout(p.edges), p_(p) {
   if (p.edges < 2) throw std::invalid_argument("BishopRod: a strand needs at least 2 edges");
   if (!(p.rest_edge_length > 0)) throw std::invalid_argument("BishopRod: rest edge length must be positive");
 }

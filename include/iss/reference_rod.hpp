@@ -37,6 +37,7 @@
 #include "iss/geometry.hpp"
 #include "iss/problem.hpp"
 #include "iss/rod.hpp"
+#include "iss/small_vector.hpp"
 
 namespace iss {
 
@@ -61,14 +62,9 @@ struct VertexReference {
   double twist = 0;
 };
 
-class ReferenceRod {
+class ReferenceRod : public StrandLayout {
  public:
   ReferenceRod(const RodParameters& p, ReferenceFrames frames);
-  int edges() const { return p_.edges; }
-  int num_vertices() const { return p_.edges + 1; }
-  int num_dofs() const { return 3 * (p_.edges + 1) + p_.edges; }
-  static int vertex_dof(int i) { return 3 * i; }
-  int theta_dof(int j) const { return 3 * (p_.edges + 1) + j; }
   const RodParameters& parameters() const { return p_; }
   double voronoi_length() const { return 2.0 * p_.rest_edge_length; }
 
@@ -221,37 +217,6 @@ LocalConstraint<3, 4> panel_normal_of_edge(const ReferenceRod& rod, const Vec3& 
 // atan2 found by argument-dependent lookup; double instantiates them for plain evaluation).
 namespace refrod {
 
-inline double value(double x) { return x; }
-
-template <class T>
-struct V3 {
-  T c[3];
-  const T& operator[](int i) const { return c[i]; }
-  T& operator[](int i) { return c[i]; }
-};
-inline V3<double> v3(const Vec3& v) { return {{v[0], v[1], v[2]}}; }
-
-template <class A, class B>
-auto operator+(const V3<A>& p, const V3<B>& q) {
-  return V3<decltype(p[0] + q[0])>{{p[0] + q[0], p[1] + q[1], p[2] + q[2]}};
-}
-template <class A, class B>
-auto operator-(const V3<A>& p, const V3<B>& q) {
-  return V3<decltype(p[0] - q[0])>{{p[0] - q[0], p[1] - q[1], p[2] - q[2]}};
-}
-template <class A, class S>
-auto operator*(const V3<A>& p, const S& s) {
-  return V3<decltype(p[0] * s)>{{p[0] * s, p[1] * s, p[2] * s}};
-}
-template <class A, class B>
-auto dot(const V3<A>& p, const V3<B>& q) {
-  return p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
-}
-template <class A, class B>
-auto cross(const V3<A>& p, const V3<B>& q) {
-  return V3<decltype(p[1] * q[2] - p[2] * q[1])>{
-      {p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]}};
-}
 // P(t0 -> t1) u, the same formula as geometry.hpp's parallel_transport.
 template <class U, class A, class B>
 auto transport(const V3<U>& u, const V3<A>& t0, const V3<B>& t1) {

@@ -47,7 +47,6 @@ class ReferenceStageProblem final : public Problem {
   template <class F>
   void for_each_constraint(const std::vector<double>& q, ConstraintOrder order, F&& f) const;
 
-  const StageProblem* bishop_;
   std::vector<ReferenceRod> rods_;
   std::vector<BishopRod> bishop_rods_;
   std::vector<int> offset_;
@@ -59,6 +58,10 @@ class ReferenceStageProblem final : public Problem {
   std::vector<int> jac_slot_;   // per constraint, per row, per local dof: index into values or -1
   std::vector<int> hess_energy_slot_;  // per rod structure entry: index into values or -1
   std::vector<int> hess_con_slot_;     // per constraint, per row, per local pair (a >= b): index or -1
+  // The Bishop stage's scales (scaling()), kept rather than the stage itself.
+  bool has_scales_ = false;
+  double objective_scale_ = 1;
+  std::vector<double> variable_scales_, constraint_scales_;
 };
 
 }  // namespace iss

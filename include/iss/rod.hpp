@@ -1,8 +1,7 @@
 #pragma once
 // One strand as an inextensible discrete Kirchhoff rod in the paper's Bishop-frame parametrisation.
 //
-// Degrees of freedom of a strand with n edges, in this order (one flat vector q):
-//   x_0 ... x_n  (3 each, metres), theta^0 ... theta^{n-1} (radians).
+// Degrees of freedom: the strand layout (strand_layout.hpp), x_0 ... x_n then theta^0 ... theta^{n-1}.
 // The Bishop frame {t^j, u^j, v^j} is parallel-transported in space along the curve. Its first
 // director u^0 is the smallest rotation of a fixed reference director onto t^0 (the reference tangent
 // and director are fixed per strand); this makes the energy a smooth function of x_0 and x_1 too.
@@ -12,6 +11,7 @@
 
 #include "iss/geometry.hpp"
 #include "iss/section.hpp"
+#include "iss/strand_layout.hpp"
 
 namespace iss {
 
@@ -23,14 +23,9 @@ struct RodParameters {
   Vec3 reference_director = Vec3::UnitY();  // unit, perpendicular to reference_tangent
 };
 
-class BishopRod {
+class BishopRod : public StrandLayout {
  public:
   explicit BishopRod(const RodParameters& p);
-  int edges() const { return p_.edges; }
-  int num_vertices() const { return p_.edges + 1; }
-  int num_dofs() const { return 3 * (p_.edges + 1) + p_.edges; }
-  static int vertex_dof(int i) { return 3 * i; }
-  int theta_dof(int j) const { return 3 * (p_.edges + 1) + j; }
   const RodParameters& parameters() const { return p_; }
   // Voronoi length l-bar_i = |e-bar^{i-1}| + |e-bar^i| at an interior vertex (docs/model.md, "Energies").
   double voronoi_length() const { return 2.0 * p_.rest_edge_length; }

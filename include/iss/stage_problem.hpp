@@ -42,6 +42,10 @@ class StageProblem final : public Problem {
 
   const RodSystem& system() const { return system_; }
   const ConstraintSet& constraint_set() const { return constraints_; }
+  // The reduced-variable map every parametrisation of this stage shares: reduced index -> system DOF
+  // (increasing), and system DOF -> reduced index or -1 for a fixed DOF.
+  const std::vector<int>& free_dofs() const { return free_; }
+  const std::vector<int>& reduced_index() const { return reduced_; }
   // Full system vector for reduced variables x.
   std::vector<double> full_point(std::span<const double> x) const;
   // Reduced variables of a full system vector.
