@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from . import _iss
+from ._errors import SceneError
 
 Point = Tuple[float, float, float]
 
@@ -110,7 +112,7 @@ class Scene:
         try:
             text = json.dumps(d, allow_nan=False)
         except (TypeError, ValueError) as e:
-            raise _errors_scene(source, "$", f"not a JSON document: {e}") from None
+            raise SceneError(source, "$", f"not a JSON document: {e}") from None
         return cls._from_native(_iss.parse_scene(text, source))
 
     @classmethod
@@ -158,7 +160,7 @@ class Scene:
         try:
             text = json.dumps(self.to_dict(), allow_nan=False)
         except ValueError:
-            raise _errors_scene(self.source, "$", "a field is NaN or infinite") from None
+            raise SceneError(self.source, _nonfinite_path(self.to_dict()) or "$", "not a finite number") from None
         native = _iss.parse_scene(text, self.source)
         self._native_cache = (key, native)
         return native
@@ -173,6 +175,14 @@ class Scene:
         return isinstance(other, Scene) and self.to_dict() == other.to_dict()
 
 
-def _errors_scene(file: str, path: str, reason: str):
-    from ._errors import SceneError
-    return SceneError(file, path, reason)
+def _nonfinite_path(value, path: str = "") -> Optional[str]:
+    """The JSON path (as the C++ reader writes them: strands[0].length) of the first NaN or infinity."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path or "$"
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, v in items:
+        sub = f"{path}[{key}]" if isinstance(key, int) else (f"{path}.{key}" if path else key)
+        found = _nonfinite_path(v, sub)
+        if found:
+            return found
+    return None

@@ -67,3 +67,11 @@ def test_edits_are_validated_when_the_scene_is_used(case_study):
     with pytest.raises(iss.SceneError) as e:
         s.validate()
     assert e.value.json_path == "crossings[0].order"
+
+
+def test_a_nan_field_is_named(case_study):
+    s = case_study.copy()
+    s.crossings[0].handle = (0.1, float("nan"), 2.0)
+    with pytest.raises(iss.SceneError) as e:
+        iss.solve(s)
+    assert e.value.json_path == "crossings[0].handle[1]"
