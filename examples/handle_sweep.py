@@ -6,7 +6,10 @@ eigenvalue of the reduced Hessian (stability) against its position.
 Without --out it prints the table only (matplotlib is then not needed).
 
 Each solve warm-starts from the one before (`start=`): stages I and II do not depend on the handle,
-and stage III starts from the neighbouring shape.
+and stage III starts from the neighbouring shape. The handle enters the model only through the
+choice of the strands' vertices nearest to it on the stage II shapes (docs/model.md, stage III), so
+energy and stability are piecewise constant along the sweep, and jump where a nearest vertex
+changes (a warm start on an unchanged choice takes no iteration).
 """
 import argparse
 import io
