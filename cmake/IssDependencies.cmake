@@ -23,6 +23,8 @@ endfunction()
 # The model (iss::core).
 iss_require_package(Eigen3 libeigen3-dev 3.4 NO_MODULE)
 iss_require_package(nlohmann_json nlohmann-json3-dev)
+# std::thread for the pipeline's parallel subproblems (part of libc on Debian 12, -pthread elsewhere).
+find_package(Threads REQUIRED)
 include(IssSuiteSparse)
 if(NOT TARGET iss::suitesparse)
   message(FATAL_ERROR "iss: SuiteSparse SPQR/CHOLMOD not found. Install the Debian package 'libsuitesparse-dev'.")

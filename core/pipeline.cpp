@@ -1,6 +1,11 @@
 #include "iss/pipeline.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -94,17 +99,22 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
 
 namespace {
 
-// Solves one subproblem and appends to the stage's bookkeeping. Histories are recorded at stage
-// level: energy and violation of the whole stage, with the other subproblems at their start (not yet
-// solved) or final (solved) values.
+// One subproblem's solve, with its own bookkeeping: the back-end's records as it reported them
+// (iterations, energy and violation of this subproblem alone, times from its own start) and its
+// counts. add_subsolve puts them into the stage afterwards, in subproblem order, so that a stage
+// solved on several threads records exactly what it records on one.
 struct SubSolve {
   std::vector<double> x;
   SolverReport report;
+  std::vector<IterationRecord> history;  // evaluations: this subproblem's so far
+  EvaluationCounts counts;
+  int edges = 0;
+  double seconds = 0;
 };
 
 SubSolve solve_subproblem(StageProblem& p, Frame frame, PlanarElasticaProblem* planar, const SolveFunction& solve,
-                          SolverOptions opt, StageResult& stage, double energy_others, double violation_others,
-                          double time_offset, int iteration_offset) {
+                          const SolverOptions& opt) {
+  Stopwatch clock;
   // In the other parametrisations, or as the planar elastica, the back-end solves the same stage in
   // other coordinates; its point is mapped back through the geometry.
   std::unique_ptr<ReferenceStageProblem> ref;
@@ -116,17 +126,11 @@ SubSolve solve_subproblem(StageProblem& p, Frame frame, PlanarElasticaProblem* p
                     : edges ? static_cast<Problem&>(*edges)
                             : static_cast<Problem&>(p);
   CountingProblem counted(solved);
-  const long eval_offset = stage.evaluations.total();
-  IterationObserver obs = [&](const IterationRecord& r) {
-    IterationRecord s = r;
-    s.iteration += iteration_offset;
-    s.energy += energy_others;
-    s.max_violation = std::max(s.max_violation, violation_others);
-    s.time_s += time_offset;
-    s.evaluations = eval_offset + counted.counts().total();
-    stage.history.push_back(s);
-  };
   SubSolve out;
+  IterationObserver obs = [&](const IterationRecord& r) {
+    out.history.push_back(r);
+    out.history.back().evaluations = counted.counts().total();
+  };
   try {
     out.report = solve(counted, opt, obs);
   } catch (const std::exception& e) {
@@ -143,18 +147,63 @@ SubSolve solve_subproblem(StageProblem& p, Frame frame, PlanarElasticaProblem* p
   if (ref) out.x = p.reduced_point(ref->bishop_full_point(out.x));
   if (edges) out.x = p.reduced_point(edges->bishop_full_point(out.x));
   if (planar) out.x = p.reduced_point(planar->bishop_point(out.x));  // one strand: its DOFs are the system's
-  const auto& c = counted.counts();
+  out.counts = counted.counts();
+  for (const auto& rod : p.system().rods) out.edges += rod.edges();
+  out.seconds = clock.seconds();
+  return out;
+}
+
+// Appends a subproblem's solve to the stage's bookkeeping. Histories are recorded at stage level:
+// energy and violation of the whole stage, with the other subproblems at their start (not yet
+// solved) or final (solved) values, and times as if the subproblems had run one after another.
+void add_subsolve(StageResult& stage, const SubSolve& sub, double energy_others, double violation_others,
+                  double time_offset) {
+  const int iteration_offset = stage.history.empty() ? 0 : stage.history.back().iteration + 1;
+  const long eval_offset = stage.evaluations.total();
+  for (IterationRecord s : sub.history) {
+    s.iteration += iteration_offset;
+    s.energy += energy_others;
+    s.max_violation = std::max(s.max_violation, violation_others);
+    s.time_s += time_offset;
+    s.evaluations += eval_offset;
+    stage.history.push_back(s);
+  }
+  const auto& c = sub.counts;
   stage.evaluations.energy += c.energy, stage.evaluations.gradient += c.gradient;
   stage.evaluations.constraints += c.constraints, stage.evaluations.jacobian += c.jacobian;
   stage.evaluations.hessian += c.hessian;
-  stage.iterations += out.report.iterations;
-  {
-    int edges = 0;
-    for (const auto& rod : p.system().rods) edges += rod.edges();
-    stage.edge_iterations += static_cast<double>(out.report.iterations) * edges;
+  stage.iterations += sub.report.iterations;
+  stage.edge_iterations += static_cast<double>(sub.report.iterations) * sub.edges;
+  stage.largest_subproblem_iterations = std::max(stage.largest_subproblem_iterations, sub.report.iterations);
+}
+
+// Runs job(0 .. count-1) on up to `threads` threads (0: the machine's), each job once; jobs write
+// only their own results. The first exception a job throws is rethrown here, after all have ended.
+void run_jobs(size_t count, int threads, const std::function<void(size_t)>& job) {
+  size_t workers = threads > 0 ? static_cast<size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
+  workers = std::min(workers, count);
+  if (workers <= 1) {
+    for (size_t k = 0; k < count; ++k) job(k);
+    return;
   }
-  stage.largest_subproblem_iterations = std::max(stage.largest_subproblem_iterations, out.report.iterations);
-  return out;
+  std::atomic<size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  const auto work = [&] {
+    for (size_t k; (k = next.fetch_add(1)) < count;) {
+      try {
+        job(k);
+      } catch (...) {
+        const std::lock_guard lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (size_t w = 0; w + 1 < workers; ++w) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
 }
 
 double point_violation(StageProblem& p, std::span<const double> x) {
@@ -278,18 +327,25 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       }
 
     Stopwatch clock;
+    // The subproblems are independent (one strand, or one connected group of strands): solved on
+    // opt.threads threads, then recorded in order, so the stage is the same whatever the threads.
+    std::vector<SubSolve> subs(groups.size());
+    run_jobs(groups.size(), opt.threads, [&](size_t g) {
+      SolverOptions so = opt.solver;
+      so.time_limit_s = std::max(0.0, opt.solver.time_limit_s - clock.seconds());
+      subs[g] = solve_subproblem(problems[g], opt.frame, planar[g].get(), solve, so);
+    });
     std::vector<std::vector<double>> q_next = q_prev;
     std::vector<std::string> messages;
     SolverExit worst = SolverExit::Success;
+    double time_offset = 0.0;
     for (size_t g = 0; g < groups.size(); ++g) {
-      SolverOptions so = opt.solver;
-      so.time_limit_s = std::max(0.0, opt.solver.time_limit_s - clock.seconds());
+      const SubSolve& sub = subs[g];
       double e_others = carried_energy, v_others = 0.0;
       for (size_t h = 0; h < groups.size(); ++h)
         if (h != g) e_others += e_now[h], v_others = std::max(v_others, v_now[h]);
-      const int it0 = stage.history.empty() ? 0 : stage.history.back().iteration + 1;
-      SubSolve sub = solve_subproblem(problems[g], opt.frame, planar[g].get(), solve, so, stage, e_others, v_others,
-                                      clock.seconds(), it0);
+      add_subsolve(stage, sub, e_others, v_others, time_offset);
+      time_offset += sub.seconds;
       e_now[g] = problems[g].energy(sub.x);
       v_now[g] = point_violation(problems[g], sub.x);
       const auto q = problems[g].full_point(sub.x);

@@ -14,27 +14,29 @@ const std::vector<SolverInfo>& all_solvers() {
       {"ipopt-lbfgs", "Ipopt 3.11.9 interior point, limited-memory quasi-Newton Hessian (the paper's method), MUMPS "
                       "(not the paper's HSL MA27)",
        false, false,
-       [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, false); }},
+       [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, false); },
+       false},
       {"ipopt-exact", "Ipopt 3.11.9 interior point with the exact Hessian of the Lagrangian, MUMPS, in the problem's "
                       "unit-free scales (user-scaling)", true, false,
-       [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, true); }},
+       [](Problem& p, const SolverOptions& o, const IterationObserver& obs) { return solve_with_ipopt(p, o, obs, true); },
+       false},
 #endif
-      {"newton", "our sparse Newton-KKT SQP with exact Hessian", true, false, solve_with_newton},
+      {"newton", "our sparse Newton-KKT SQP with exact Hessian", true, false, solve_with_newton, true},
 #if ISS_WITH_NLOPT
       {"nlopt-slsqp", "NLopt 2.7 LD_SLSQP (dense SQP), in the problem's unit-free scales", false, false,
-       solve_with_nlopt_slsqp},
+       solve_with_nlopt_slsqp, false},
       {"nlopt-auglag", "NLopt 2.7 AUGLAG_EQ (AUGLAG with inequalities), gradient-based inner optimiser, in the "
-                       "problem's unit-free scales", false, false, solve_with_nlopt_auglag},
+                       "problem's unit-free scales", false, false, solve_with_nlopt_auglag, false},
 #endif
 #if ISS_WITH_CERES
       {"ceres-al", "our augmented Lagrangian, inner Ceres least squares (sparse normal Cholesky), in the problem's "
-                   "unit-free scales", false, true, solve_with_ceres_al},
+                   "unit-free scales", false, true, solve_with_ceres_al, false},
       {"ceres-penalty", "quadratic penalty with continuation, inner Ceres least squares, in the problem's unit-free "
-                        "scales", false, true, solve_with_ceres_penalty},
+                        "scales", false, true, solve_with_ceres_penalty, false},
 #endif
 #if ISS_WITH_GSL
       {"gsl-al", "our augmented Lagrangian, inner GSL multimin vector_bfgs2, in the problem's unit-free scales", false,
-       false, solve_with_gsl_al},
+       false, solve_with_gsl_al, false},
 #endif
   };
   return list;

@@ -60,6 +60,12 @@ struct PipelineOptions {
   // by default: measured (results/planar-elastica/), it cuts newton's stage I time 15-fold and lets
   // more peers converge.
   bool planar_elastica = true;
+  // Threads for the independent subproblems of a stage (stage I and II strands, stage III's connected
+  // groups); 0: the machine's cores. The result is the same bit for bit whatever the count (times
+  // aside; histories record the subproblems as if run one after another). Only for a reentrant
+  // back-end: newton is; the library back-ends are not promised to be (MUMPS, for one), so studies
+  // and comparisons run with 1.
+  int threads = 1;
   std::function<void(const std::string&)> log;  // progress lines, optional
   // Warm start (docs/accuracy.md): every stage that `start` has starts from its shape, resampled to
   // the scene's edge counts (resample_strand), instead of the usual start; the clamps and overlaps

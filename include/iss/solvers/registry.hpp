@@ -14,6 +14,8 @@ struct SolverInfo {
   bool needs_hessian = false;            // uses Problem::hessian_values
   bool needs_energy_residuals = false;   // uses the least-squares form of the energy
   SolveFunction solve;
+  // Safe to call from several threads at once on different problems (PipelineOptions::threads).
+  bool reentrant = false;
 };
 
 const std::vector<SolverInfo>& all_solvers();
