@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "iss/check.hpp"
+#include "iss/generators.hpp"
 #include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 #include "iss/solvers/registry.hpp"
@@ -108,7 +109,7 @@ struct SolveCommand {
   iss::VerdictTolerances vt;
   double perturb = 0.0;
   std::uint64_t perturb_seed = 1;
-  int nested = 0;
+  int nested = 0, threads = 1;
   std::vector<std::string> backend_options;
 
   SolveCommand() {
@@ -161,6 +162,11 @@ struct SolveCommand {
                                         "edges a strand, each level warm-started from the coarser one (0: off)")
         ->check(CLI::Range(0, 1 << 30))
         ->capture_default_str();
+    cmd->add_option("--threads", threads, "threads for a stage's independent strands and connected groups (0: every "
+                                          "core); the result is the same whatever the count. newton only: the library "
+                                          "back-ends are not promised to be reentrant")
+        ->check(CLI::Range(0, 1024))
+        ->capture_default_str();
     cmd->add_option("--option", backend_options, "a back-end option KEY=VALUE (repeatable; see `iss solvers`)");
     cmd->add_option("--elastica", elastica, "stage I as the planar elastica (in-plane coordinates, no angles) or the "
                                             "full 3D stage; the verdict is the same either way")
@@ -187,6 +193,7 @@ struct SolveCommand {
     po.start_perturbation = perturb;
     po.perturbation_seed = perturb_seed;
     po.planar_elastica = elastica == "planar";
+    po.threads = threads;
     const auto last = last_stage_of(stages);
     if (!last) {
       std::cerr << "iss solve: --stages: '" << stages << "' is not a prefix of " << all_stages()
@@ -223,6 +230,13 @@ struct SolveCommand {
         return exit_code_of(e);
       }
     }
+    if (threads != 1)
+      for (const auto* s : chosen)
+        if (!s->reentrant) {
+          std::cerr << "iss solve: --threads " << threads << ": " << s->name
+                    << " is not promised to be reentrant; only newton runs on several threads\n";
+          return kExitBadInput;
+        }
     bool all_ok = true;
     std::vector<iss::PipelineResult> results;
     for (const auto* s : chosen) {
@@ -306,8 +320,8 @@ struct CheckCommand {
 
 struct StudyCommand {
   CLI::App* cmd = nullptr;
-  std::string study_path, out_root = "results";
-  bool no_resume = false;
+  std::string study_path, out_root = "results", shard;
+  bool no_resume = false, merge = false;
 
   void define(CLI::App& app) {
     cmd = app.add_subcommand("study", "Run a solver study: every scene x back-end x tolerance x edge count, "
@@ -315,16 +329,36 @@ struct StudyCommand {
     cmd->add_option("STUDY", study_path, "iss-study/1 file")->required();
     cmd->add_option("--out-root", out_root, "folder that receives <study>/")->capture_default_str();
     cmd->add_flag("--no-resume", no_resume, "re-run finished runs instead of reusing them");
+    auto* shard_opt = cmd->add_option("--shard", shard, "make only the K-th of N slices, K/N (1 <= K <= N), split by "
+                                                        "problem, never by back-end; the tables are left to --merge "
+                                                        "(a cluster's job array: scripts/slurm/)");
+    cmd->add_flag("--merge", merge, "make no run: write runs.csv, histories.csv and summary.md from every slice's "
+                                    "finished runs, the same as one unsharded run's")
+        ->excludes(shard_opt);
     cmd->footer("Example:\n  iss study studies/case-study.json\nWrites runs.csv, histories.csv, summary.md, results/ "
                 "and runs/; an interrupted study keeps its finished runs and resumes from them.");
   }
 
   int run() const {
     try {
+      iss::StudyRunOptions ro{out_root, !no_resume};
+      if (!shard.empty()) {
+        try {
+          ro.shard = iss::parse_shard(shard);
+        } catch (const std::invalid_argument& e) {
+          std::cerr << "iss study: --shard: " << e.what() << "\n";
+          return kExitBadInput;
+        }
+      }
+      ro.merge = merge;
       const auto spec = iss::read_study_file(study_path);
-      const int failed = iss::run_study(spec, {out_root, !no_resume}, std::cerr);
-      std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
-                << out_root << "/" << spec.name << "/summary.md\n";
+      const int failed = iss::run_study(spec, ro, std::cerr);
+      if (!ro.shard.whole())
+        std::cout << "study " << spec.name << ", slice " << ro.shard.index << "/" << ro.shard.count << ": " << failed
+                  << " run(s) with a stage that did not converge; merge the slices with --merge\n";
+      else
+        std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
+                  << out_root << "/" << spec.name << "/summary.md\n";
       return 0;  // a back-end failing a case is a finding, written in the summary, not an error
     } catch (const iss::OutputError& e) {
       std::cerr << "iss study: " << e.what() << "\n";
@@ -333,6 +367,68 @@ struct StudyCommand {
       std::cerr << "iss study: " << e.what() << "\n";
       return kExitBadInput;
     }
+  }
+};
+
+// ---- iss generate --------------------------------------------------------------------------------
+
+struct GenerateCommand {
+  CLI::App* cmd = nullptr;
+  CLI::App* plain = nullptr;
+  CLI::App* triaxial = nullptr;
+  iss::WeaveOptions wo;
+  std::vector<double> section;  // b,t
+  std::string out;
+
+  void add_common(CLI::App* sub) {
+    sub->add_option("--spacing", wo.spacing, "distance between neighbouring parallel strands, m")->capture_default_str();
+    sub->add_option("--length-ratio", wo.length_ratio, "length / span of every strand, in (1, 1.5]")
+        ->capture_default_str();
+    sub->add_option("--section", section, "the strips' width,thickness in m (default 0.15,0.006)")
+        ->delimiter(',')
+        ->expected(2);
+    sub->add_option("--twist", wo.twist_deg, "end twist of every strand, degrees")->capture_default_str();
+    sub->add_option("--edges", wo.edges, "edges of every strand (0: five per spacing along the longest)")
+        ->capture_default_str();
+    sub->add_option("--offset", wo.offset, "the crossings' offset d, m (0: the strips' thickness)")
+        ->capture_default_str();
+    sub->add_option("--out", out, "the iss-scene/1 file to write")->required();
+  }
+
+  void define(CLI::App& app) {
+    cmd = app.add_subcommand("generate", "Write a many-strand weave as an iss-scene/1 file (docs/weaves.md).");
+    cmd->require_subcommand(1);
+    plain = cmd->add_subcommand("plain-weave", "ROWS strands along x and COLS along y, over and under in turn.");
+    plain->add_option("--rows", wo.rows, "strands along x")->capture_default_str();
+    plain->add_option("--cols", wo.cols, "strands along y")->capture_default_str();
+    add_common(plain);
+    plain->footer("Example:\n  iss generate plain-weave --rows 20 --cols 20 --edges 100 --out weave.json");
+    triaxial = cmd->add_subcommand("triaxial", "Three families of strands at 0, 60 and 120 degrees (a kagome "
+                                               "pattern), in a hexagon, over and under in turn.");
+    triaxial->add_option("--strands", wo.rows, "strands in each family")->capture_default_str();
+    add_common(triaxial);
+    triaxial->footer("Example:\n  iss generate triaxial --strands 6 --out triaxial.json");
+  }
+
+  int run() {
+    const iss::WeaveKind kind = plain->parsed() ? iss::WeaveKind::Plain : iss::WeaveKind::Triaxial;
+    const std::string who = std::string("iss generate ") + iss::to_string(kind);
+    if (!section.empty()) wo.material.width = section[0], wo.material.thickness = section[1];
+    if (const auto why = wo.invalid_reason(kind); !why.empty()) {
+      std::cerr << who << ": " << why << "\n";
+      return kExitBadInput;
+    }
+    try {
+      iss::check_output_target(out);
+      const iss::Scene scene = iss::generate_weave(kind, wo);
+      iss::write_output_file(out, iss::scene_to_json(scene));
+      std::cout << "wrote " << out << ": " << scene.name << ", " << scene.strands.size() << " strands, "
+                << scene.crossings.size() << " crossings, " << scene.strands.front().edges << " edges a strand\n";
+    } catch (const iss::OutputError& e) {
+      std::cerr << who << ": --out: " << e.what() << "\n";
+      return exit_code_of(e);
+    }
+    return 0;
   }
 };
 
@@ -423,11 +519,13 @@ int main(int argc, char** argv) {
   CheckCommand check;
   StudyCommand study;
   ReferenceEnergiesCommand reference_energies;
+  GenerateCommand generate;
   solvers.define(app);
   solve.define(app);
   check.define(app);
   study.define(app);
   reference_energies.define(app);
+  generate.define(app);
 
   try {
     app.parse(argc, argv);
@@ -440,5 +538,6 @@ int main(int argc, char** argv) {
   if (check.cmd->parsed()) return check.run();
   if (study.cmd->parsed()) return study.run();
   if (reference_energies.cmd->parsed()) return reference_energies.run();
+  if (generate.cmd->parsed()) return generate.run();
   return solve.run();
 }

@@ -22,6 +22,7 @@ add_library(iss_core STATIC
   edge_stage_problem.cpp
   refinement.cpp
   planar_elastica_problem.cpp
+  generators.cpp
 )
 add_library(iss::core ALIAS iss_core)
 set_target_properties(iss_core PROPERTIES EXPORT_NAME core)
@@ -31,7 +32,7 @@ target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DI
                                            $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # Eigen and nlohmann::json appear in the public headers; SuiteSparse only in verdict.cpp.
-target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE iss::suitesparse)
+target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PRIVATE iss::suitesparse)
 if(ISS_PRECOMPILE_HEADERS)
   target_precompile_headers(iss_core PRIVATE <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp> <vector> <string>)
 endif()

@@ -1,0 +1,198 @@
+// The weave generators (docs/weaves.md): valid scenes, orders that alternate along every strand,
+// refused parameters, and small weaves that newton solves in all three stages.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+
+#include "cli.hpp"
+#include "iss/generators.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/solvers/registry.hpp"
+
+using namespace iss;
+
+namespace {
+
+// Along every strand, its crossings sorted by their distance from its start must put it over, then
+// under, then over ... (or the reverse): the weave alternates.
+void require_alternating(const Scene& sc) {
+  std::map<std::string, std::vector<std::pair<double, bool>>> along;  // id -> (distance, on top)
+  for (const auto& c : sc.crossings) {
+    REQUIRE(c.order.size() == 2);
+    for (size_t k = 0; k < 2; ++k) {
+      const auto& s = sc.strands[sc.strand_index(c.order[k])];
+      const Vec3 plan(c.handle.x(), c.handle.y(), 0.0);
+      along[s.id].emplace_back((plan - s.start).norm(), k == 0);
+    }
+  }
+  for (auto& [id, xs] : along) {
+    std::sort(xs.begin(), xs.end());
+    for (size_t k = 1; k < xs.size(); ++k) {
+      INFO("strand " << id << ", crossings " << k - 1 << " and " << k);
+      CHECK(xs[k].second != xs[k - 1].second);
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("a plain weave has rows x cols crossings, alternating along every strand", "[generators]") {
+  WeaveOptions o;
+  o.rows = 3, o.cols = 4;
+  const Scene sc = generate_weave(WeaveKind::Plain, o);
+  CHECK(sc.strands.size() == 7);
+  CHECK(sc.crossings.size() == 12);
+  for (const auto& s : sc.strands) CHECK(s.length == Approx(o.length_ratio * s.span()).epsilon(1e-14));
+  require_alternating(sc);
+}
+
+TEST_CASE("a triaxial weave has three families, no triple points, alternating along every strand", "[generators]") {
+  for (int n : {1, 2, 3, 4}) {
+    INFO(n << " strands a family");
+    WeaveOptions o;
+    o.rows = n;
+    const Scene sc = generate_weave(WeaveKind::Triaxial, o);  // throws on three strands through one point
+    CHECK(sc.strands.size() == static_cast<size_t>(3 * n));
+    // Each pair of families crosses at most n^2 times.
+    CHECK(sc.crossings.size() >= static_cast<size_t>(n * n));
+    CHECK(sc.crossings.size() <= static_cast<size_t>(3 * n * n));
+    require_alternating(sc);
+  }
+}
+
+TEST_CASE("a generated scene is written and read back unchanged", "[generators]") {
+  WeaveOptions o;
+  o.rows = 2, o.cols = 3, o.twist_deg = 30, o.material.width = 0.1, o.material.thickness = 0.004;
+  const Scene sc = generate_weave(WeaveKind::Plain, o);
+  const Scene back = parse_scene(scene_to_json(sc), "round-trip");
+  REQUIRE(back.strands.size() == sc.strands.size());
+  REQUIRE(back.crossings.size() == sc.crossings.size());
+  for (size_t s = 0; s < sc.strands.size(); ++s) {
+    CHECK(back.strands[s].id == sc.strands[s].id);
+    CHECK(back.strands[s].start == sc.strands[s].start);
+    CHECK(back.strands[s].end == sc.strands[s].end);
+    CHECK(back.strands[s].length == sc.strands[s].length);
+    CHECK(back.strands[s].edges == sc.strands[s].edges);
+    CHECK(back.strands[s].twist_end_deg == 30);
+    CHECK(back.strands[s].material.thickness == 0.004);
+  }
+  for (size_t c = 0; c < sc.crossings.size(); ++c) {
+    CHECK(back.crossings[c].handle == sc.crossings[c].handle);
+    CHECK(back.crossings[c].order == sc.crossings[c].order);
+    CHECK(back.crossings[c].offset == 0.004);  // the thickness: the strips touch
+  }
+}
+
+TEST_CASE("bad weave parameters are refused with the option named", "[generators]") {
+  const auto refused = [](WeaveKind kind, auto change, const std::string& option) {
+    WeaveOptions o;
+    change(o);
+    INFO(option);
+    CHECK(o.invalid_reason(kind).rfind(option + ":", 0) == 0);
+    CHECK_THROWS_AS(generate_weave(kind, o), std::invalid_argument);
+  };
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.rows = 0; }, "--rows");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.cols = -2; }, "--cols");
+  refused(WeaveKind::Triaxial, [](WeaveOptions& o) { o.rows = 0; }, "--strands");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.spacing = 0; }, "--spacing");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.length_ratio = 1.0; }, "--length-ratio");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.length_ratio = std::nan(""); }, "--length-ratio");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.material.width = 0.6; }, "--section");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.material.thickness = 0.2; }, "--section");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.twist_deg = 400; }, "--twist");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.edges = 3; }, "--edges");
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.edges = 8; }, "--edges");  // edges longer than a third of the spacing
+  refused(WeaveKind::Plain, [](WeaveOptions& o) { o.offset = -1; }, "--offset");
+}
+
+TEST_CASE("iss generate writes a scene, or exits 2 naming the bad option", "[generators][cli]") {
+  const auto dir = std::filesystem::temp_directory_path() / "iss-test-generate";
+  std::filesystem::create_directories(dir);
+  const std::string out = (dir / "w.json").string();
+  std::filesystem::remove(out);
+  const std::string iss = test::quoted(test::iss_binary());
+  const std::string err = (dir / "err.txt").string();
+  int rc = std::system((iss + " generate plain-weave --rows 0 --out " + test::quoted(out) + " 2>" + test::quoted(err)).c_str());
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK(test::slurp(err).find("--rows") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(out));
+  rc = std::system((iss + " generate triaxial --strands 2 --section 0.1,0.004 --out " + test::quoted(out) + " >/dev/null").c_str());
+  REQUIRE(WEXITSTATUS(rc) == 0);
+  const Scene sc = read_scene_file(out);
+  CHECK(sc.strands.size() == 6);
+  CHECK(sc.strands[0].material.width == 0.1);
+}
+
+TEST_CASE("small generated weaves converge in all three stages with newton", "[generators][solve]") {
+  const auto* newton = find_solver("newton");
+  REQUIRE(newton != nullptr);
+  for (WeaveKind kind : {WeaveKind::Plain, WeaveKind::Triaxial}) {
+    WeaveOptions o;
+    o.rows = 2, o.cols = 2;
+    if (kind == WeaveKind::Triaxial) o.rows = 1;
+    const Scene sc = generate_weave(kind, o);
+    INFO(sc.name << ", " << sc.strands.size() << " strands, " << sc.crossings.size() << " crossings");
+    PipelineOptions po;
+    po.frame = auto_frame(true, sc);
+    po.solver.max_iterations = 500;
+    const auto r = run_pipeline(sc, "newton", newton->solve, po);
+    REQUIRE(r.stages.size() == 3);
+    for (const auto& st : r.stages) {
+      INFO(to_string(st.kind) << ": " << to_string(st.status) << ", " << st.solver_message);
+      CHECK(st.status == StageStatus::Converged);
+    }
+    CHECK(r.stages[2].subproblems == 1);  // every strand crosses another: one connected weave
+  }
+}
+
+TEST_CASE("a stage solved on several threads is the same bit for bit as on one", "[generators][threads]") {
+  // Two weaves side by side: stage III has two connected groups, stages I and II eight strands.
+  WeaveOptions o;
+  o.rows = 2, o.cols = 2;
+  Scene sc = generate_weave(WeaveKind::Plain, o);
+  o.rows = 1;
+  Scene other = generate_weave(WeaveKind::Triaxial, o);
+  const Vec3 shift(5.0, 0.0, 0.0);
+  for (auto s : other.strands) {
+    s.id = "t" + s.id, s.start += shift, s.end += shift;
+    sc.strands.push_back(s);
+  }
+  for (auto c : other.crossings) {
+    c.handle += shift;
+    for (auto& id : c.order) id = "t" + id;
+    sc.crossings.push_back(c);
+  }
+  const auto* newton = find_solver("newton");
+  REQUIRE(newton->reentrant);
+  PipelineOptions po;
+  po.frame = auto_frame(true, sc);
+  const auto serial = run_pipeline(sc, "newton", newton->solve, po);
+  po.threads = 3;
+  const auto parallel = run_pipeline(sc, "newton", newton->solve, po);
+  REQUIRE(serial.stages.size() == 3);
+  REQUIRE(parallel.stages.size() == 3);
+  CHECK(serial.stages[2].subproblems == 2);
+  for (size_t k = 0; k < 3; ++k) {
+    const auto &a = serial.stages[k], &b = parallel.stages[k];
+    INFO(to_string(a.kind));
+    CHECK(a.status == StageStatus::Converged);
+    CHECK(a.status == b.status);
+    CHECK(a.iterations == b.iterations);
+    CHECK(a.evaluations.total() == b.evaluations.total());
+    CHECK(a.energy.total() == b.energy.total());
+    CHECK(a.stationarity == b.stationarity);
+    CHECK(a.solver_message.size() > 0);
+    REQUIRE(a.history.size() == b.history.size());
+    for (size_t h = 0; h < a.history.size(); ++h) {
+      CHECK(a.history[h].iteration == b.history[h].iteration);
+      CHECK(a.history[h].energy == b.history[h].energy);
+      CHECK(a.history[h].max_violation == b.history[h].max_violation);
+      CHECK(a.history[h].evaluations == b.history[h].evaluations);
+    }
+    for (size_t s = 0; s < a.strands.size(); ++s) {
+      CHECK(a.strands[s].vertices == b.strands[s].vertices);
+      CHECK(a.strands[s].directors == b.strands[s].directors);
+    }
+  }
+}
