@@ -1,7 +1,9 @@
 // The study runner's schedule: the back-ends of one problem take their repeats in turn.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
@@ -169,4 +171,86 @@ TEST_CASE("study: an unknown stage, overlap form or frame is refused naming the 
     CHECK_THROWS_WITH(read_study_file(study.file.string()),
                       Catch::StartsWith(study.file.string() + ": " + field + ": ") && Catch::Contains("expected"));
   }
+}
+
+namespace {
+
+// A study table without its measured times, one string per line: the columns wall_time_s,
+// wall_time_min_s, wall_time_max_s and time_s, and solver_message (newton's says where its time went).
+std::vector<std::string> rows_without_times(const fs::path& csv) {
+  std::ifstream f(csv);
+  std::vector<std::string> lines;
+  std::vector<size_t> timing;
+  for (std::string line; std::getline(f, line);) {
+    std::vector<std::string> cells;
+    std::string cell;
+    bool quoted = false;
+    for (char c : line) {
+      if (c == '"') quoted = !quoted;
+      if (c == ',' && !quoted) cells.push_back(cell), cell.clear();
+      else cell += c;
+    }
+    cells.push_back(cell);
+    if (lines.empty())
+      for (size_t k = 0; k < cells.size(); ++k)
+        if (cells[k].rfind("wall_time", 0) == 0 || cells[k] == "time_s" || cells[k] == "solver_message")
+          timing.push_back(k);
+    std::string kept;
+    for (size_t k = 0; k < cells.size(); ++k)
+      if (std::find(timing.begin(), timing.end(), k) == timing.end()) kept += cells[k] + ",";
+    lines.push_back(kept);
+  }
+  return lines;
+}
+
+}  // namespace
+
+TEST_CASE("study: N slices merged give the rows of one unsharded run", "[study][shard]") {
+  const ScratchStudy study("sh", R"("solvers": [{"name": "newton", "label": "a"},
+                                                {"name": "newton", "label": "b", "options": {"max_iter": 400}}],
+                                    "edges": [8, 10, 12, 14, 16], "stages": "twisted")");
+  const StudySpec spec = read_study_file(study.file.string());
+  std::ostringstream progress;
+  StudyRunOptions whole;
+  whole.output_root = (study.dir / "whole").string();
+  REQUIRE(run_study(spec, whole, progress) == 0);
+  const auto expected = rows_without_times(study.dir / "whole" / "sh" / "runs.csv");
+  REQUIRE(expected.size() == 1 + 5 * 2 * 2);  // header, 5 problems x 2 back-ends x 2 stages
+
+  for (int n : {2, 3}) {
+    INFO(n << " slices");
+    const fs::path root = study.dir / ("sliced" + std::to_string(n));
+    StudyRunOptions merge;
+    merge.output_root = root.string();
+    merge.merge = true;
+    std::set<std::string> seen;
+    for (int k = 1; k <= n; ++k) {
+      if (k == n) CHECK_THROWS_AS(run_study(spec, merge, progress), std::runtime_error);  // a slice missing
+      StudyRunOptions slice;
+      slice.output_root = root.string();
+      slice.shard = {k, n};
+      const auto before = fs::exists(root / "sh" / "runs") ? std::distance(fs::directory_iterator(root / "sh" / "runs"),
+                                                                           fs::directory_iterator{})
+                                                           : 0;
+      REQUIRE(run_study(spec, slice, progress) == 0);
+      CHECK_FALSE(fs::exists(root / "sh" / "runs.csv"));  // the tables are the merge's
+      // A slice holds whole problems: both back-ends of each of its edge counts.
+      for (const auto& e : fs::directory_iterator(root / "sh" / "runs")) seen.insert(e.path().filename().string());
+      const long made = static_cast<long>(seen.size()) - before;
+      CHECK(made % 2 == 0);
+      for (const auto& id : seen) {
+        const std::string other = id.find("__a__") != std::string::npos ? std::string(id).replace(id.find("__a__"), 5, "__b__")
+                                                                         : std::string(id).replace(id.find("__b__"), 5, "__a__");
+        CHECK(seen.count(other) == 1);
+      }
+    }
+    CHECK(seen.size() == 10);
+    REQUIRE(run_study(spec, merge, progress) == 0);
+    CHECK(rows_without_times(root / "sh" / "runs.csv") == expected);
+    CHECK(rows_without_times(root / "sh" / "histories.csv") == rows_without_times(study.dir / "whole" / "sh" / "histories.csv"));
+  }
+  CHECK_THROWS_AS(parse_shard("0/3"), std::invalid_argument);
+  CHECK_THROWS_AS(parse_shard("4/3"), std::invalid_argument);
+  CHECK_THROWS_AS(parse_shard("2"), std::invalid_argument);
+  CHECK(parse_shard("2/3").index == 2);
 }

@@ -712,6 +712,35 @@ void write_summary(const fs::path& file, const StudySpec& spec, size_t num_runs,
 
 }  // namespace
 
+StudyShard parse_shard(const std::string& text) {
+  const size_t slash = text.find('/');
+  const auto whole_number = [](const std::string& t) {
+    return !t.empty() && t.size() < 7 && std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  if (slash == std::string::npos || !whole_number(text.substr(0, slash)) || !whole_number(text.substr(slash + 1)))
+    throw std::invalid_argument("'" + text + "' is not K/N (the K-th of N slices, e.g. 2/8)");
+  StudyShard s{std::stoi(text.substr(0, slash)), std::stoi(text.substr(slash + 1))};
+  if (s.count < 1 || s.index < 1 || s.index > s.count)
+    throw std::invalid_argument("'" + text + "': K must lie in 1..N and N be at least 1");
+  return s;
+}
+
+namespace {
+
+// The runs of slice `shard`: whole problems, problem p (counted in the study's order) in slice
+// p mod count + 1.
+std::vector<RunKey> shard_runs(const std::vector<RunKey>& keys, const StudyShard& shard) {
+  std::vector<RunKey> out;
+  long problem = -1;
+  for (size_t k = 0; k < keys.size(); ++k) {
+    if (k == 0 || !keys[k].same_problem(keys[k - 1])) ++problem;
+    if (problem % shard.count == shard.index - 1) out.push_back(keys[k]);
+  }
+  return out;
+}
+
+}  // namespace
+
 int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& progress) {
   // Read every scene first: a bad file stops the study before anything runs.
   std::vector<Scene> scenes;
@@ -723,7 +752,21 @@ int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& p
   for (const char* f : {"runs.csv", "histories.csv", "summary.md"}) check_output_target((files.root / f).string());
 
   const std::vector<RunKey> keys = enumerate_runs(spec, scenes);
-  execute_runs(spec, scenes, keys, files, opt.resume, progress);
+  if (opt.merge) {
+    std::vector<std::string> missing;
+    for (const auto& k : keys)
+      if (!files.finished(k.id())) missing.push_back(k.id());
+    if (!missing.empty())
+      throw std::runtime_error(files.root.string() + ": " + std::to_string(missing.size()) + " of " +
+                               std::to_string(keys.size()) + " runs are not finished (first: " + missing.front() +
+                               "); run the missing slices first");
+  } else if (!opt.shard.whole()) {
+    const std::vector<RunKey> mine = shard_runs(keys, opt.shard);
+    execute_runs(spec, scenes, mine, files, opt.resume, progress);
+    return count_unconverged_runs(collect_rows(mine, files));
+  } else {
+    execute_runs(spec, scenes, keys, files, opt.resume, progress);
+  }
   std::vector<Row> rows = collect_rows(keys, files);
   const ReferenceEnergies ref = reference_energies(spec, rows);
   attach_energy_errors(rows, ref);

@@ -43,13 +43,33 @@ struct StudySpec {
 // Throws std::runtime_error "FILE: PATH: reason".
 StudySpec read_study_file(const std::string& path);
 
+// The index-th of `count` disjoint slices of a study (1 <= index <= count), for a cluster's job
+// array (docs/studies.md, "Sharding"). A study is split by problem (scene, edges, overlap form,
+// tolerance, start), never by back-end: the back-ends of one problem keep taking their repeats in
+// turn in one process, so their timing ratios stay measured within one run. Problem p (in the
+// study's order, from 0) belongs to slice p mod count + 1.
+struct StudyShard {
+  int index = 1, count = 1;
+  bool whole() const { return count == 1; }
+};
+// "K/N" with 1 <= K <= N; throws std::invalid_argument saying why not.
+StudyShard parse_shard(const std::string& text);
+
 struct StudyRunOptions {
   std::string output_root = "results";
   bool resume = true;  // reuse finished runs found in results/<study>/runs/
+  // A slice only: its runs are made and written to results/<study>/results/ and runs/ (which the
+  // slices share), and the tables are left to a merge.
+  StudyShard shard;
+  // No run is made: the tables are written from the finished runs of every slice, the same
+  // runs.csv, histories.csv and summary.md as one unsharded run's. Throws std::runtime_error naming
+  // the runs that are missing.
+  bool merge = false;
 };
 
-// Runs the study, writes runs.csv, histories.csv, summary.md and every result file. Returns the
-// number of runs with a stage that did not converge. Progress goes to `progress`.
+// Runs the study (or its slice), writes every result file and, unless a slice, runs.csv,
+// histories.csv and summary.md. Returns the number of runs (of the slice) with a stage that did not
+// converge. Progress goes to `progress`.
 int run_study(const StudySpec& spec, const StudyRunOptions& opt, std::ostream& progress);
 
 }  // namespace iss
