@@ -12,7 +12,10 @@ study=$1
 slices=$2
 out_root=${3:-results}
 iss=${ISS:-build/iss}
-array=$(sbatch --parsable --array=1-"$slices" --export=ALL,ISS="$iss" scripts/slurm/study-array.sbatch "$study" "$out_root")
-merge=$(sbatch --parsable --dependency=afterok:"$array" --job-name=iss-merge --output=slurm-%j-merge.out \
+logs="$out_root/slurm-logs"  # the tasks' output files, beside the study's folder
+mkdir -p "$logs"
+array=$(sbatch --parsable --array=1-"$slices" --export=ALL,ISS="$iss" --output="$logs/%x-%A_%a.out" \
+  scripts/slurm/study-array.sbatch "$study" "$out_root")
+merge=$(sbatch --parsable --dependency=afterok:"$array" --job-name=iss-merge --output="$logs/%x-%j.out" \
   --wrap "$iss study $study --out-root $out_root --merge")
-echo "array job $array ($slices slices), merge job $merge"
+echo "array job $array ($slices slices), merge job $merge; output in $logs/"
