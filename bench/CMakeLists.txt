@@ -14,3 +14,7 @@ if(ISS_WITH_CERES OR ISS_WITH_GSL)
   target_link_libraries(bench_auglag PRIVATE iss_solvers benchmark::benchmark)
   target_include_directories(bench_auglag PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 endif()
+# newton's iteration split against one factorisation of its KKT matrix (docs/newton-profile.md).
+add_executable(bench_newton bench_newton.cpp)
+target_link_libraries(bench_newton PRIVATE iss_solvers benchmark::benchmark)
+target_compile_definitions(bench_newton PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
