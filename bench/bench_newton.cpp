@@ -1,0 +1,147 @@
+// Where one newton iteration goes on stage III (docs/newton-profile.md): evaluation, Hessian,
+// factorisation, solves, and the rest (line search bookkeeping, the stationarity measure's extra
+// solves, the step's vector algebra), against one LDL^T factorisation of the same KKT matrix timed
+// in the same run. Scenes: the case study's variants and generated plain weaves.
+//   build/bench_newton --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+// The counters are per iteration, in microseconds; `factorisation_us` is BM_Factorisation's.
+#include <benchmark/benchmark.h>
+
+#include <any>
+#include <memory>
+#include <numeric>
+#include <string>
+
+#include "iss/generators.hpp"
+#include "iss/kkt_system.hpp"
+#include "iss/pipeline.hpp"
+#include "iss/reference_stage_problem.hpp"
+#include "iss/scene.hpp"
+#include "iss/solvers/newton_solver.hpp"
+#include "iss/solvers/registry.hpp"
+
+namespace {
+
+iss::Scene scene_named(const std::string& name) {
+  if (name.rfind("plain-", 0) == 0) {  // plain-RxC-E: a generated plain weave with E edges a strand
+    iss::WeaveOptions o;
+    std::sscanf(name.c_str(), "plain-%dx%d-%d", &o.rows, &o.cols, &o.edges);
+    return iss::generate_weave(iss::WeaveKind::Plain, o);
+  }
+  return iss::read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + name + ".json");
+}
+
+// Stage III of a scene as the pipeline hands it to newton: the whole overlap graph's strands (the
+// scenes here are one connected weave), from newton's stage II shapes, in reference frames.
+struct StageThree {
+  iss::Scene scene;
+  iss::StageProblem bishop;
+  std::unique_ptr<iss::ReferenceStageProblem> problem;
+};
+
+std::unique_ptr<StageThree> stage_three(const std::string& name) {
+  iss::Scene scene = scene_named(name);
+  const auto* newton = iss::find_solver("newton");
+  iss::PipelineOptions po;
+  po.frame = iss::auto_frame(true, scene);
+  po.last_stage = iss::StageKind::Twisted;
+  const auto r = iss::run_pipeline(scene, "newton", newton->solve, po);
+  const auto geometry_of = [&](const iss::StageResult& st) {
+    std::vector<iss::StrandGeometry> g;
+    for (const auto& s : st.strands) g.push_back({s.vertices, s.directors, s.rest_edge_length, s.stiffness});
+    return iss::dofs_from_geometry(scene, g);
+  };
+  const auto q2 = geometry_of(r.stages[1]);  // also the clamps' source, as in the pipeline
+  const auto overlaps = iss::select_overlaps(scene, q2);
+  std::vector<int> all(scene.strands.size());
+  std::iota(all.begin(), all.end(), 0);
+  auto out = std::unique_ptr<StageThree>(new StageThree{
+      scene, iss::make_stage(iss::StageKind::Interlaced, scene, all, q2, q2, overlaps), nullptr});
+  out->problem = std::make_unique<iss::ReferenceStageProblem>(out->bishop);
+  return out;
+}
+
+void BM_NewtonStageThree(benchmark::State& state, const std::string& name) {
+  const auto s3 = stage_three(name);
+  const auto* newton = iss::find_solver("newton");
+  iss::SolverOptions so;
+  so.max_iterations = 500;
+  so.time_limit_s = 600;
+  iss::NewtonDetails d;
+  int iterations = 0;
+  double seconds = 0;
+  for (auto _ : state) {
+    const auto rep = newton->solve(*s3->problem, so, {});
+    iterations = rep.iterations;
+    seconds = rep.wall_time_s;
+    d = std::any_cast<iss::NewtonDetails>(rep.details);
+    if (rep.exit != iss::SolverExit::Success) state.SkipWithError(("newton: " + rep.message.substr(0, 200)).c_str());
+  }
+  const double per = 1e6 / std::max(1, iterations);
+  state.counters["iterations"] = iterations;
+  state.counters["variables"] = s3->problem->num_variables();
+  state.counters["constraints"] = s3->problem->num_constraints();
+  state.counters["iteration_us"] = seconds * per;
+  state.counters["setup_us"] = d.setup_s * per;
+  state.counters["eval_fc_us"] = d.energy_and_constraints_s * per;
+  state.counters["eval_gj_us"] = d.gradient_and_jacobian_s * per;
+  state.counters["hessian_us"] = d.hessian_s * per;
+  state.counters["factor_us"] = d.factorization_s * per;
+  state.counters["factorisations_per_it"] = static_cast<double>(d.factorizations) / std::max(1, iterations);
+  state.counters["solve_us"] = d.solve_s * per;
+  state.counters["solves_per_it"] = static_cast<double>(d.solves) / std::max(1, iterations);
+  state.counters["rest_us"] = (seconds - d.setup_s - d.energy_and_constraints_s - d.gradient_and_jacobian_s -
+                               d.hessian_s - d.factorization_s - d.solve_s) * per;
+}
+
+// One numeric LDL^T factorisation of the KKT matrix of the same problem at its start point (the
+// Hessian of the energy there, the constraint block regularised as newton's is), its pattern ordered
+// and analysed once outside the timing.
+void BM_Factorisation(benchmark::State& state, const std::string& name) {
+  const auto s3 = stage_three(name);
+  iss::Problem& p = *s3->problem;
+  const int n = p.num_variables(), m = p.num_constraints();
+  std::vector<double> x(n), lambda(m, 0.0), h(p.hessian_structure().size()), a(p.jacobian_structure().size());
+  p.start_point(x);
+  p.hessian_values(x, 1.0, lambda, h);
+  p.jacobian_values(x, a);
+  iss::KktSystem kkt(n, m, p.hessian_structure(), p.jacobian_structure());
+  double h_max = 0;
+  for (double v : h) h_max = std::max(h_max, std::abs(v));
+  kkt.assemble(h.data(), a.data(), 1e-8 * h_max, 1e-4 / std::max(h_max, 1e-300));
+  int pos = 0, neg = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(kkt.factorize(pos, neg));
+  state.counters["kkt_rows"] = n + m;
+  state.counters["kkt_nonzeros"] = static_cast<double>(kkt.nonzeros());
+}
+
+// The three stages of a scene, verdicts included (the pipeline as `iss solve` runs it, one thread).
+void BM_ThreeStages(benchmark::State& state, const std::string& name) {
+  const iss::Scene scene = scene_named(name);
+  const auto* newton = iss::find_solver("newton");
+  iss::PipelineOptions po;
+  po.frame = iss::auto_frame(true, scene);
+  po.threads = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    const auto r = iss::run_pipeline(scene, "newton", newton->solve, po);
+    if (!r.all_converged()) state.SkipWithError("newton did not converge on every stage");
+    for (size_t k = 0; k < r.stages.size(); ++k)
+      state.counters[std::string("stage") + char('1' + k) + "_ms"] = 1e3 * r.stages[k].wall_time_s;
+  }
+}
+
+}  // namespace
+
+BENCHMARK_CAPTURE(BM_NewtonStageThree, case_study_v1, "case-study-v1")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Factorisation, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_NewtonStageThree, case_study_v2, "case-study-v2")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Factorisation, case_study_v2, "case-study-v2")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ThreeStages, case_study_v1, "case-study-v1")->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Factorisation, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_Factorisation, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_Factorisation, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ThreeStages, plain_20x20, "plain-20x20-100")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+BENCHMARK_MAIN();
