@@ -20,7 +20,11 @@ struct WeaveOptions {
   // three families at 0, 60 and 120 degrees (`cols` is not used).
   int rows = 4, cols = 4;
   double spacing = 0.5;        // m, between neighbouring parallel strands
-  double length_ratio = 1.05;  // l_init / span of every strand (> 1: it must buckle to cross)
+  // l_init / span of every strand (> 1: it must buckle to cross). The rows and columns of a plain
+  // weave arch alike, so at most crossings their heights differ by up to the rise, ~ span sqrt(ratio - 1),
+  // and stage III pulls them together: 1.01 keeps that moderate (at 1.05 newton fails on the 20 x 20,
+  // docs/weaves.md).
+  double length_ratio = 1.01;
   Material material;           // the case study's timber strip by default (0.150 m x 0.006 m)
   double twist_deg = 0.0;      // twist_end_deg of every strand (twist_start_deg is 0)
   // Edges of every strand; 0: five per spacing along the longest strand, or more where the test

@@ -73,9 +73,14 @@ def draw_shape(ax, result, triaxial):
         ax.plot(v[:, 0], v[:, 1], v[:, 2], color=colour(s["id"], triaxial), lw=1.0)
     all_v = np.concatenate([np.array(s["vertices"]) for s in stage["strands"]])
     span = np.ptp(all_v, axis=0)
-    ax.set_box_aspect((span[0], span[1], max(span[2], 1e-3 * span[0])))
+    # A weave is flat: its heights are drawn at least a quarter of its width, and the title says so.
+    height = max(span[2], 0.25 * max(span[0], span[1]))
+    exaggeration = height / span[2] if span[2] > 0 else 1.0
+    ax.set_box_aspect((span[0], span[1], height))
+    ax.locator_params(axis="z", nbins=3)
     ax.set_title(f"{result['solver']['name']}, stage {stage['stage']}: {stage['status']}, "
-                 f"E = {stage['energy']['total']:.6g} J", fontsize=8)
+                 f"E = {stage['energy']['total']:.6g} J"
+                 + (f" (heights x {exaggeration:.2g})" if exaggeration > 1.05 else ""), fontsize=8)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
