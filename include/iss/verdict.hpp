@@ -66,8 +66,10 @@ Verdict assess_point(Problem& problem, std::span<const double> x, const VerdictT
 // (in the order of jacobian_structure), lambda* minimising its 2-norm over the rows with
 // equality_row[k] (the others do not enter). Solved block by block, one block per connected group
 // of rows; a block with at most dense_limit entries (variables x rows) by a dense rank-revealing
-// QR, a larger one by SuiteSparseQR. assess_point's stationarity test is its max norm.
-constexpr long kDenseLeastSquaresLimit = 4'000'000;
+// QR, a larger one by SuiteSparseQR. assess_point's stationarity test is its max norm. The dense
+// QR costs variables x rows^2: the limit keeps it to blocks of a few strands of a few dozen edges
+// (a millisecond), so that a connected weave of hundreds of crossings is never solved densely.
+constexpr long kDenseLeastSquaresLimit = 40'000;
 std::vector<double> stationarity_residual(int n, const std::vector<SparsityEntry>& jacobian_structure,
                                           std::span<const double> jacobian_values, std::span<const double> gradient,
                                           const std::vector<bool>& equality_row,
