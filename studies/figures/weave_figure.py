@@ -33,8 +33,11 @@ def colour(strand_id, triaxial):
 
 def draw_plan(ax, scene, triaxial):
     strands = {s["id"]: s for s in scene["strands"]}
-    spacing = min(np.linalg.norm(np.subtract(s["end"], s["start"])[:2]) for s in scene["strands"])
-    gap = 0.12 * spacing if len(scene["crossings"]) > 0 else 0
+    # The gap is a third of the shortest distance between two crossings in plan.
+    handles = np.array([c["handle"][:2] for c in scene["crossings"]]) if scene["crossings"] else np.zeros((0, 2))
+    nearest = min((np.linalg.norm(handles[i + 1:] - handles[i], axis=1).min() for i in range(len(handles) - 1)),
+                  default=0.0)
+    gap = nearest / 3
     # Per strand, the positions along it where it passes under another (a gap is drawn there).
     under = {sid: [] for sid in strands}
     for c in scene["crossings"]:
