@@ -58,16 +58,22 @@ bool fail_with(std::string* error, const std::string& why) {
   return false;
 }
 
-}  // namespace
-
-NloptSlsqpOptions NloptSlsqpOptions::FromSolverOptions(const SolverOptions& options, std::string* error) {
-  NloptSlsqpOptions o;
-  OptionReader r(options.extra, "nlopt-slsqp");
+// The options both NLopt adapters share: scaling, NLopt's own relative stops, the stationarity stop.
+template <class Options>
+void read_outer_options(OptionReader& r, Options& o) {
   r.flag("scaled", o.scaled);
   r.number("ftol_rel", o.ftol_rel, 0.0, kMaxRelativeTolerance);
   r.number("xtol_rel", o.xtol_rel, 0.0, kMaxRelativeTolerance);
   r.flag("stationarity_stop", o.stationarity_stop);
   r.number("stationarity_tolerance", o.stationarity_tolerance, 0.0, kMaxRelativeTolerance);
+}
+
+}  // namespace
+
+NloptSlsqpOptions NloptSlsqpOptions::FromSolverOptions(const SolverOptions& options, std::string* error) {
+  NloptSlsqpOptions o;
+  OptionReader r(options.extra, "nlopt-slsqp");
+  read_outer_options(r, o);
   if (error) *error = r.errors();
   return o;
 }
@@ -81,7 +87,6 @@ bool NloptSlsqpOptions::IsValid(std::string* error) const {
 NloptAuglagOptions NloptAuglagOptions::FromSolverOptions(const SolverOptions& options, std::string* error) {
   NloptAuglagOptions o;
   OptionReader r(options.extra, "nlopt-auglag");
-  r.flag("scaled", o.scaled);
   r.choice("inner", o.inner,
            {{"lbfgs", NloptInner::Lbfgs},
             {"tnewton_precond_restart", NloptInner::TnewtonPrecondRestart},
@@ -93,10 +98,7 @@ NloptAuglagOptions NloptAuglagOptions::FromSolverOptions(const SolverOptions& op
   r.number("inner_ftol_rel", o.inner_ftol_rel, 0.0, kMaxRelativeTolerance);
   r.number("inner_xtol_rel", o.inner_xtol_rel, 0.0, kMaxRelativeTolerance);
   r.integer("inner_vector_storage", o.inner_vector_storage, 0, 1000);
-  r.number("ftol_rel", o.ftol_rel, 0.0, kMaxRelativeTolerance);
-  r.number("xtol_rel", o.xtol_rel, 0.0, kMaxRelativeTolerance);
-  r.flag("stationarity_stop", o.stationarity_stop);
-  r.number("stationarity_tolerance", o.stationarity_tolerance, 0.0, kMaxRelativeTolerance);
+  read_outer_options(r, o);
   if (error) *error = r.errors();
   return o;
 }
