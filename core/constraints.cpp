@@ -1,6 +1,10 @@
 #include "iss/constraints.hpp"
 
+#include <cmath>
 #include <stdexcept>
+
+#include "iss/jets.hpp"
+#include "iss/overlap_kernels.hpp"
 
 namespace iss {
 
@@ -205,7 +209,124 @@ class OverlapVector final : public Overlap {
   }
 };
 
+// The overlap at material points, its value the shared kernel of overlap_kernels.hpp on 18 local
+// numbers: top x_j, x_{j+1}, m2^k, m2^{k+1}, bottom x_l, x_{l+1}. The Jacobian differentiates that
+// kernel with first-order jets and chains the normals through the Bishop frames
+// (add_frame_functional_gradient), which move with every vertex before them.
+template <int R>
+class InterpolatedOverlap final : public ConstraintBlock {
+ public:
+  static constexpr int kLocal = 18;
+  InterpolatedOverlap(const InterpolatedOverlapSpec& o, ConstraintKind kind) : o_(o), kind_(kind) {
+    if (o.top_rod == o.bottom_rod) throw std::invalid_argument("overlap: a strand cannot overlap itself");
+  }
+  int rows() const override { return R; }
+  std::string kind() const override { return R == 3 ? "interpolated_overlap_vector" : "interpolated_overlap_paper"; }
+  ConstraintDescriptor describe() const override {
+    ConstraintDescriptor d{kind_, o_.top_rod};
+    d.bottom_rod = o_.bottom_rod;
+    d.offset = o_.offset;
+    d.top_sigma = o_.top_sigma, d.bottom_sigma = o_.bottom_sigma;
+    return d;
+  }
+  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
+    std::vector<SparsityEntry> s;
+    const auto cols = columns(sys);
+    for (int r = 0; r < R; ++r)
+      for (int c : cols) s.push_back({r, c});
+    return s;
+  }
+  void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
+    const auto v = local_values(sys, st);
+    const auto rows = rows_of(sys, v);
+    for (int r = 0; r < R; ++r) c[r] = rows[r];
+  }
+  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> values) const override {
+    using J = refrod::ad::Jet1<kLocal>;
+    const auto v = local_values(sys, st);
+    std::array<J, kLocal> jv;
+    for (int k = 0; k < kLocal; ++k) jv[k] = refrod::ad::seed<refrod::ad::Jet1, kLocal>(v[k], k);
+    const auto rows = rows_of(sys, jv);
+    const auto& rod = sys.rods[o_.top_rod];
+    const auto& s = st.rods[o_.top_rod];
+    const MaterialPoint pt = top_point(sys);
+    const auto cols = columns(sys);
+    const int top_cols = static_cast<int>(cols.size()) - 6;
+    std::vector<double> g(rod.num_dofs());
+    for (int r = 0; r < R; ++r) {
+      const auto& d = rows[r].g;
+      std::fill(g.begin(), g.end(), 0.0);
+      for (int c = 0; c < 3; ++c) g[3 * pt.edge + c] += d[c], g[3 * (pt.edge + 1) + c] += d[3 + c];
+      add_frame_functional_gradient(rod, s, pt.first_director, Vec3::Zero(), Vec3(d[6], d[7], d[8]), Vec3::Zero(), 1.0, g);
+      add_frame_functional_gradient(rod, s, pt.first_director + 1, Vec3::Zero(), Vec3(d[9], d[10], d[11]), Vec3::Zero(),
+                                    1.0, g);
+      std::span<double> row = values.subspan(static_cast<size_t>(r) * cols.size(), cols.size());
+      for (int k = 0; k < top_cols; ++k) row[k] = g[cols[k] - sys.offset[o_.top_rod]];
+      for (int k = 0; k < 6; ++k) row[top_cols + k] = d[12 + k];
+    }
+  }
+
+ private:
+  MaterialPoint top_point(const RodSystem& sys) const { return material_point(o_.top_sigma, sys.rods[o_.top_rod].edges()); }
+  MaterialPoint bottom_point(const RodSystem& sys) const {
+    return material_point(o_.bottom_sigma, sys.rods[o_.bottom_rod].edges());
+  }
+  // Top: x_0 .. x_{k+2}, theta^k, theta^{k+1} (frame of edge k + 1, which contains edge k's); bottom
+  // x_l, x_{l+1}.
+  std::vector<int> columns(const RodSystem& sys) const {
+    const MaterialPoint pt = top_point(sys), pb = bottom_point(sys);
+    auto cols = frame_columns(sys, o_.top_rod, pt.first_director + 1);
+    cols.insert(cols.end() - 1, sys.offset[o_.top_rod] + sys.rods[o_.top_rod].theta_dof(pt.first_director));
+    for (int v : {pb.edge, pb.edge + 1})
+      for (int r = 0; r < 3; ++r) cols.push_back(xdof(sys, o_.bottom_rod, v, r));
+    return cols;
+  }
+  std::array<double, kLocal> local_values(const RodSystem& sys, const SystemState& st) const {
+    const MaterialPoint pt = top_point(sys), pb = bottom_point(sys);
+    const auto& a = st.rods[o_.top_rod];
+    const auto& b = st.rods[o_.bottom_rod];
+    const Vec3 parts[6] = {a.x[pt.edge], a.x[pt.edge + 1], a.m2[pt.first_director], a.m2[pt.first_director + 1],
+                           b.x[pb.edge], b.x[pb.edge + 1]};
+    std::array<double, kLocal> v{};
+    for (int p = 0; p < 6; ++p)
+      for (int c = 0; c < 3; ++c) v[3 * p + c] = parts[p][c];
+    return v;
+  }
+  template <class T>
+  std::array<T, R> rows_of(const RodSystem& sys, const std::array<T, kLocal>& v) const {
+    const MaterialPoint pt = top_point(sys), pb = bottom_point(sys);
+    auto part = [&](int p) { return refrod::V3<T>{{v[3 * p], v[3 * p + 1], v[3 * p + 2]}}; };
+    const auto D = overlap_kernel::lerp(part(0), part(1), pt.fraction) - overlap_kernel::lerp(part(4), part(5), pb.fraction);
+    const auto m2 = overlap_kernel::interpolated_normal(part(2), part(3), pt.director_fraction);
+    if constexpr (R == 3) return overlap_kernel::vector_rows(D, m2, o_.offset);
+    else return overlap_kernel::paper_rows(D, m2, o_.offset);
+  }
+
+  InterpolatedOverlapSpec o_;
+  ConstraintKind kind_;
+};
+
 }  // namespace
+
+MaterialPoint material_point(double sigma, int edges) {
+  if (!(sigma >= 0.5 && sigma <= edges - 0.5))
+    throw std::invalid_argument("material_point: coordinate " + std::to_string(sigma) + " is outside [1/2, " +
+                                std::to_string(edges) + " - 1/2], beyond the first or last edge midpoint");
+  MaterialPoint p;
+  p.sigma = sigma;
+  p.edge = std::min(static_cast<int>(std::floor(sigma)), edges - 1);
+  p.fraction = sigma - p.edge;
+  p.first_director = std::min(static_cast<int>(std::floor(sigma - 0.5)), edges - 2);
+  p.director_fraction = sigma - 0.5 - p.first_director;
+  return p;
+}
+
+std::unique_ptr<ConstraintBlock> interpolated_overlap_vector_constraint(const InterpolatedOverlapSpec& o) {
+  return std::make_unique<InterpolatedOverlap<3>>(o, ConstraintKind::InterpolatedOverlapVector);
+}
+std::unique_ptr<ConstraintBlock> interpolated_overlap_paper_constraint(const InterpolatedOverlapSpec& o) {
+  return std::make_unique<InterpolatedOverlap<2>>(o, ConstraintKind::InterpolatedOverlapPaper);
+}
 
 std::unique_ptr<ConstraintBlock> edge_length_constraint(int rod, int edge, double len) {
   return std::make_unique<EdgeLength>(rod, edge, len);

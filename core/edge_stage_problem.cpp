@@ -1,5 +1,7 @@
 #include "iss/edge_stage_problem.hpp"
 
+#include "iss/overlap_kernels.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -250,69 +252,96 @@ void EdgeStageProblem::constraint_pass(const std::vector<std::vector<double>>& q
         break;
       }
       case ConstraintKind::OverlapVector:
-      case ConstraintKind::OverlapPaper: {
+      case ConstraintKind::OverlapPaper:
+      case ConstraintKind::InterpolatedOverlapVector:
+      case ConstraintKind::InterpolatedOverlapPaper: {
         const Strand& bottom = strands_[d.bottom_rod];
         const auto& qb = qe[d.bottom_rod];
-        const int p = d.top_vertex, l = d.bottom_vertex, e = std::min(p, n - 1);
-        if (p >= n)
-          throw std::invalid_argument("EdgeStageProblem: an overlap at the last vertex of a strand is not supported");
-        // D = x_p(top) - x_l(bottom), each vertex its base plus the edges before it.
-        Vec3 D = s.base - bottom.base;
-        for (int j = 0; j < p; ++j) D += edge_of(q, j);
-        for (int j = 0; j < l; ++j) D -= edge_of(qb, j);
+        const bool interpolated =
+            d.kind == ConstraintKind::InterpolatedOverlapVector || d.kind == ConstraintKind::InterpolatedOverlapPaper;
+        const bool vector_form = d.kind == ConstraintKind::OverlapVector || d.kind == ConstraintKind::InterpolatedOverlapVector;
+        // D = x(top) - x(bottom), each point its base plus the edges before it (the last one weighted
+        // by the point's fraction along it, for a material point).
         struct Term {
           int var;  // first of the edge's 3 variables
-          double sign;
+          double weight;
         };
         std::vector<Term> sum;
-        for (int j = 0; j < p; ++j)
-          if (s.edge_var[j] >= 0) sum.push_back({s.edge_var[j], 1.0});
-        for (int j = 0; j < l; ++j)
-          if (bottom.edge_var[j] >= 0) sum.push_back({bottom.edge_var[j], -1.0});
-        const auto lv = local_vars(s, e);
-        const auto m2 = panel_normal_of_edge(s.rod, edge_of(q, e), q[3 * n + e], e, order);
-        const double off = d.offset;
-        if (d.kind == ConstraintKind::OverlapVector) {
-          // D - d m2: D linear in the edges, m2 local to edge e.
-          for (int r = 0; r < 3; ++r) {
-            sink.value(row + r, D[r] - off * m2.value[r]);
-            if (first) {
-              for (const auto& t : sum) sink.jacobian(row + r, t.var + r, t.sign);
-              for (int k = 0; k < 4; ++k) sink.jacobian(row + r, lv[k], -off * m2.gradient(r, k));
-            }
-            if (second)
-              for (int a = 0; a < 4; ++a)
-                for (int b = 0; b <= a; ++b) sink.hessian(row + r, lv[a], lv[b], -off * m2.hessian[r](a, b));
+        Vec3 D = s.base - bottom.base;
+        const auto add_point = [&](const Strand& st, const std::vector<double>& qs, int whole_edges, double fraction,
+                                   double sign) {
+          for (int j = 0; j < whole_edges; ++j) {
+            D += sign * edge_of(qs, j);
+            if (st.edge_var[j] >= 0) sum.push_back({st.edge_var[j], sign});
           }
-          row += 3;
-        } else {
+          if (fraction == 0.0) return;
+          D += sign * fraction * edge_of(qs, whole_edges);
+          if (st.edge_var[whole_edges] >= 0) sum.push_back({st.edge_var[whole_edges], sign * fraction});
+        };
+        // The rows from D and the top's panel normal m2 (a LocalConstraint<3, W> on the variables lv).
+        const auto emit = [&](const auto& m2, const auto& lv) {
+          constexpr int W = std::decay_t<decltype(m2)>::size;
+          const double off = d.offset;
+          if (vector_form) {
+            // D - d m2: D linear in the edges, m2 local.
+            for (int r = 0; r < 3; ++r) {
+              sink.value(row + r, D[r] - off * m2.value[r]);
+              if (first) {
+                for (const auto& t : sum) sink.jacobian(row + r, t.var + r, t.weight);
+                for (int k = 0; k < W; ++k) sink.jacobian(row + r, lv[k], -off * m2.gradient(r, k));
+              }
+              if (second)
+                for (int a = 0; a < W; ++a)
+                  for (int b = 0; b <= a; ++b) sink.hessian(row + r, lv[a], lv[b], -off * m2.hessian[r](a, b));
+            }
+            row += 3;
+            return;
+          }
           // (D.D - d^2) / (2d): its Hessian (dD^T dD) / d couples every pair of summed edges.
           sink.value(row, (D.squaredNorm() - off * off) / (2.0 * off));
           if (first)
             for (const auto& t : sum)
-              for (int c = 0; c < 3; ++c) sink.jacobian(row, t.var + c, t.sign * D[c] / off);
+              for (int c = 0; c < 3; ++c) sink.jacobian(row, t.var + c, t.weight * D[c] / off);
           if (second)
             for (size_t u = 0; u < sum.size(); ++u)
               for (size_t w = 0; w <= u; ++w)
-                for (int c = 0; c < 3; ++c) sink.hessian(row, sum[u].var + c, sum[w].var + c, sum[u].sign * sum[w].sign / off);
+                for (int c = 0; c < 3; ++c)
+                  sink.hessian(row, sum[u].var + c, sum[w].var + c, sum[u].weight * sum[w].weight / off);
           // D . m2 - d.
           sink.value(row + 1, D.dot(Vec3(m2.value[0], m2.value[1], m2.value[2])) - off);
           if (first) {
             for (const auto& t : sum)
-              for (int c = 0; c < 3; ++c) sink.jacobian(row + 1, t.var + c, t.sign * m2.value[c]);
-            for (int k = 0; k < 4; ++k)
+              for (int c = 0; c < 3; ++c) sink.jacobian(row + 1, t.var + c, t.weight * m2.value[c]);
+            for (int k = 0; k < W; ++k)
               sink.jacobian(row + 1, lv[k], D[0] * m2.gradient(0, k) + D[1] * m2.gradient(1, k) + D[2] * m2.gradient(2, k));
           }
           if (second) {
             for (const auto& t : sum)
               for (int c = 0; c < 3; ++c)
-                for (int k = 0; k < 4; ++k) sink.hessian(row + 1, t.var + c, lv[k], t.sign * m2.gradient(c, k));
-            for (int a = 0; a < 4; ++a)
+                for (int k = 0; k < W; ++k) sink.hessian(row + 1, t.var + c, lv[k], t.weight * m2.gradient(c, k));
+            for (int a = 0; a < W; ++a)
               for (int b = 0; b <= a; ++b)
                 sink.hessian(row + 1, lv[a], lv[b],
                              D[0] * m2.hessian[0](a, b) + D[1] * m2.hessian[1](a, b) + D[2] * m2.hessian[2](a, b));
           }
           row += 2;
+        };
+        if (interpolated) {
+          const MaterialPoint pt = material_point(d.top_sigma, n), pb = material_point(d.bottom_sigma, bottom.rod.edges());
+          add_point(s, q, pt.edge, pt.fraction, 1.0);
+          add_point(bottom, qb, pb.edge, pb.fraction, -1.0);
+          const int k = pt.first_director;
+          const auto m2 = interpolated_panel_normal_of_edges(s.rod, edge_of(q, k), q[3 * n + k], edge_of(q, k + 1),
+                                                             q[3 * n + k + 1], k, pt.director_fraction, order);
+          const auto a = local_vars(s, k), b = local_vars(s, k + 1);
+          emit(m2, std::array<int, 8>{a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]});
+        } else {
+          const int p = d.top_vertex, l = d.bottom_vertex, e = std::min(p, n - 1);
+          if (p >= n)
+            throw std::invalid_argument("EdgeStageProblem: an overlap at the last vertex of a strand is not supported");
+          add_point(s, q, p, 0.0, 1.0);
+          add_point(bottom, qb, l, 0.0, -1.0);
+          emit(panel_normal_of_edge(s.rod, edge_of(q, e), q[3 * n + e], e, order), local_vars(s, e));
         }
         break;
       }

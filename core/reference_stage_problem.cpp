@@ -28,6 +28,14 @@ void ReferenceStageProblem::for_each_constraint(const std::vector<double>& q, Co
       case ConstraintKind::OverlapVector:
         f(k, overlap_vector(rod, qa, d.top_vertex, rod_q(q, d.bottom_rod), d.bottom_vertex, d.offset, order));
         break;
+      case ConstraintKind::InterpolatedOverlapPaper:
+        f(k, interpolated_overlap_paper(rod, qa, d.top_sigma, rods_[d.bottom_rod], rod_q(q, d.bottom_rod),
+                                        d.bottom_sigma, d.offset, order));
+        break;
+      case ConstraintKind::InterpolatedOverlapVector:
+        f(k, interpolated_overlap_vector(rod, qa, d.top_sigma, rods_[d.bottom_rod], rod_q(q, d.bottom_rod),
+                                         d.bottom_sigma, d.offset, order));
+        break;
       case ConstraintKind::FixedVertex:
         throw std::logic_error("ReferenceStageProblem: fixed vertices are eliminated, not constrained");
     }

@@ -285,6 +285,12 @@ class Validator {
     return v;
   }
 
+  CrossingPoint crossing_point(const json& j, const std::string& path) const {
+    const std::string word = string(j, path);
+    if (const auto p = from_string<CrossingPoint>(word)) return *p;
+    fail(path, "unknown crossing point " + json_quote(word) + " (expected " + expected_words<CrossingPoint>() + ")");
+  }
+
   int edges(const json& j, const std::string& path) const {
     if (!j.is_number()) fail(path, "expected an integer number of edges, got " + type_name(j));
     const double v = j.get<double>();
@@ -335,12 +341,13 @@ struct Defaults {
   int edges = 21;
   double twist_start_deg = 0, twist_end_deg = 0;
   double offset = 0.2;
+  CrossingPoint point = CrossingPoint::NearestVertex;
 };
 
 Defaults read_defaults(const Validator& v, const json& j, const std::string& path) {
   Defaults d;
   v.object(j, path);
-  v.only_keys(j, path, {"material", "edges", "twist_start_deg", "twist_end_deg", "offset"});
+  v.only_keys(j, path, {"material", "edges", "twist_start_deg", "twist_end_deg", "offset", "crossing_point"});
   if (j.contains("material")) {
     d.material = v.material(j["material"], child(path, "material"), d.material);
     d.has_material = true;
@@ -349,6 +356,7 @@ Defaults read_defaults(const Validator& v, const json& j, const std::string& pat
   if (j.contains("twist_start_deg")) d.twist_start_deg = v.number(j["twist_start_deg"], child(path, "twist_start_deg"));
   if (j.contains("twist_end_deg")) d.twist_end_deg = v.number(j["twist_end_deg"], child(path, "twist_end_deg"));
   if (j.contains("offset")) d.offset = v.positive(j["offset"], child(path, "offset"), " m");
+  if (j.contains("crossing_point")) d.point = v.crossing_point(j["crossing_point"], child(path, "crossing_point"));
   return d;
 }
 
@@ -405,7 +413,7 @@ bool is_straight(const StrandSpec& s) { return std::abs(s.length - s.span()) <= 
 CrossingSpec read_crossing(const Validator& v, const json& j, const std::string& path, const Defaults& d,
                            const std::vector<StrandSpec>& strands) {
   v.object(j, path);
-  v.only_keys(j, path, {"handle", "order", "offset"});
+  v.only_keys(j, path, {"handle", "order", "offset", "crossing_point"});
   CrossingSpec c;
   c.handle = v.vec3(v.required(j, path, "handle", "the handle point, [x, y, z] in m"), child(path, "handle"));
   const std::string order_path = child(path, "order");
@@ -433,6 +441,7 @@ CrossingSpec read_crossing(const Validator& v, const json& j, const std::string&
       if (c.order[i] == id) v.fail(order_path, "order " + json_quote(order) + " lists strand " + json_quote(id) + " twice");
   }
   c.offset = j.contains("offset") ? v.positive(j["offset"], child(path, "offset"), " m") : d.offset;
+  c.point = j.contains("crossing_point") ? v.crossing_point(j["crossing_point"], child(path, "crossing_point")) : d.point;
   return c;
 }
 

@@ -1,6 +1,8 @@
 #include "iss/stages.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -110,6 +112,64 @@ int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& 
   return best;
 }
 
+namespace {
+
+// The cubic Lagrange interpolant of the vertices through the four nodes around sigma, and its first
+// two derivatives in sigma (as resample_strand interpolates shapes, refinement.hpp).
+struct CurvePoint {
+  Vec3 c, d1, d2;
+};
+CurvePoint cubic_centreline(std::span<const double> q, int edges, double sigma) {
+  const int k0 = std::clamp(static_cast<int>(std::floor(sigma)) - 1, 0, edges - 3);
+  const double t = sigma - k0;  // nodes at t = 0, 1, 2, 3
+  CurvePoint p{Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+  for (int a = 0; a < 4; ++a) {
+    // L_a(t) = prod_{b != a} (t - b) / (a - b), and its derivatives from the product rule.
+    double den = 1, L = 1, dL = 0, ddL = 0;
+    for (int b = 0; b < 4; ++b) {
+      if (b == a) continue;
+      den *= a - b;
+      ddL = ddL * (t - b) + 2 * dL;
+      dL = dL * (t - b) + L;
+      L *= t - b;
+    }
+    const Vec3 x(q[3 * (k0 + a)], q[3 * (k0 + a) + 1], q[3 * (k0 + a) + 2]);
+    p.c += L / den * x, p.d1 += dL / den * x, p.d2 += ddL / den * x;
+  }
+  return p;
+}
+
+}  // namespace
+
+double closest_material_coordinate(const BishopRod& rod, std::span<const double> q, const Vec3& h) {
+  // The nearest point of the polyline first (ties: the lower edge) ...
+  const int n = rod.edges();
+  double best = 0, bd = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < n; ++j) {
+    const Vec3 a(q[3 * j], q[3 * j + 1], q[3 * j + 2]), b(q[3 * j + 3], q[3 * j + 4], q[3 * j + 5]);
+    const Vec3 e = b - a;
+    const double f = std::clamp((h - a).dot(e) / e.squaredNorm(), 0.0, 1.0);
+    const double d = (a + f * e - h).squaredNorm();
+    if (d < bd) bd = d, best = j + f;
+  }
+  if (n < 3) return best;
+  // ... then the foot of the perpendicular on the smooth centreline through the vertices: the
+  // polyline's foot moves by O(h) with the handle's distance times the chords' tangent error, which
+  // changes sign from edge to edge; the cubic's tangent is accurate to O(h^3). Newton on
+  // g = c' . (c - h) = 0, steps bounded to half an edge.
+  double sigma = best;
+  for (int it = 0; it < 50; ++it) {
+    const CurvePoint p = cubic_centreline(q, n, sigma);
+    const Vec3 r = p.c - h;
+    const double g = p.d1.dot(r), dg = p.d2.dot(r) + p.d1.squaredNorm();
+    if (!(dg > 0)) break;  // not a minimum of the distance here: keep the polyline's point
+    const double step = std::clamp(-g / dg, -0.5, 0.5);
+    sigma = std::clamp(sigma + step, 0.0, static_cast<double>(n));
+    if (std::abs(step) <= 1e-14 * std::max(1.0, sigma)) break;
+  }
+  return sigma;
+}
+
 Vec3 target_director(const StrandSpec& s, const Vec3& t, double twist_deg) {
   Vec3 n0 = strand_plane_normal(s);
   n0 = (n0 - n0.dot(t) * t).normalized();  // exactly perpendicular to the clamped edge
@@ -167,6 +227,12 @@ StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<in
       throw std::invalid_argument("make_stage: overlap on a strand outside the stage");
     };
     for (const auto& o : overlaps) {
+      if (o.point == CrossingPoint::Interpolated) {
+        const InterpolatedOverlapSpec spec{local(o.top), o.top_sigma, local(o.bottom), o.bottom_sigma, o.offset};
+        cs.add(form == OverlapForm::Paper ? interpolated_overlap_paper_constraint(spec)
+                                          : interpolated_overlap_vector_constraint(spec));
+        continue;
+      }
       OverlapSpec spec{local(o.top), o.top_vertex, local(o.bottom), o.bottom_vertex, o.offset};
       cs.add(form == OverlapForm::Paper ? overlap_paper_constraint(spec) : overlap_vector_constraint(spec));
     }

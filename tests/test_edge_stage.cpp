@@ -23,8 +23,14 @@ std::vector<std::vector<double>> perturbed_starts(const Scene& sc, unsigned seed
   return q;
 }
 
+Scene with_crossing_point(Scene sc, CrossingPoint point) {
+  for (auto& c : sc.crossings) c.point = point;
+  return sc;
+}
+
 struct Stages {
-  Scene sc = case_study_scene();
+  CrossingPoint point = CrossingPoint::NearestVertex;
+  Scene sc = with_crossing_point(case_study_scene(), point);
   std::vector<std::vector<double>> q = perturbed_starts(sc, 9, 0.02);
   std::vector<SceneOverlap> ov = select_overlaps(sc, q);
   StageProblem make(StageKind k, OverlapForm f) const {
@@ -45,7 +51,9 @@ std::vector<double> near_start(Problem& p, unsigned seed, double amp) {
 }  // namespace
 
 TEST_CASE("edge-vector stage: same energy and constraints as the Bishop stage at the same geometry", "[edge-stage]") {
-  Stages S;
+  const CrossingPoint point = GENERATE(CrossingPoint::NearestVertex, CrossingPoint::Interpolated);
+  INFO("crossing point " << to_string(point));
+  Stages S{point};
   for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
     for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
       if (k != StageKind::Interlaced && f == OverlapForm::Paper) continue;
@@ -96,7 +104,9 @@ TEST_CASE("edge-vector stage: same energy and constraints as the Bishop stage at
 
 TEST_CASE("edge-vector stage: gradient, Jacobian and Hessian of the Lagrangian match finite differences",
           "[edge-stage]") {
-  Stages S;
+  const CrossingPoint point = GENERATE(CrossingPoint::NearestVertex, CrossingPoint::Interpolated);
+  INFO("crossing point " << to_string(point));
+  Stages S{point};
   for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
     for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
       if (k != StageKind::Interlaced && f == OverlapForm::Paper) continue;

@@ -436,6 +436,22 @@ TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod
       CHECK(same(overlap_paper(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_paper_constraint(o))) <= 1e-12);
       CHECK(same(overlap_vector(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_vector_constraint(o))) <= 1e-12);
     }
+    for (double sigma : {0.5, 1.3, 0.5 * n + 0.71, n - 1.0, n - 0.5}) {
+      INFO("top material point " << sigma);
+      const double sb = 0.5 * n + 0.37, d = 0.2;
+      const ReferenceRod& brod = bottom.rod;
+      check_constraint<2, 17>(
+          "interpolated_overlap_paper",
+          [&](auto qt, auto qb) { return interpolated_overlap_paper(rod, qt, sigma, brod, qb, sb, d); }, q, nt, fd_step(n));
+      check_constraint<3, 17>(
+          "interpolated_overlap_vector",
+          [&](auto qt, auto qb) { return interpolated_overlap_vector(rod, qt, sigma, brod, qb, sb, d); }, q, nt, fd_step(n));
+      const InterpolatedOverlapSpec o{0, sigma, 1, sb, d};
+      CHECK(same(interpolated_overlap_paper(rod, top.q, sigma, brod, bottom.q, sb, d).value,
+                 bishop_values(sys, qs, *interpolated_overlap_paper_constraint(o))) <= 1e-12);
+      CHECK(same(interpolated_overlap_vector(rod, top.q, sigma, brod, bottom.q, sb, d).value,
+                 bishop_values(sys, qs, *interpolated_overlap_vector_constraint(o))) <= 1e-12);
+    }
   }
 }
 

@@ -22,8 +22,14 @@ std::vector<std::vector<double>> perturbed_starts(const Scene& sc, unsigned seed
   return q;
 }
 
+Scene with_crossing_point(Scene sc, CrossingPoint point) {
+  for (auto& c : sc.crossings) c.point = point;
+  return sc;
+}
+
 struct Stages {
-  Scene sc = case_study_scene();
+  CrossingPoint point = CrossingPoint::NearestVertex;
+  Scene sc = with_crossing_point(case_study_scene(), point);
   std::vector<std::vector<double>> q = perturbed_starts(sc, 9, 0.02);
   std::vector<SceneOverlap> ov = select_overlaps(sc, q);
   StageProblem make(StageKind k, OverlapForm f) const {
@@ -35,7 +41,9 @@ struct Stages {
 
 TEST_CASE("reference-frame stage: same energy and constraints as the Bishop stage at the same geometry",
           "[reference-stage]") {
-  Stages S;
+  const CrossingPoint point = GENERATE(CrossingPoint::NearestVertex, CrossingPoint::Interpolated);
+  INFO("crossing point " << to_string(point));
+  Stages S{point};
   for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
     auto bp = S.make(k, OverlapForm::Vector);
     ReferenceStageProblem rp(bp);
@@ -68,7 +76,9 @@ TEST_CASE("reference-frame stage: same energy and constraints as the Bishop stag
 
 TEST_CASE("reference-frame stage: gradient, Jacobian and Hessian of the Lagrangian match finite differences",
           "[reference-stage]") {
-  Stages S;
+  const CrossingPoint point = GENERATE(CrossingPoint::NearestVertex, CrossingPoint::Interpolated);
+  INFO("crossing point " << to_string(point));
+  Stages S{point};
   for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
     for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
       if (k != StageKind::Interlaced && f == OverlapForm::Paper) continue;

@@ -87,6 +87,12 @@ TEST_CASE("every constraint Jacobian matches finite differences", "[derivatives]
       blocks.push_back(overlap_paper_constraint(o));
       blocks.push_back(overlap_vector_constraint(o));
     }
+    // Material points at the first and last edge midpoints, inside edges, and on a vertex.
+    for (double sigma : {0.5, 1.3, 0.5 * n + 0.71, n - 1.0, n - 0.5}) {
+      const InterpolatedOverlapSpec o{0, sigma, 1, 0.5 * n + 0.37, 0.2};
+      blocks.push_back(interpolated_overlap_paper_constraint(o));
+      blocks.push_back(interpolated_overlap_vector_constraint(o));
+    }
     for (const auto& b : blocks) {
       INFO("edges " << n << " constraint " << b->kind());
       CHECK(block_jacobian_error(sys, *b, q) <= 1e-6);

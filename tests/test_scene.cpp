@@ -704,3 +704,47 @@ TEST_CASE("a handle within one rest edge length of a support, in plan, is refuse
   s["crossings"][0]["order"] = "a>b>c";
   check_error(s, "crossings[0].handle", "of strand \"c\"");
 }
+
+TEST_CASE("crossing_point: defaults and per crossing, the crossing's wins, unknown words named", "[scene]") {
+  json s = base_scene();
+  CHECK(parse(s).crossings[0].point == iss::CrossingPoint::NearestVertex);  // the paper's rule by default
+  s["defaults"]["crossing_point"] = "interpolated";
+  CHECK(parse(s).crossings[0].point == iss::CrossingPoint::Interpolated);
+  s["crossings"][0]["crossing_point"] = "nearest-vertex";
+  CHECK(parse(s).crossings[0].point == iss::CrossingPoint::NearestVertex);
+  s["crossings"][0]["crossing_point"] = "nearest";
+  check_error(s, "crossings[0].crossing_point", "unknown crossing point \"nearest\" (expected \"nearest-vertex\" or \"interpolated\")");
+  s["crossings"][0].erase("crossing_point");
+  s["defaults"]["crossing_point"] = 3;
+  check_error(s, "defaults.crossing_point", "expected a string");
+  // Strands do not take it: it is the crossing's.
+  s["defaults"].erase("crossing_point");
+  s["strands"][0]["crossing_point"] = "interpolated";
+  check_error(s, "strands[0]", "unknown key \"crossing_point\"");
+}
+
+TEST_CASE("every case-study scene has an interpolated twin that differs only in its name and crossing rule", "[scene]") {
+  for (const char* name : {"case-study-v1", "case-study-v2", "case-study-order-1-3-2", "case-study-order-2-1-3",
+                           "case-study-order-2-3-1", "case-study-order-3-1-2", "case-study-order-3-2-1"}) {
+    INFO(name);
+    const Scene a = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + ".json"));
+    const Scene b = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + "-interpolated.json"));
+    CHECK(b.name == a.name + "-interpolated");
+    REQUIRE(a.crossings.size() == b.crossings.size());
+    for (size_t k = 0; k < a.crossings.size(); ++k) {
+      CHECK(a.crossings[k].point == iss::CrossingPoint::NearestVertex);
+      CHECK(b.crossings[k].point == iss::CrossingPoint::Interpolated);
+      CHECK(a.crossings[k].handle == b.crossings[k].handle);
+      CHECK(a.crossings[k].order == b.crossings[k].order);
+      CHECK(a.crossings[k].offset == b.crossings[k].offset);
+    }
+    REQUIRE(a.strands.size() == b.strands.size());
+    for (size_t s = 0; s < a.strands.size(); ++s) {
+      CHECK(a.strands[s].start == b.strands[s].start);
+      CHECK(a.strands[s].end == b.strands[s].end);
+      CHECK(a.strands[s].length == b.strands[s].length);
+      CHECK(a.strands[s].edges == b.strands[s].edges);
+      CHECK(a.strands[s].twist_end_deg == b.strands[s].twist_end_deg);
+    }
+  }
+}

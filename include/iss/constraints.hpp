@@ -30,7 +30,16 @@ enum class ConstraintUnit { Metre, Radian };
 
 // What a constraint block is, independent of the parametrisation, so that another parametrisation
 // (reference_rod.hpp) can build the same constraint from it.
-enum class ConstraintKind { EdgeLength, FixedVertex, Plane, EndFrameAlignment, OverlapPaper, OverlapVector };
+enum class ConstraintKind {
+  EdgeLength,
+  FixedVertex,
+  Plane,
+  EndFrameAlignment,
+  OverlapPaper,
+  OverlapVector,
+  InterpolatedOverlapPaper,
+  InterpolatedOverlapVector
+};
 struct ConstraintDescriptor {
   ConstraintKind kind;
   int rod = 0;
@@ -39,6 +48,7 @@ struct ConstraintDescriptor {
   Vec3 vector = Vec3::Zero();  // plane normal, target director or fixed position
   int bottom_rod = 0, top_vertex = 0, bottom_vertex = 0;  // overlaps (rod = top rod)
   double offset = 0;
+  double top_sigma = 0, bottom_sigma = 0;  // interpolated overlaps: material coordinates (overlap_kernels.hpp)
 };
 
 class ConstraintBlock {
@@ -79,6 +89,19 @@ struct OverlapSpec {
 std::unique_ptr<ConstraintBlock> overlap_paper_constraint(const OverlapSpec& o);
 // Regular form: D - d m2 = 0 (3 rows).
 std::unique_ptr<ConstraintBlock> overlap_vector_constraint(const OverlapSpec& o);
+
+// Overlap "strand a over strand c" at material points (the interpolated crossing rule,
+// overlap_kernels.hpp): a's point at coordinate top_sigma kept at offset d from c's at bottom_sigma
+// along a's panel normal interpolated there. Each must lie within [1/2, n - 1/2].
+struct InterpolatedOverlapSpec {
+  int top_rod;
+  double top_sigma;
+  int bottom_rod;
+  double bottom_sigma;
+  double offset;
+};
+std::unique_ptr<ConstraintBlock> interpolated_overlap_vector_constraint(const InterpolatedOverlapSpec& o);
+std::unique_ptr<ConstraintBlock> interpolated_overlap_paper_constraint(const InterpolatedOverlapSpec& o);
 
 // All constraint blocks of a problem, stacked.
 class ConstraintSet {

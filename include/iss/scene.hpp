@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "iss/enum_words.hpp"
 #include "iss/geometry.hpp"
 #include "iss/section.hpp"
 
@@ -19,10 +20,23 @@ struct StrandSpec {
   double span() const { return (end - start).norm(); }
 };
 
+// Where a crossing's overlap sits on each strand it stacks (docs/model.md, "III. Interlaced"):
+// `nearest-vertex` (the paper's rule) on the vertex nearest the handle, whose arc length jumps by up
+// to half an edge from one edge count to the next; `interpolated` at the material point closest to
+// the handle, inside an edge, whose arc length converges with the edge count (docs/accuracy.md).
+enum class CrossingPoint { NearestVertex, Interpolated };
+template <>
+struct EnumWords<CrossingPoint> {
+  static constexpr const char* what = "crossing point";
+  static constexpr std::array<std::pair<CrossingPoint, const char*>, 2> words{
+      {{CrossingPoint::NearestVertex, "nearest-vertex"}, {CrossingPoint::Interpolated, "interpolated"}}};
+};
+
 struct CrossingSpec {
   Vec3 handle = Vec3::Zero();
   std::vector<std::string> order;  // strand ids, top to bottom ("a>b>c")
   double offset = 0.2;             // d (m)
+  CrossingPoint point = CrossingPoint::NearestVertex;
 };
 
 struct Scene {

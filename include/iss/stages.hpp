@@ -67,13 +67,19 @@ void perturb_start(StageKind kind, const BishopRod& rod, std::vector<double>& q,
 
 // Vertex of strand q nearest to point h (ties: lower index).
 int nearest_vertex(const BishopRod& rod, std::span<const double> q, const Vec3& h);
+// Material coordinate sigma = s / e-bar (0 .. n) of the point of strand q's centreline closest to h:
+// the foot of the perpendicular on the cubic interpolant of the vertices, found from the nearest
+// point of the polyline (ties: the lower edge). It converges with the shape as n grows.
+double closest_material_coordinate(const BishopRod& rod, std::span<const double> q, const Vec3& h);
 
 // Overlap between strands of the scene (strand indices into scene.strands).
 struct SceneOverlap {
   int crossing;  // index into scene.crossings
   int top, bottom;
-  int top_vertex, bottom_vertex;
+  int top_vertex, bottom_vertex;  // nearest-vertex rule; interpolated: the first vertex of each point's edge
   double offset;
+  CrossingPoint point = CrossingPoint::NearestVertex;
+  double top_sigma = 0, bottom_sigma = 0;  // interpolated rule: the material coordinates (overlap_kernels.hpp)
 };
 
 // Builds a stage over `strands` (indices into scene.strands). For every listed strand:
