@@ -316,9 +316,12 @@ void EdgeStageProblem::constraint_pass(const std::vector<std::vector<double>>& q
               sink.jacobian(row + 1, lv[k], D[0] * m2.gradient(0, k) + D[1] * m2.gradient(1, k) + D[2] * m2.gradient(2, k));
           }
           if (second) {
+            // d(D . m2) = dD . m2 + D . dm2: the cross terms dD_c dm2_c. A variable both D and m2 depend on
+            // (a material point's own edge) meets itself twice on the diagonal.
             for (const auto& t : sum)
               for (int c = 0; c < 3; ++c)
-                for (int k = 0; k < W; ++k) sink.hessian(row + 1, t.var + c, lv[k], t.weight * m2.gradient(c, k));
+                for (int k = 0; k < W; ++k)
+                  sink.hessian(row + 1, t.var + c, lv[k], (t.var + c == lv[k] ? 2.0 : 1.0) * t.weight * m2.gradient(c, k));
             for (int a = 0; a < W; ++a)
               for (int b = 0; b <= a; ++b)
                 sink.hessian(row + 1, lv[a], lv[b],
