@@ -7,6 +7,7 @@
 #include <optional>
 #include <sstream>
 
+#include "iss/accuracy.hpp"
 #include "iss/check.hpp"
 #include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
@@ -66,6 +67,19 @@ void print_stage_line(const iss::StageResult& s) {
                    s.wall_time_s);
 }
 
+// The levels of `iss solve --accuracy` and the estimate from them.
+void print_accuracy(const iss::AccuracyReport& a) {
+  std::cout << fmt("  accuracy target %.3g (relative, every stage)\n", a.target);
+  for (const auto& l : a.levels) {
+    std::cout << fmt("  level %6d edges  %.3f s  E", l.edges, l.wall_time_s);
+    for (double e : l.energies) std::cout << fmt(" %.12g", e);
+    std::cout << "\n";
+  }
+  for (const auto& e : a.estimate)
+    std::cout << fmt("  %-10s E_inf %.12g J  order %.3f  +- %.2e J  estimated error %.2e%s\n", iss::to_string(e.kind),
+                     e.energy, e.order, e.uncertainty, e.relative_error, e.asymptotic ? "" : "  (no asymptotic regime)");
+}
+
 // The table `iss solve --solver all` ends with.
 void print_comparison(const std::vector<iss::PipelineResult>& results) {
   std::cout << "\n" << fmt("%-14s %-11s %-14s %8s %10s %18s %10s %10s\n", "solver", "stage", "status", "iter", "evals",
@@ -109,6 +123,8 @@ struct SolveCommand {
   double perturb = 0.0;
   std::uint64_t perturb_seed = 1;
   int nested = 0;
+  double accuracy = 0.0;  // 0: off
+  int accuracy_levels = iss::AccuracyOptions{}.max_levels;
   std::vector<std::string> backend_options;
 
   SolveCommand() {
@@ -160,6 +176,15 @@ struct SolveCommand {
     cmd->add_option("--nested", nested, "nested iteration: solve at halved edge counts first, down to this many "
                                         "edges a strand, each level warm-started from the coarser one (0: off)")
         ->check(CLI::Range(0, 1 << 30))
+        ->capture_default_str();
+    cmd->add_option("--accuracy", accuracy, "solve at the scene's edges, twice, four times ... as many (each level "
+                                            "warm-started from the one before) until Richardson extrapolation puts "
+                                            "every stage's energy within this relative error of its continuum limit "
+                                            "(docs/accuracy.md); exit 1 when no asymptotic regime shows within the "
+                                            "budget. The result is the finest level's, with an accuracy block")
+        ->check(CLI::Range(0.0, 1.0));
+    cmd->add_option("--accuracy-levels", accuracy_levels, "budget of --accuracy: at most this many levels")
+        ->check(CLI::Range(4, 12))
         ->capture_default_str();
     cmd->add_option("--option", backend_options, "a back-end option KEY=VALUE (repeatable; see `iss solvers`)");
     cmd->add_option("--elastica", elastica, "stage I as the planar elastica (in-plane coordinates, no angles) or the "
@@ -223,6 +248,14 @@ struct SolveCommand {
         return exit_code_of(e);
       }
     }
+    if (accuracy >= 1.0) {
+      std::cerr << "iss solve: --accuracy: " << accuracy << " is not a relative error in (0, 1)\n";
+      return kExitBadInput;
+    }
+    if (accuracy > 0.0 && (chosen.size() != 1 || nested > 0)) {
+      std::cerr << "iss solve: --accuracy takes one back-end (not --solver all) and does its own nesting (not --nested)\n";
+      return kExitBadInput;
+    }
     bool all_ok = true;
     std::vector<iss::PipelineResult> results;
     for (const auto* s : chosen) {
@@ -235,14 +268,25 @@ struct SolveCommand {
         return kExitBadInput;
       }
       iss::PipelineResult r;
+      std::optional<iss::AccuracyRun> acc;
       try {
-        r = nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, po, nested)
-                       : iss::run_pipeline(scene, s->name, s->solve, po);
+        if (accuracy > 0.0) {
+          iss::AccuracyOptions ao;
+          ao.target = accuracy;
+          ao.max_levels = accuracy_levels;
+          acc = iss::run_accuracy_pipeline(scene, s->name, s->solve, po, ao);
+          r = acc->result;
+        } else {
+          r = nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, po, nested)
+                         : iss::run_pipeline(scene, s->name, s->solve, po);
+        }
       } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
         std::cerr << "iss solve: " << e.what() << "\n";
         return kExitBadInput;
       }
+      if (acc) print_accuracy(*r.accuracy);
       for (const auto& st : r.stages) print_stage_line(st);
+      if (acc && !acc->reached) std::cerr << "iss solve: --accuracy " << accuracy << ": " << acc->message << "\n";
       const std::string path = out_path_for(out, s->name, chosen.size() > 1);
       if (!path.empty()) {
         try {
@@ -253,7 +297,7 @@ struct SolveCommand {
           return exit_code_of(e);
         }
       }
-      all_ok = all_ok && r.all_converged();
+      all_ok = all_ok && r.all_converged() && (!acc || acc->reached);
       results.push_back(std::move(r));
     }
     if (results.size() > 1) print_comparison(results);
@@ -353,7 +397,7 @@ struct ReferenceEnergiesCommand {
     cmd->add_option("--tol", tolerance, "back-end tolerance")->capture_default_str();
     cmd->add_option("--out", out, "output file")->required();
     cmd->footer("Regenerate the committed reference when a change of energies is meant:\n"
-                "  build/iss reference-energies studies/scenes/case-study-*.json --out tests/data/reference-energies.json");
+                "  build/iss reference-energies studies/scenes/case-study-v?.json studies/scenes/case-study-order-?-?-?.json --out tests/data/reference-energies.json");
   }
 
   int run() const {

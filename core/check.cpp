@@ -18,6 +18,13 @@ std::string fmt(double v) {
 CheckReport check_result(const Scene& scene, const LoadedResult& r, const VerdictTolerances& tol) {
   CheckReport rep;
   auto bad = [&](const std::string& m) { rep.mismatches.push_back(m); };
+  if (r.refinement != 1) {  // an `iss solve --accuracy` result: the scene at its finest level
+    Scene fine = scene;
+    for (auto& s : fine.strands) s.edges *= r.refinement;
+    LoadedResult same = r;
+    same.refinement = 1;
+    return check_result(fine, same, tol);
+  }
   if (r.scene != scene.name) bad("result is for scene '" + r.scene + "', not '" + scene.name + "'");
   const size_t ns = scene.strands.size();
   std::vector<std::vector<double>> fixed_source(ns);
@@ -55,9 +62,16 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
         const auto& a = overlaps[i];
         const auto& b = st.overlaps[i];
         same = scene.strands[a.top].id == b.top && scene.strands[a.bottom].id == b.bottom &&
-               a.top_vertex == b.top_vertex && a.bottom_vertex == b.bottom_vertex && a.offset == b.offset;
+               a.top_vertex == b.top_vertex && a.bottom_vertex == b.bottom_vertex && a.offset == b.offset &&
+               a.point == b.point;
+        if (same && a.point == CrossingPoint::Interpolated) {
+          const auto& ta = scene.strands[a.top];
+          const auto& ba = scene.strands[a.bottom];
+          same = close(a.top_sigma * ta.length / ta.edges, b.top_arc_length, 1e-12, 1e-12 * ta.length) &&
+                 close(a.bottom_sigma * ba.length / ba.edges, b.bottom_arc_length, 1e-12, 1e-12 * ba.length);
+        }
       }
-      if (!same) bad(where + ": overlaps differ from the nearest-vertex selection on the stage II shape");
+      if (!same) bad(where + ": overlaps differ from the crossings' selection on the stage II shape");
     }
     const auto a = assess_stage(st.kind, scene, fixed_source, st.geometry, overlaps, r.overlap, tol);
     if (!close(a.total.bending, st.energy.bending, 1e-9, 1e-12))

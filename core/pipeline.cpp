@@ -1,6 +1,7 @@
 #include "iss/pipeline.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -46,22 +47,41 @@ std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<
   for (size_t c = 0; c < scene.crossings.size(); ++c) {
     const auto& cr = scene.crossings[c];
     std::vector<int> idx, vtx;
+    std::vector<double> sigma;
     for (const auto& id : cr.order) {
       const int s = scene.strand_index(id);
       const BishopRod rod = make_rod(scene.strands[s]);
-      const int v = nearest_vertex(rod, q[s], cr.handle);
       const int n = rod.edges();
-      if (v <= 1 || v >= n - 1) {
-        std::ostringstream m;
-        m << "the vertex of strand " << id << " nearest to the handle (after stage II) is vertex " << v
-          << " of 0.." << n << ", which is clamped; move the handle towards the middle of the strand";
-        throw SceneError(scene.source, "crossings[" + std::to_string(c) + "].handle", m.str());
+      std::ostringstream m;
+      if (cr.point == CrossingPoint::Interpolated) {
+        // Outside the end edges, which stages II and III clamp (docs/model.md, "III. Interlaced").
+        const double x = closest_material_coordinate(rod, q[s], cr.handle);
+        if (x <= 1.0 || x >= n - 1.0) {
+          m << "the point of strand " << id << " closest to the handle (after stage II) is at arc length "
+            << x * rod.parameters().rest_edge_length << " m of " << scene.strands[s].length
+            << " m, on a clamped end edge; move the handle towards the middle of the strand";
+          throw SceneError(scene.source, "crossings[" + std::to_string(c) + "].handle", m.str());
+        }
+        sigma.push_back(x);
+        vtx.push_back(static_cast<int>(std::floor(x)));
+      } else {
+        const int v = nearest_vertex(rod, q[s], cr.handle);
+        if (v <= 1 || v >= n - 1) {
+          m << "the vertex of strand " << id << " nearest to the handle (after stage II) is vertex " << v
+            << " of 0.." << n << ", which is clamped; move the handle towards the middle of the strand";
+          throw SceneError(scene.source, "crossings[" + std::to_string(c) + "].handle", m.str());
+        }
+        sigma.push_back(v);
+        vtx.push_back(v);
       }
       idx.push_back(s);
-      vtx.push_back(v);
     }
-    for (size_t k = 0; k + 1 < idx.size(); ++k)
-      out.push_back({static_cast<int>(c), idx[k], idx[k + 1], vtx[k], vtx[k + 1], cr.offset});
+    for (size_t k = 0; k + 1 < idx.size(); ++k) {
+      SceneOverlap o{static_cast<int>(c), idx[k], idx[k + 1], vtx[k], vtx[k + 1], cr.offset};
+      o.point = cr.point;
+      if (cr.point == CrossingPoint::Interpolated) o.top_sigma = sigma[k], o.bottom_sigma = sigma[k + 1];
+      out.push_back(o);
+    }
   }
   return out;
 }
@@ -338,9 +358,15 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       stage.strands.push_back({spec.id, geometry[s].rest_edge_length, geometry[s].stiffness, geometry[s].vertices,
                                geometry[s].directors, a.energies[s]});
     }
-    for (const auto& o : overlaps)
-      stage.overlaps.push_back({scene.strands[o.top].id, scene.strands[o.bottom].id, o.top_vertex, o.bottom_vertex,
-                                o.offset});
+    for (const auto& o : overlaps) {
+      OverlapResult r{scene.strands[o.top].id, scene.strands[o.bottom].id, o.top_vertex, o.bottom_vertex, o.offset};
+      r.point = o.point;
+      if (o.point == CrossingPoint::Interpolated) {
+        r.top_arc_length = o.top_sigma * scene.strands[o.top].length / scene.strands[o.top].edges;
+        r.bottom_arc_length = o.bottom_sigma * scene.strands[o.bottom].length / scene.strands[o.bottom].edges;
+      }
+      stage.overlaps.push_back(r);
+    }
     result.stages.push_back(std::move(stage));
     // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
     q_prev = dofs_from_geometry(scene, geometry);

@@ -16,6 +16,25 @@ json vec(const Vec3& v) { return json::array({num(v[0]), num(v[1]), num(v[2])});
 json energy_json(const RodEnergy& e) {
   return {{"bending", num(e.bending)}, {"twisting", num(e.twisting)}, {"total", num(e.total())}};
 }
+// The accuracy block of `iss solve --accuracy` (docs/output-files.md).
+json accuracy_json(const AccuracyReport& a) {
+  json levels = json::array();
+  for (const auto& l : a.levels) {
+    json e = json::object(), st = json::object();
+    for (size_t k = 0; k < l.energies.size(); ++k) {
+      const char* stage = to_string(static_cast<StageKind>(k + 1));
+      e[stage] = num(l.energies[k]);
+      st[stage] = num(l.stationarity[k]);
+    }
+    levels.push_back({{"edges", l.edges}, {"energies", e}, {"stationarity", st}, {"wall_time_s", l.wall_time_s}});
+  }
+  json estimate = json::object();
+  for (const auto& e : a.estimate)
+    estimate[to_string(e.kind)] = {{"energy", num(e.energy)},        {"relative_error", num(e.relative_error)},
+                                   {"order", num(e.order)},          {"uncertainty", num(e.uncertainty)},
+                                   {"asymptotic", e.asymptotic}};
+  return {{"target", a.target}, {"refinement", a.refinement}, {"levels", levels}, {"estimate", estimate}};
+}
 }  // namespace
 
 json result_to_json(const PipelineResult& r) {
@@ -48,9 +67,16 @@ json result_to_json(const PipelineResult& r) {
                          {"directors", D}});
     }
     json overlaps = json::array();
-    for (const auto& o : s.overlaps)
-      overlaps.push_back({{"top", o.top}, {"bottom", o.bottom}, {"top_vertex", o.top_vertex},
-                          {"bottom_vertex", o.bottom_vertex}, {"offset", o.offset}});
+    for (const auto& o : s.overlaps) {
+      json entry = {{"top", o.top}, {"bottom", o.bottom}, {"top_vertex", o.top_vertex},
+                    {"bottom_vertex", o.bottom_vertex}, {"offset", o.offset}};
+      if (o.point == CrossingPoint::Interpolated) {
+        entry["crossing_point"] = to_string(o.point);
+        entry["top_arc_length"] = num(o.top_arc_length);
+        entry["bottom_arc_length"] = num(o.bottom_arc_length);
+      }
+      overlaps.push_back(entry);
+    }
     json hist = json::array();
     for (const auto& h : s.history)
       hist.push_back({{"iteration", h.iteration}, {"energy", num(h.energy)}, {"max_constraint_violation", num(h.max_violation)},
@@ -77,11 +103,13 @@ json result_to_json(const PipelineResult& r) {
                       {"overlaps", overlaps},
                       {"history", hist}});
   }
-  return {{"format", "iss-result/1"},
-          {"scene", r.scene},
-          {"solver", {{"name", r.solver}, {"options", opts}}},
-          {"formulation", formulation},
-          {"stages", stages}};
+  json out = {{"format", "iss-result/1"},
+              {"scene", r.scene},
+              {"solver", {{"name", r.solver}, {"options", opts}}},
+              {"formulation", formulation},
+              {"stages", stages}};
+  if (r.accuracy) out["accuracy"] = accuracy_json(*r.accuracy);  // only --accuracy runs: other files stay as they were
+  return out;
 }
 
 }  // namespace iss

@@ -86,6 +86,12 @@ LoadedResult parse_result(const std::string& text, const std::string& path) {
   r.scene = rd.str(rd.at(j, "scene", "$"), "scene");
   r.solver = rd.str(rd.at(rd.at(j, "solver", "$"), "name", "solver"), "solver.name");
   r.overlap = rd.word<OverlapForm>(rd.at(rd.at(j, "formulation", "$"), "overlap", "formulation"), "formulation.overlap");
+  if (j.contains("accuracy")) {
+    const json& acc = j["accuracy"];
+    const int f = rd.index(rd.at(acc, "refinement", "accuracy"), "accuracy.refinement");
+    if (f < 1 || f > 4096 || (f & (f - 1)) != 0) rd.fail("accuracy.refinement", "expected a power of two from 1 to 4096");
+    r.refinement = f;
+  }
   const json& stages = rd.at(j, "stages", "$");
   if (!stages.is_array()) rd.fail("stages", "expected an array");
   for (size_t k = 0; k < stages.size(); ++k) {
@@ -133,6 +139,13 @@ LoadedResult parse_result(const std::string& text, const std::string& path) {
       o.top_vertex = rd.index(rd.at(ovl[i], "top_vertex", op), op + ".top_vertex");
       o.bottom_vertex = rd.index(rd.at(ovl[i], "bottom_vertex", op), op + ".bottom_vertex");
       o.offset = rd.num(rd.at(ovl[i], "offset", op), op + ".offset");
+      if (ovl[i].contains("crossing_point")) {
+        o.point = rd.word<CrossingPoint>(ovl[i]["crossing_point"], op + ".crossing_point");
+        if (o.point == CrossingPoint::Interpolated) {
+          o.top_arc_length = rd.num(rd.at(ovl[i], "top_arc_length", op), op + ".top_arc_length");
+          o.bottom_arc_length = rd.num(rd.at(ovl[i], "bottom_arc_length", op), op + ".bottom_arc_length");
+        }
+      }
       ls.overlaps.push_back(o);
     }
     r.stages.push_back(std::move(ls));

@@ -2,6 +2,7 @@
 // The form-finding pipeline: stage I strand by strand, stage II strand by strand, stage III per
 // connected component of the overlap graph (strands without overlaps carried from stage II).
 // Any back-end plugs in as a SolveFunction; every stage's status is the workbench's verdict.
+#include <optional>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -77,8 +78,10 @@ struct StrandResult {
 
 struct OverlapResult {
   std::string top, bottom;
-  int top_vertex = 0, bottom_vertex = 0;
+  int top_vertex = 0, bottom_vertex = 0;  // interpolated: the first vertex of each point's edge
   double offset = 0;
+  CrossingPoint point = CrossingPoint::NearestVertex;
+  double top_arc_length = 0, bottom_arc_length = 0;  // interpolated: the material points' arc lengths (m)
 };
 
 struct StageResult {
@@ -105,6 +108,31 @@ struct StageResult {
   std::vector<IterationRecord> history;
 };
 
+// What `iss solve --accuracy` found (accuracy.hpp, docs/accuracy.md): the levels solved, and per
+// stage the Richardson estimate of the continuum energy from the finest levels.
+struct AccuracyLevel {
+  int edges = 0;                        // the scene's first strand's edges at this level
+  std::vector<double> energies;         // per stage, in stage order
+  std::vector<double> stationarity;     // per stage: the verdict's measure (the solver's relative error)
+  double wall_time_s = 0;
+};
+struct AccuracyEstimate {
+  StageKind kind = StageKind::Elastica;
+  bool asymptotic = false;  // the last two observed orders agree (accuracy.hpp)
+  double energy = 0;        // the extrapolated continuum energy E_inf
+  double order = 0;         // the observed order p of the finest three levels
+  double uncertainty = 0;   // |E_inf - the extrapolation one level coarser|
+  // The finest level's estimated total relative error: |E - E_inf| / |E_inf| + uncertainty / |E_inf|
+  // + the solver's (the verdict's stationarity measure).
+  double relative_error = 0;
+};
+struct AccuracyReport {
+  double target = 0;
+  int refinement = 1;  // the finest level's edges over the scene's (a power of two)
+  std::vector<AccuracyLevel> levels;
+  std::vector<AccuracyEstimate> estimate;
+};
+
 struct PipelineResult {
   std::string scene;
   std::string solver;
@@ -115,6 +143,7 @@ struct PipelineResult {
   std::uint64_t perturbation_seed = 1;
   bool planar_elastica = false;
   std::vector<StageResult> stages;
+  std::optional<AccuracyReport> accuracy;  // set by run_accuracy_pipeline only
   bool all_converged() const;
 };
 

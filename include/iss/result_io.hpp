@@ -26,6 +26,9 @@ struct LoadedResult {
   std::string solver;
   OverlapForm overlap = OverlapForm::Vector;
   std::vector<LoadedStage> stages;
+  // The finest level's edges over the scene's, for an `iss solve --accuracy` result (1 otherwise):
+  // its shapes have the scene's edge counts times this.
+  int refinement = 1;
 };
 // Throws std::runtime_error "FILE: PATH: reason" on malformed files.
 LoadedResult read_result_file(const std::string& path);
