@@ -3,7 +3,10 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include <sys/wait.h>
+
 #include "case_study.hpp"
+#include "cli.hpp"
 #include "iss/accuracy.hpp"
 #include "iss/check.hpp"
 #include "iss/result_io.hpp"
@@ -48,7 +51,7 @@ TEST_CASE("accuracy options refuse what cannot be estimated", "[accuracy]") {
   CHECK(why.find("4 levels") != std::string::npos);
 }
 
-TEST_CASE("--accuracy on one strand reaches the elliptic-integral energy within its own estimate", "[accuracy][exact]") {
+TEST_CASE("requested accuracy on one strand: iss solve --accuracy reaches the elliptic-integral energy within its own estimate", "[accuracy][exact]") {
   // Stage I of strand 1 of the case study from 21 edges: the continuum energy is the elliptic-integral
   // one, so the estimate can be checked against the truth, not only against itself.
   Scene sc = case_study_scene();
@@ -118,4 +121,31 @@ TEST_CASE("interpolated crossings sit at material points that converge under ref
     CHECK(d2 <= 0.5 * d1);
     CHECK(d2 <= 0.1 * 5.5 / 336);  // a tenth of the shortest strand's edge
   }
+}
+
+TEST_CASE("iss solve --accuracy: exit 1 with the reason when no regime shows, 2 for what it cannot do", "[accuracy][cli]") {
+  const std::string iss = quoted(iss_binary());
+  const std::string scene = quoted(std::string(ISS_SOURCE_DIR) + "/studies/scenes/single-strand.json");
+  const auto dir = std::filesystem::temp_directory_path() / "iss-test-accuracy-cli";
+  std::filesystem::create_directories(dir);
+  const std::string err = (dir / "err.txt").string(), out = (dir / "r.json").string();
+  auto run = [&](const std::string& args) {
+    const int status = std::system((iss + " solve " + scene + " " + args + " >/dev/null 2>" + quoted(err)).c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  CHECK(run("--accuracy 1.5") == 2);  // not a relative error
+  CHECK(run("--accuracy 1e-3 --solver all") == 2);
+  CHECK(run("--accuracy 1e-3 --nested 16") == 2);
+  CHECK(run("--accuracy 1e-3 --accuracy-levels 3") == 2);  // Richardson with an uncertainty needs 4
+  // Stage I of one strand to 1e-3 within 4 levels: reached (21 ... 168 edges), exit 0, a checkable file.
+  CHECK(run("--stages elastica --accuracy 1e-3 --accuracy-levels 4 --out " + quoted(out)) == 0);
+  const auto j = nlohmann::json::parse(slurp(out));
+  CHECK(j["accuracy"]["refinement"] == 8);
+  CHECK(j["accuracy"]["levels"].size() == 4);
+  CHECK(j["accuracy"]["estimate"]["elastica"]["relative_error"].get<double>() <= 1e-3);
+  CHECK(std::system((iss + " check " + scene + " " + quoted(out) + " >/dev/null").c_str()) == 0);
+  // 1e-9 is out of reach of 4 levels: exit 1, and the message says why.
+  CHECK(run("--stages elastica --accuracy 1e-9 --accuracy-levels 4") == 1);
+  CHECK_THAT(slurp(err), Catch::Matchers::Contains("not reached within 4 levels"));
+  std::filesystem::remove_all(dir);
 }

@@ -87,8 +87,10 @@ TEST_CASE("every constraint Jacobian matches finite differences", "[derivatives]
       blocks.push_back(overlap_paper_constraint(o));
       blocks.push_back(overlap_vector_constraint(o));
     }
-    // Material points at the first and last edge midpoints, inside edges, and on a vertex.
+    // Material points at the first and last edge midpoints, inside edges, and on a vertex (the short
+    // strands: the kernel does not depend on n, and each block's finite differences span the system).
     for (double sigma : {0.5, 1.3, 0.5 * n + 0.71, n - 1.0, n - 0.5}) {
+      if (n > 21) break;
       const InterpolatedOverlapSpec o{0, sigma, 1, 0.5 * n + 0.37, 0.2};
       blocks.push_back(interpolated_overlap_paper_constraint(o));
       blocks.push_back(interpolated_overlap_vector_constraint(o));
