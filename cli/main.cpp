@@ -13,7 +13,9 @@
 #include <optional>
 #include <sstream>
 
+#include "iss/accuracy.hpp"
 #include "iss/check.hpp"
+#include "iss/generators.hpp"
 #include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 #include "iss/solvers/registry.hpp"
@@ -79,6 +81,19 @@ void print_stage_line(const iss::StageResult& s) {
                    s.wall_time_s);
 }
 
+// The levels of `iss solve --accuracy` and the estimate from them.
+void print_accuracy(const iss::AccuracyReport& a) {
+  std::cout << fmt("  accuracy target %.3g (relative, every stage)\n", a.target);
+  for (const auto& l : a.levels) {
+    std::cout << fmt("  level %6d edges  %.3f s  E", l.edges, l.wall_time_s);
+    for (double e : l.energies) std::cout << fmt(" %.12g", e);
+    std::cout << "\n";
+  }
+  for (const auto& e : a.estimate)
+    std::cout << fmt("  %-10s E_inf %.12g J  order %.3f  +- %.2e J  estimated error %.2e%s\n", iss::to_string(e.kind),
+                     e.energy, e.order, e.uncertainty, e.relative_error, e.asymptotic ? "" : "  (no asymptotic regime)");
+}
+
 // The table `iss solve --solver all` ends with.
 void print_comparison(const std::vector<iss::PipelineResult>& results) {
   std::cout << "\n" << fmt("%-14s %-11s %-14s %8s %10s %18s %10s %10s\n", "solver", "stage", "status", "iter", "evals",
@@ -121,7 +136,9 @@ struct SolveCommand {
   iss::VerdictTolerances vt;
   double perturb = 0.0;
   std::uint64_t perturb_seed = 1;
-  int nested = 0;
+  int nested = 0, threads = 1;
+  double accuracy = 0.0;  // 0: off
+  int accuracy_levels = iss::AccuracyOptions{}.max_levels;
   std::vector<std::string> backend_options;
 
   SolveCommand() {
@@ -174,6 +191,20 @@ struct SolveCommand {
                                         "edges a strand, each level warm-started from the coarser one (0: off)")
         ->check(CLI::Range(0, 1 << 30))
         ->capture_default_str();
+    cmd->add_option("--threads", threads, "threads for a stage's independent strands and connected groups (0: every "
+                                          "core); the result is the same whatever the count. newton only: the library "
+                                          "back-ends are not promised to be reentrant")
+        ->check(CLI::Range(0, 1024))
+        ->capture_default_str();
+    cmd->add_option("--accuracy", accuracy, "solve at the scene's edges, twice, four times ... as many (each level "
+                                            "warm-started from the one before) until Richardson extrapolation puts "
+                                            "every stage's energy within this relative error of its continuum limit "
+                                            "(docs/accuracy.md); exit 1 when no asymptotic regime shows within the "
+                                            "budget. The result is the finest level's, with an accuracy block")
+        ->check(CLI::Range(0.0, 1.0));
+    cmd->add_option("--accuracy-levels", accuracy_levels, "budget of --accuracy: at most this many levels")
+        ->check(CLI::Range(4, 12))
+        ->capture_default_str();
     cmd->add_option("--option", backend_options, "a back-end option KEY=VALUE (repeatable; see `iss solvers`)");
     cmd->add_option("--elastica", elastica, "stage I as the planar elastica (in-plane coordinates, no angles) or the "
                                             "full 3D stage; the verdict is the same either way")
@@ -200,6 +231,7 @@ struct SolveCommand {
     po.start_perturbation = perturb;
     po.perturbation_seed = perturb_seed;
     po.planar_elastica = elastica == "planar";
+    po.threads = threads;
     const auto last = last_stage_of(stages);
     if (!last) {
       std::cerr << "iss solve: --stages: '" << stages << "' is not a prefix of " << all_stages()
@@ -236,6 +268,21 @@ struct SolveCommand {
         return exit_code_of(e);
       }
     }
+    if (threads != 1)
+      for (const auto* s : chosen)
+        if (!s->reentrant) {
+          std::cerr << "iss solve: --threads " << threads << ": " << s->name
+                    << " is not promised to be reentrant; only newton runs on several threads\n";
+          return kExitBadInput;
+        }
+    if (accuracy >= 1.0) {
+      std::cerr << "iss solve: --accuracy: " << accuracy << " is not a relative error in (0, 1)\n";
+      return kExitBadInput;
+    }
+    if (accuracy > 0.0 && (chosen.size() != 1 || nested > 0)) {
+      std::cerr << "iss solve: --accuracy takes one back-end (not --solver all) and does its own nesting (not --nested)\n";
+      return kExitBadInput;
+    }
     bool all_ok = true;
     std::vector<iss::PipelineResult> results;
     for (const auto* s : chosen) {
@@ -248,14 +295,25 @@ struct SolveCommand {
         return kExitBadInput;
       }
       iss::PipelineResult r;
+      std::optional<iss::AccuracyRun> acc;
       try {
-        r = nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, po, nested)
-                       : iss::run_pipeline(scene, s->name, s->solve, po);
+        if (accuracy > 0.0) {
+          iss::AccuracyOptions ao;
+          ao.target = accuracy;
+          ao.max_levels = accuracy_levels;
+          acc = iss::run_accuracy_pipeline(scene, s->name, s->solve, po, ao);
+          r = acc->result;
+        } else {
+          r = nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, po, nested)
+                         : iss::run_pipeline(scene, s->name, s->solve, po);
+        }
       } catch (const iss::SceneError& e) {  // e.g. a handle nearest to a clamped vertex
         std::cerr << "iss solve: " << e.what() << "\n";
         return kExitBadInput;
       }
+      if (acc) print_accuracy(*r.accuracy);
       for (const auto& st : r.stages) print_stage_line(st);
+      if (acc && !acc->reached) std::cerr << "iss solve: --accuracy " << accuracy << ": " << acc->message << "\n";
       const std::string path = out_path_for(out, s->name, chosen.size() > 1);
       if (!path.empty()) {
         try {
@@ -266,7 +324,7 @@ struct SolveCommand {
           return exit_code_of(e);
         }
       }
-      all_ok = all_ok && r.all_converged();
+      all_ok = all_ok && r.all_converged() && (!acc || acc->reached);
       results.push_back(std::move(r));
     }
     if (results.size() > 1) print_comparison(results);
@@ -319,8 +377,8 @@ struct CheckCommand {
 
 struct StudyCommand {
   CLI::App* cmd = nullptr;
-  std::string study_path, out_root = "results";
-  bool no_resume = false;
+  std::string study_path, out_root = "results", shard;
+  bool no_resume = false, merge = false;
 
   void define(CLI::App& app) {
     cmd = app.add_subcommand("study", "Run a solver study: every scene x back-end x tolerance x edge count, "
@@ -328,16 +386,36 @@ struct StudyCommand {
     cmd->add_option("STUDY", study_path, "iss-study/1 file")->required();
     cmd->add_option("--out-root", out_root, "folder that receives <study>/")->capture_default_str();
     cmd->add_flag("--no-resume", no_resume, "re-run finished runs instead of reusing them");
+    auto* shard_opt = cmd->add_option("--shard", shard, "make only the K-th of N slices, K/N (1 <= K <= N), split by "
+                                                        "problem, never by back-end; the tables are left to --merge "
+                                                        "(a cluster's job array: scripts/slurm/)");
+    cmd->add_flag("--merge", merge, "make no run: write runs.csv, histories.csv and summary.md from every slice's "
+                                    "finished runs, the same as one unsharded run's")
+        ->excludes(shard_opt);
     cmd->footer("Example:\n  iss study studies/case-study.json\nWrites runs.csv, histories.csv, summary.md, results/ "
                 "and runs/; an interrupted study keeps its finished runs and resumes from them.");
   }
 
   int run() const {
     try {
+      iss::StudyRunOptions ro{out_root, !no_resume};
+      if (!shard.empty()) {
+        try {
+          ro.shard = iss::parse_shard(shard);
+        } catch (const std::invalid_argument& e) {
+          std::cerr << "iss study: --shard: " << e.what() << "\n";
+          return kExitBadInput;
+        }
+      }
+      ro.merge = merge;
       const auto spec = iss::read_study_file(study_path);
-      const int failed = iss::run_study(spec, {out_root, !no_resume}, std::cerr);
-      std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
-                << out_root << "/" << spec.name << "/summary.md\n";
+      const int failed = iss::run_study(spec, ro, std::cerr);
+      if (!ro.shard.whole())
+        std::cout << "study " << spec.name << ", slice " << ro.shard.index << "/" << ro.shard.count << ": " << failed
+                  << " run(s) with a stage that did not converge; merge the slices with --merge\n";
+      else
+        std::cout << "study " << spec.name << ": " << failed << " run(s) with a stage that did not converge; see "
+                  << out_root << "/" << spec.name << "/summary.md\n";
       return 0;  // a back-end failing a case is a finding, written in the summary, not an error
     } catch (const iss::OutputError& e) {
       std::cerr << "iss study: " << e.what() << "\n";
@@ -346,6 +424,68 @@ struct StudyCommand {
       std::cerr << "iss study: " << e.what() << "\n";
       return kExitBadInput;
     }
+  }
+};
+
+// ---- iss generate --------------------------------------------------------------------------------
+
+struct GenerateCommand {
+  CLI::App* cmd = nullptr;
+  CLI::App* plain = nullptr;
+  CLI::App* triaxial = nullptr;
+  iss::WeaveOptions wo;
+  std::vector<double> section;  // b,t
+  std::string out;
+
+  void add_common(CLI::App* sub) {
+    sub->add_option("--spacing", wo.spacing, "distance between neighbouring parallel strands, m")->capture_default_str();
+    sub->add_option("--length-ratio", wo.length_ratio, "length / span of every strand, in (1, 1.5]")
+        ->capture_default_str();
+    sub->add_option("--section", section, "the strips' width,thickness in m (default 0.15,0.006)")
+        ->delimiter(',')
+        ->expected(2);
+    sub->add_option("--twist", wo.twist_deg, "end twist of every strand, degrees")->capture_default_str();
+    sub->add_option("--edges", wo.edges, "edges of every strand (0: five per spacing along the longest)")
+        ->capture_default_str();
+    sub->add_option("--offset", wo.offset, "the crossings' offset d, m (0: the strips' thickness)")
+        ->capture_default_str();
+    sub->add_option("--out", out, "the iss-scene/1 file to write")->required();
+  }
+
+  void define(CLI::App& app) {
+    cmd = app.add_subcommand("generate", "Write a many-strand weave as an iss-scene/1 file (docs/weaves.md).");
+    cmd->require_subcommand(1);
+    plain = cmd->add_subcommand("plain-weave", "ROWS strands along x and COLS along y, over and under in turn.");
+    plain->add_option("--rows", wo.rows, "strands along x")->capture_default_str();
+    plain->add_option("--cols", wo.cols, "strands along y")->capture_default_str();
+    add_common(plain);
+    plain->footer("Example:\n  iss generate plain-weave --rows 20 --cols 20 --edges 100 --out weave.json");
+    triaxial = cmd->add_subcommand("triaxial", "Three families of strands at 0, 60 and 120 degrees (a kagome "
+                                               "pattern), in a hexagon, over and under in turn.");
+    triaxial->add_option("--strands", wo.rows, "strands in each family")->capture_default_str();
+    add_common(triaxial);
+    triaxial->footer("Example:\n  iss generate triaxial --strands 6 --out triaxial.json");
+  }
+
+  int run() {
+    const iss::WeaveKind kind = plain->parsed() ? iss::WeaveKind::Plain : iss::WeaveKind::Triaxial;
+    const std::string who = std::string("iss generate ") + iss::to_string(kind);
+    if (!section.empty()) wo.material.width = section[0], wo.material.thickness = section[1];
+    if (const auto why = wo.invalid_reason(kind); !why.empty()) {
+      std::cerr << who << ": " << why << "\n";
+      return kExitBadInput;
+    }
+    try {
+      iss::check_output_target(out);
+      const iss::Scene scene = iss::generate_weave(kind, wo);
+      iss::write_output_file(out, iss::scene_to_json(scene));
+      std::cout << "wrote " << out << ": " << scene.name << ", " << scene.strands.size() << " strands, "
+                << scene.crossings.size() << " crossings, " << scene.strands.front().edges << " edges a strand\n";
+    } catch (const iss::OutputError& e) {
+      std::cerr << who << ": --out: " << e.what() << "\n";
+      return exit_code_of(e);
+    }
+    return 0;
   }
 };
 
@@ -366,7 +506,7 @@ struct ReferenceEnergiesCommand {
     cmd->add_option("--tol", tolerance, "back-end tolerance")->capture_default_str();
     cmd->add_option("--out", out, "output file")->required();
     cmd->footer("Regenerate the committed reference when a change of energies is meant:\n"
-                "  build/iss reference-energies studies/scenes/case-study-*.json --out tests/data/reference-energies.json");
+                "  build/iss reference-energies studies/scenes/case-study-v?.json studies/scenes/case-study-order-?-?-?.json --out tests/data/reference-energies.json");
   }
 
   int run() const {
@@ -495,12 +635,14 @@ int main(int argc, char** argv) {
   StudyCommand study;
   ReferenceEnergiesCommand reference_energies;
   ExportCommand export_cmd;
+  GenerateCommand generate;
   solvers.define(app);
   solve.define(app);
   check.define(app);
   study.define(app);
   reference_energies.define(app);
   export_cmd.define(app);
+  generate.define(app);
 
   try {
     app.parse(argc, argv);
@@ -514,5 +656,6 @@ int main(int argc, char** argv) {
   if (study.cmd->parsed()) return study.run();
   if (reference_energies.cmd->parsed()) return reference_energies.run();
   if (export_cmd.cmd->parsed()) return export_cmd.run();
+  if (generate.cmd->parsed()) return generate.run();
   return solve.run();
 }

@@ -72,6 +72,9 @@ class Crossing:
     order: List[str]
     """Strand ids, top to bottom."""
     offset: float = 0.2
+    crossing_point: str = "nearest-vertex"
+    """Where the overlap sits on each strand: ``"nearest-vertex"`` (the paper's rule) or
+    ``"interpolated"`` (the material point nearest the handle, docs/accuracy.md)."""
 
     def __post_init__(self):
         self.handle = _point(self.handle)
@@ -80,7 +83,8 @@ class Crossing:
         self.order = [str(s) for s in self.order]
 
     def to_dict(self) -> Dict[str, Any]:
-        return {"handle": list(_point(self.handle)), "order": ">".join(self.order), "offset": self.offset}
+        return {"handle": list(_point(self.handle)), "order": ">".join(self.order), "offset": self.offset,
+                "crossing_point": self.crossing_point}
 
 
 class Scene:
@@ -122,7 +126,8 @@ class Scene:
                           material=Material(**s["material"]), edges=s["edges"],
                           twist_start_deg=s["twist_start_deg"], twist_end_deg=s["twist_end_deg"])
                    for s in d["strands"]]
-        crossings = [Crossing(handle=c["handle"], order=c["order"], offset=c["offset"]) for c in d["crossings"]]
+        crossings = [Crossing(handle=c["handle"], order=c["order"], offset=c["offset"], crossing_point=c["crossing_point"])
+                     for c in d["crossings"]]
         scene = cls(d["name"], strands, crossings, source=native.source)
         scene._native_cache = (scene._key(), native)
         return scene

@@ -81,7 +81,8 @@ nlohmann::json scene_to_json(const iss::Scene& sc) {
   for (const auto& c : sc.crossings) {
     std::string order;
     for (const auto& id : c.order) order += (order.empty() ? "" : ">") + id;
-    crossings.push_back({{"handle", vec(c.handle)}, {"order", order}, {"offset", c.offset}});
+    crossings.push_back({{"handle", vec(c.handle)}, {"order", order}, {"offset", c.offset},
+                         {"crossing_point", iss::to_string(c.point)}});
   }
   return {{"format", "iss-scene/1"}, {"name", sc.name}, {"strands", strands}, {"crossings", crossings}};
 }
@@ -149,6 +150,10 @@ SolveRequest read_options(const std::map<std::string, nb::object>& options) {
       const std::string e = word(key, v);
       if (e != "planar" && e != "full") bad_option(key, "expected planar or full");
       rq.po.planar_elastica = e == "planar";
+    } else if (key == "threads") {
+      const long long n = integer(key, v);
+      if (n < 0 || n > 4096) bad_option(key, "must be a thread count (0: every core)");
+      rq.po.threads = static_cast<int>(n);
     } else if (key == "verbose") {
       so.verbose = nb::cast<bool>(v);
     } else {
