@@ -75,3 +75,15 @@ def test_a_nan_field_is_named(case_study):
     with pytest.raises(iss.SceneError) as e:
         iss.solve(s)
     assert e.value.json_path == "crossings[0].handle[1]"
+
+
+def test_crossing_point_round_trips_and_is_validated(case_study):
+    d = case_study.to_dict()
+    assert d["crossings"][0]["crossing_point"] == "nearest-vertex"
+    d["crossings"][0]["crossing_point"] = "interpolated"
+    s = iss.Scene.from_dict(d)
+    assert s.crossings[0].crossing_point == "interpolated" and s.to_dict() == d
+    s.crossings[0].crossing_point = "somewhere"
+    with pytest.raises(iss.SceneError) as e:
+        s.validate()
+    assert e.value.json_path == "crossings[0].crossing_point"
