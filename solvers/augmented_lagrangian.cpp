@@ -974,7 +974,8 @@ SolverReport solve_ceres(Problem& p, const SolverOptions& o, const IterationObse
 
 AugmentedLagrangianOptions AugmentedLagrangianOptions::Defaults(const std::string& backend) {
   AugmentedLagrangianOptions o;
-  if (backend == "ceres-al") o.rho0 = 100.0;
+  if (backend == "ceres-al") o.linear_solver = CeresLinearSolver::DenseQr;
+  if (backend == "gsl-al") o.rho0 = 1.0;
   return o;
 }
 

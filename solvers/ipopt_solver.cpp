@@ -307,7 +307,7 @@ std::string set_extra_option(Ipopt::IpoptApplication& app, const std::string& na
 
 // The tuned defaults (studies/tuning.json, results/tuning/selection.md): with the exact Hessian the
 // problem's scales and the adaptive barrier update; limited-memory with Ipopt's own gradient-based
-// scaling (the paper's set-up), 50 updates and the scalar2 initial matrix.
+// scaling (the paper's set-up), Ipopt's 6 updates and the scalar2 initial matrix.
 IpoptOptions IpoptOptions::Defaults(bool exact_hessian) {
   IpoptOptions o;
   if (exact_hessian) {
@@ -315,7 +315,6 @@ IpoptOptions IpoptOptions::Defaults(bool exact_hessian) {
     o.mu_strategy = IpoptMuStrategy::Adaptive;
   } else {
     o.scaling = IpoptScaling::GradientBased;
-    o.limited_memory_max_history = 50;
     o.limited_memory_initialization = IpoptLimitedMemoryInitialization::Scalar2;
   }
   return o;

@@ -287,7 +287,7 @@ TEST_CASE("a feasible start takes the curvature-balanced initial penalty and sti
   for (const Backend& b : al) {
     SphereProjection p(kA5, feasible, {});
     SolverOptions o = tight_options();
-    o.extra["rho0"] = "0";  // the start rule (ceres-al's tuned default starts at a given rho0)
+    o.extra["rho0"] = "0";  // the start rule (gsl-al's tuned default starts at a given rho0)
     const SolverReport r = b.solve(p, o, nullptr);
     INFO(b.name << ": " << r.message);
     CHECK(r.message.find("curvature balance") != std::string::npos);

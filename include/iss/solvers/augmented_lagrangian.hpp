@@ -32,8 +32,8 @@ struct AugmentedLagrangianOptions {
                                       //   levenberg_marquardt, dogleg
 
   // The tuned defaults of each back-end (studies/tuning.json, results/tuning/selection.md): ceres-al
-  // starts at rho0 = 100 (in the unit-free numbers); gsl-al and ceres-penalty keep the start rule
-  // (no configuration of gsl-al converged any training stage, so none was preferred).
+  // keeps the start rule with Ceres's dense QR inside; gsl-al starts at rho0 = 1 (in the unit-free
+  // numbers); ceres-penalty keeps the start rule (no configuration of it converged a training stage).
   static AugmentedLagrangianOptions Defaults(const std::string& backend);
   // Starts from Defaults(backend); `ceres` says whether the Ceres keys are accepted.
   static AugmentedLagrangianOptions FromSolverOptions(const SolverOptions& options, const std::string& backend,

@@ -22,7 +22,7 @@ enum class IpoptLimitedMemoryInitialization { Scalar1, Scalar2, Constant };
 // The member initialisers are Ipopt's own defaults; Defaults(exact_hessian), which FromSolverOptions
 // starts from, holds the tuned ones (studies/tuning.json, results/tuning/).
 // Tuned defaults: ipopt-exact user-scaling (the problem's) and mu_strategy adaptive; ipopt-lbfgs
-// gradient-based, monotone, limited_memory_max_history 50, limited_memory_initialization scalar2.
+// gradient-based, monotone, limited_memory_max_history 6, limited_memory_initialization scalar2.
 struct IpoptOptions {
   IpoptScaling scaling = IpoptScaling::GradientBased;  // "nlp_scaling_method": gradient-based,
                                                        //   user-scaling (the problem's), none

@@ -37,10 +37,10 @@ inline constexpr int kSlsqpMaxVariables = 600;
 // (studies/tuning.json, results/tuning/).
 struct NloptSlsqpOptions {
   bool scaled = true;             // "scaled": solve in the problem's unit-free numbers when it suggests them
-  double ftol_rel = 0.0;          // "ftol_rel": stop at a feasible iterate whose energy changed by less (relative)
+  double ftol_rel = 1e-15;        // "ftol_rel": stop at a feasible iterate whose energy changed by less (relative)
   double xtol_rel = 0.0;          // "xtol_rel": likewise for the step, relative to x
   bool stationarity_stop = true;  // "stationarity_stop": the adapter's KKT stop (see above)
-  double stationarity_tolerance = 1e-8;  // "stationarity_tolerance": its tolerance; 0: SolverOptions::tolerance
+  double stationarity_tolerance = 0.0;   // "stationarity_tolerance": its tolerance; 0: SolverOptions::tolerance
 
   static NloptSlsqpOptions FromSolverOptions(const SolverOptions& options, std::string* error);
   bool IsValid(std::string* error) const;
