@@ -12,6 +12,7 @@ add_library(iss_core STATIC
   verdict.cpp
   stages.cpp
   pipeline.cpp
+  stage_cache.cpp
   result_io.cpp
   output_file.cpp
   result_reader.cpp

@@ -9,6 +9,7 @@
 #include "iss/refinement.hpp"
 #include "iss/planar_elastica_problem.hpp"
 #include "iss/reference_stage_problem.hpp"
+#include "iss/stage_cache.hpp"
 
 namespace iss {
 
@@ -185,6 +186,83 @@ std::vector<std::vector<int>> overlap_components(size_t strands, const std::vect
   return comps;
 }
 
+// One subproblem's inputs: per strand of the group its clamps' source, its usual start and its warm
+// start (warm empty: none given), the group's overlaps, and the digests of both starts.
+struct GroupInputs {
+  std::vector<std::vector<double>> fixed, start, warm;
+  std::vector<SceneOverlap> overlaps;
+  StageDigest usual_key, warm_key;
+};
+
+bool uses_planar_elastica(StageKind kind, const PipelineOptions& opt) {
+  return kind == StageKind::Elastica && opt.planar_elastica && opt.frame != Frame::Edges;
+}
+
+std::vector<double> flatten(const std::vector<std::vector<double>>& parts) {
+  std::vector<double> out;
+  for (const auto& p : parts) out.insert(out.end(), p.begin(), p.end());
+  return out;
+}
+
+// What every subproblem of a stage shares: the stage, the back-end and its options, and the
+// parametrisation it is handed.
+void add_solve_inputs(ContentHasher& h, StageKind kind, const std::string& solver_name, const PipelineOptions& opt) {
+  h.add(static_cast<int>(kind)).add(solver_name);
+  const SolverOptions& so = opt.solver;
+  h.add(so.tolerance).add(so.constraint_tolerance).add(so.max_iterations).add(so.time_limit_s).add(so.lbfgs_history);
+  h.add(static_cast<std::uint64_t>(so.extra.size()));
+  for (const auto& [k, v] : so.extra) h.add(k).add(v);
+  h.add(static_cast<int>(opt.frame)).add(uses_planar_elastica(kind, opt));
+  if (kind == StageKind::Interlaced) h.add(static_cast<int>(opt.overlap));
+}
+
+// A strand's spec as far as stage `kind` depends on it (stage I does not see the twists).
+void add_strand(ContentHasher& h, StageKind kind, const StrandSpec& s) {
+  h.add(s.id);
+  for (int c = 0; c < 3; ++c) h.add(s.start[c]).add(s.end[c]);
+  h.add(s.length).add(s.edges);
+  const Material& m = s.material;
+  h.add(m.youngs_modulus).add(m.poisson_ratio).add(m.width).add(m.thickness).add(static_cast<int>(m.torsion));
+  if (kind != StageKind::Elastica) h.add(s.twist_start_deg).add(s.twist_end_deg);
+}
+
+StageDigest subproblem_digest(StageKind kind, const Scene& scene, const std::vector<int>& group, const GroupInputs& in,
+                              const std::vector<std::vector<double>>& start, const std::string& solver_name,
+                              const PipelineOptions& opt) {
+  ContentHasher h;
+  add_solve_inputs(h, kind, solver_name, opt);
+  h.add(static_cast<std::uint64_t>(group.size()));
+  for (size_t r = 0; r < group.size(); ++r) {
+    add_strand(h, kind, scene.strands[group[r]]);
+    h.add(std::span<const double>(in.fixed[r])).add(std::span<const double>(start[r]));
+  }
+  // Overlaps by position within the group: the crossing's index and the handle matter only through them.
+  const auto local = [&](int s) { return static_cast<int>(std::find(group.begin(), group.end(), s) - group.begin()); };
+  h.add(static_cast<std::uint64_t>(in.overlaps.size()));
+  for (const auto& o : in.overlaps) h.add(local(o.top)).add(local(o.bottom)).add(o.top_vertex).add(o.bottom_vertex).add(o.offset);
+  return h.digest();
+}
+
+// The whole stage from its usual starts: every group's usual digest, the strands carried unchanged,
+// and what the verdict is measured with.
+StageDigest stage_digest(StageKind kind, const Scene& scene, const std::vector<GroupInputs>& inputs,
+                         const std::vector<bool>& in_group, const std::vector<std::vector<double>>& q_prev,
+                         const std::vector<SceneOverlap>& overlaps, const std::string& solver_name,
+                         const PipelineOptions& opt) {
+  ContentHasher h;
+  add_solve_inputs(h, kind, solver_name, opt);
+  h.add(opt.verdict.feasibility).add(opt.verdict.stationarity);
+  h.add(static_cast<std::uint64_t>(inputs.size()));
+  for (const auto& in : inputs) h.add(in.usual_key);
+  for (size_t s = 0; s < in_group.size(); ++s) {
+    add_strand(h, kind, scene.strands[s]);
+    if (!in_group[s]) h.add(std::span<const double>(q_prev[s]));
+  }
+  h.add(static_cast<std::uint64_t>(overlaps.size()));
+  for (const auto& o : overlaps) h.add(o.crossing).add(o.top).add(o.bottom).add(o.top_vertex).add(o.bottom_vertex).add(o.offset);
+  return h.digest();
+}
+
 }  // namespace
 
 PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
@@ -236,27 +314,75 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     }
     // The stage's own clamps: stage I from the scene, later stages from stage I's shape (= previous).
     const auto& fixed_src = kind == StageKind::Elastica ? q_fixed : q_prev;
+    // Every group's inputs: clamps, overlaps, the usual start and the warm start (empty: none).
+    std::vector<GroupInputs> inputs;
+    for (const auto& grp : groups) {
+      GroupInputs in;
+      bool warm_given = false;
+      for (int s : grp) {
+        in.fixed.push_back(fixed_src[s]);
+        const BishopRod rod = make_rod(scene.strands[s]);
+        in.start.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
+        perturb_start(kind, rod, in.start.back(), opt.start_perturbation, opt.perturbation_seed, s);
+        auto warm_q = warm(kind, static_cast<size_t>(s));
+        if (!warm_q.empty()) {
+          perturb_start(kind, rod, warm_q, opt.start_perturbation, opt.perturbation_seed, s);
+          warm_given = true;
+        }
+        in.warm.push_back(std::move(warm_q));
+      }
+      if (warm_given)  // a strand of the group without a warm shape keeps its usual start
+        for (size_t r = 0; r < grp.size(); ++r)
+          if (in.warm[r].empty()) in.warm[r] = in.start[r];
+      if (!warm_given) in.warm.clear();
+      for (const auto& o : overlaps)
+        if (std::find(grp.begin(), grp.end(), o.top) != grp.end()) in.overlaps.push_back(o);
+      if (opt.cache) {
+        in.usual_key = subproblem_digest(kind, scene, grp, in, in.start, solver_name, opt);
+        if (!in.warm.empty()) in.warm_key = subproblem_digest(kind, scene, grp, in, in.warm, solver_name, opt);
+      }
+      inputs.push_back(std::move(in));
+    }
+    std::vector<bool> in_group(ns, false);
+    for (const auto& g : groups)
+      for (int s : g) in_group[s] = true;
+
+    // The whole stage, solved before from its usual start with the same inputs: taken as it was.
+    StageDigest stage_key;
+    if (opt.cache) {
+      stage_key = stage_digest(kind, scene, inputs, in_group, q_prev, overlaps, solver_name, opt);
+      if (const StageCache::StageEntry* e = opt.cache->find_stage(stage_key)) {
+        StageResult reused = e->result;
+        reused.reused_from = e->origin;
+        if (opt.log) opt.log(std::string(to_string(kind)) + ": reused from " + e->origin);
+        std::vector<StrandGeometry> geometry;
+        for (const auto& st : reused.strands) geometry.push_back({st.vertices, st.directors, st.rest_edge_length, st.stiffness});
+        result.stages.push_back(std::move(reused));
+        q_prev = dofs_from_geometry(scene, geometry);
+        if (kind == StageKind::Elastica) q_fixed = q_prev;
+        continue;
+      }
+    }
+
     // Start energies and violations of every group, for stage-level histories.
     std::vector<StageProblem> problems;
     std::vector<std::unique_ptr<PlanarElasticaProblem>> planar;  // stage I as the planar elastica
+    std::vector<const SubproblemSolution*> cached;              // null: to be solved
     std::vector<double> e_now, v_now;
-    for (const auto& grp : groups) {
-      std::vector<std::vector<double>> fs, st;
-      for (int s : grp) {
-        fs.push_back(fixed_src[s]);
-        const BishopRod rod = make_rod(scene.strands[s]);
-        auto warm_q = warm(kind, static_cast<size_t>(s));
-        if (!warm_q.empty()) st.push_back(std::move(warm_q));
-        else st.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
-        perturb_start(kind, rod, st.back(), opt.start_perturbation, opt.perturbation_seed, s);
+    for (size_t g = 0; g < groups.size(); ++g) {
+      const auto& grp = groups[g];
+      const GroupInputs& in = inputs[g];
+      const SubproblemSolution* hit = nullptr;
+      if (opt.cache && opt.reuse_subproblems) {
+        hit = opt.cache->find_subproblem(in.usual_key);
+        if (!hit && !in.warm.empty()) hit = opt.cache->find_subproblem(in.warm_key);
       }
-      std::vector<SceneOverlap> gov;
-      for (const auto& o : overlaps)
-        if (std::find(grp.begin(), grp.end(), o.top) != grp.end()) gov.push_back(o);
-      problems.push_back(make_stage(kind, scene, grp, fs, st, gov, opt.overlap));
+      cached.push_back(hit);
+      const auto& st = in.warm.empty() ? in.start : in.warm;
+      problems.push_back(make_stage(kind, scene, grp, in.fixed, st, in.overlaps, opt.overlap));
       // The planar elastica has vertex unknowns: where edge-vector unknowns were asked for (long
       // strands, whose vertex form cannot be factorised in double precision) the full stage is solved.
-      planar.push_back(kind == StageKind::Elastica && opt.planar_elastica && opt.frame != Frame::Edges
+      planar.push_back(!hit && uses_planar_elastica(kind, opt)
                            ? std::make_unique<PlanarElasticaProblem>(scene.strands[grp[0]],
                                                                      make_rod(scene.strands[grp[0]]), st[0])
                            : nullptr);
@@ -266,9 +392,6 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       v_now.push_back(point_violation(problems.back(), x0));
     }
     double carried_energy = 0.0;  // strands outside every group (stage III only)
-    std::vector<bool> in_group(ns, false);
-    for (const auto& g : groups)
-      for (int s : g) in_group[s] = true;
     for (size_t s = 0; s < ns; ++s)
       if (!in_group[s]) {
         const BishopRod rod = make_rod(scene.strands[s]);
@@ -281,28 +404,44 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     std::vector<std::vector<double>> q_next = q_prev;
     std::vector<std::string> messages;
     SolverExit worst = SolverExit::Success;
+    bool solved_all_from_usual_start = true;
     for (size_t g = 0; g < groups.size(); ++g) {
-      SolverOptions so = opt.solver;
-      so.time_limit_s = std::max(0.0, opt.solver.time_limit_s - clock.seconds());
-      double e_others = carried_energy, v_others = 0.0;
-      for (size_t h = 0; h < groups.size(); ++h)
-        if (h != g) e_others += e_now[h], v_others = std::max(v_others, v_now[h]);
-      const int it0 = stage.history.empty() ? 0 : stage.history.back().iteration + 1;
-      SubSolve sub = solve_subproblem(problems[g], opt.frame, planar[g].get(), solve, so, stage, e_others, v_others,
-                                      clock.seconds(), it0);
-      e_now[g] = problems[g].energy(sub.x);
-      v_now[g] = point_violation(problems[g], sub.x);
-      const auto q = problems[g].full_point(sub.x);
-      for (size_t r = 0; r < groups[g].size(); ++r) {
-        const int s = groups[g][r];
-        const int off = problems[g].system().offset[r];
-        q_next[s].assign(q.begin() + off, q.begin() + off + problems[g].system().rods[r].num_dofs());
-      }
-      if (sub.report.exit != SolverExit::Success && worst == SolverExit::Success) worst = sub.report.exit;
       std::string who;
       for (int s : groups[g]) who += (who.empty() ? "" : "+") + scene.strands[s].id;
-      messages.push_back("strand " + who + ": " + sub.report.message);
-      if (opt.log) opt.log(std::string(to_string(kind)) + " strand " + who + ": " + to_string(sub.report.exit));
+      SubproblemSolution solution;
+      if (cached[g]) {
+        solution = *cached[g];
+        ++stage.reused_subproblems;
+        solved_all_from_usual_start = false;
+        if (opt.log) opt.log(std::string(to_string(kind)) + " strand " + who + ": reused");
+      } else {
+        SolverOptions so = opt.solver;
+        so.time_limit_s = std::max(0.0, opt.solver.time_limit_s - clock.seconds());
+        double e_others = carried_energy, v_others = 0.0;
+        for (size_t h = 0; h < groups.size(); ++h)
+          if (h != g) e_others += e_now[h], v_others = std::max(v_others, v_now[h]);
+        const int it0 = stage.history.empty() ? 0 : stage.history.back().iteration + 1;
+        SubSolve sub = solve_subproblem(problems[g], opt.frame, planar[g].get(), solve, so, stage, e_others, v_others,
+                                        clock.seconds(), it0);
+        const auto q = problems[g].full_point(sub.x);
+        for (size_t r = 0; r < groups[g].size(); ++r) {
+          const int off = problems[g].system().offset[r];
+          solution.dofs.emplace_back(q.begin() + off, q.begin() + off + problems[g].system().rods[r].num_dofs());
+        }
+        solution.exit = sub.report.exit;
+        solution.message = sub.report.message;
+        const bool from_warm = !inputs[g].warm.empty();
+        solved_all_from_usual_start = solved_all_from_usual_start && !from_warm;
+        if (opt.cache && opt.reuse_subproblems)
+          opt.cache->store_subproblem(from_warm ? inputs[g].warm_key : inputs[g].usual_key, solution);
+        if (opt.log) opt.log(std::string(to_string(kind)) + " strand " + who + ": " + to_string(sub.report.exit));
+      }
+      for (size_t r = 0; r < groups[g].size(); ++r) q_next[groups[g][r]] = solution.dofs[r];
+      const auto x = problems[g].reduced_point(flatten(solution.dofs));
+      e_now[g] = problems[g].energy(x);
+      v_now[g] = point_violation(problems[g], x);
+      if (solution.exit != SolverExit::Success && worst == SolverExit::Success) worst = solution.exit;
+      messages.push_back("strand " + who + ": " + solution.message);
     }
     stage.wall_time_s = clock.seconds();
     stage.subproblems = static_cast<int>(groups.size());
@@ -341,6 +480,8 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     for (const auto& o : overlaps)
       stage.overlaps.push_back({scene.strands[o.top].id, scene.strands[o.bottom].id, o.top_vertex, o.bottom_vertex,
                                 o.offset});
+    // Only a stage this run solved whole from its usual start stands for the stage's inputs.
+    if (opt.cache && solved_all_from_usual_start) opt.cache->store_stage(stage_key, stage, opt.run_label);
     result.stages.push_back(std::move(stage));
     // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
     q_prev = dofs_from_geometry(scene, geometry);

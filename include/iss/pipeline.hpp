@@ -41,6 +41,7 @@ inline Frame auto_frame(bool needs_hessian, const Scene& scene) {
 }
 
 struct PipelineResult;
+class StageCache;  // stage_cache.hpp
 
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
@@ -65,6 +66,16 @@ struct PipelineOptions {
   // the scene's edge counts (resample_strand), instead of the usual start; the clamps and overlaps
   // are this run's own. Its strands must be the scene's, in order. Perturbations apply on top.
   const PipelineResult* start = nullptr;
+  // Reuse of what was solved before (stage_cache.hpp, docs/model.md "The stage cache"): a stage whose
+  // inputs all equal those of a stage in the cache, solved there from its usual start, is taken from it
+  // bit for bit (StageResult::reused_from names run_label of the run that solved it); otherwise, with
+  // reuse_subproblems, each strand (stages I, II) or overlap component (stage III) whose inputs are
+  // unchanged is taken from the cache, and only the others are solved, from the warm start when there is
+  // one. What this run solves is stored. Null: no cache, every stage solved.
+  StageCache* cache = nullptr;
+  std::string run_label;
+  // Off in studies, so that a stage's iterations and times are always those of the whole stage.
+  bool reuse_subproblems = true;
 };
 
 struct StrandResult {
@@ -103,6 +114,11 @@ struct StageResult {
   std::vector<StrandResult> strands;
   std::vector<OverlapResult> overlaps;
   std::vector<IterationRecord> history;
+  // Empty when this run solved the stage; else the run_label of the run it was taken from, whole
+  // (iterations, evaluations, times and history are that run's).
+  std::string reused_from;
+  // Subproblems taken from the cache rather than solved (their cost is not in this stage's counts).
+  int reused_subproblems = 0;
 };
 
 struct PipelineResult {

@@ -29,7 +29,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "scripts"))
 from output_file import OutputFileError, output_text, save_figure, write_output_file  # noqa: E402
-from study_csv import StudyTableError, read_histories, read_runs  # noqa: E402
+from study_csv import StudyTableError, distinct_problems, read_histories, read_runs  # noqa: E402
 
 STAGES = ["elastica", "twisted", "interlaced"]
 TARGETS = [1e-2, 1e-4, 1e-6, 1e-8]
@@ -570,14 +570,16 @@ def main():
         sys.exit(f"{args.study_dir}/runs.csv: no runs")
     made = []
     made += convergence_figures(histories, out_dir, args.scene)
-    made += performance_profiles(runs, out_dir)
-    time_to_target(runs, histories, out_dir)
+    # Timing tables count each distinct stage problem once: the scenes that reused a stage are left out.
+    timed = distinct_problems(runs)
+    made += performance_profiles(timed, out_dir)
+    time_to_target(timed, histories, out_dir)
     preferred = args.prefer.split(",")
     made += figure3(args.study_dir, out_dir, scenes, preferred)
     made += figure4(args.study_dir, out_dir, scenes, preferred)
     if args.work_precision:
         made += work_precision(args.work_precision, out_dir)
-    newton_benchmark(runs, histories, out_dir)
+    newton_benchmark(timed, histories, out_dir)
     if args.scaling:
         made += scaling_figure(args.scaling, os.path.join(args.scaling, "figures"))
     meshes = write_meshes(args.study_dir, scenes)

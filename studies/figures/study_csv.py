@@ -10,7 +10,7 @@ RUNS_COLUMNS = (
     "status", "solver_exit", "iterations", "evals_energy", "evals_gradient", "evals_constraints", "evals_jacobian",
     "evals_hessian", "repeats", "wall_time_s", "wall_time_min_s", "wall_time_max_s", "energy", "energy_error",
     "reference_run", "max_violation", "kkt_residual", "solver_message", "largest_subproblem_iterations",
-    "stationarity", "stationarity_floor", "edge_iterations",
+    "stationarity", "stationarity_floor", "edge_iterations", "reused_from",
 )
 # Tables written before a column existed end before it: the oldest runs.csv this reader takes stops
 # after largest_subproblem_iterations (the stationarity columns came later); its rows lack the rest.
@@ -49,6 +49,16 @@ def read_table(path, columns, oldest=None):
 
 def read_runs(study_dir):
     return read_table(os.path.join(study_dir, "runs.csv"), RUNS_COLUMNS, OLDEST_RUNS_COLUMNS)
+
+
+def distinct_problems(runs):
+    """The rows of the problems that every row of solved itself: a problem (scene, stage, tolerance,
+    edges, overlap, start) of which some row was taken from another run (`reused_from`) was timed
+    there, so timing tables leave it out and count each distinct problem once. Tables written before
+    the column existed reuse nothing."""
+    key = lambda r: (r["scene"], r["stage"], r["tolerance"], r["edges"], r["overlap"], r["perturbation"], r["seed"])
+    reused = {key(r) for r in runs if r.get("reused_from")}
+    return [r for r in runs if key(r) not in reused]
 
 
 def read_histories(study_dir):

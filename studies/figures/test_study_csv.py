@@ -59,5 +59,25 @@ class Contract(unittest.TestCase):
             self.assertIn("energy_error", str(e.exception))
 
 
+class DistinctProblems(unittest.TestCase):
+    def row(self, scene, stage, label, reused=""):
+        return {"scene": scene, "stage": stage, "label": label, "tolerance": "1e-10", "edges": "21",
+                "overlap": "vector", "perturbation": "0", "seed": "1", "reused_from": reused}
+
+    def test_a_problem_with_a_reused_row_is_left_out_whole(self):
+        runs = [self.row("v1", "elastica", "a"), self.row("v1", "elastica", "b"),
+                self.row("v2", "elastica", "a", "v1__a"), self.row("v2", "elastica", "b"),
+                self.row("v2", "interlaced", "a"), self.row("v2", "interlaced", "b")]
+        kept = study_csv.distinct_problems(runs)
+        self.assertEqual([(r["scene"], r["stage"], r["label"]) for r in kept],
+                         [("v1", "elastica", "a"), ("v1", "elastica", "b"), ("v2", "interlaced", "a"),
+                          ("v2", "interlaced", "b")])
+
+    def test_an_older_table_without_the_column_keeps_every_row(self):
+        runs = [self.row("v1", "elastica", "a")]
+        del runs[0]["reused_from"]
+        self.assertEqual(study_csv.distinct_problems(runs), runs)
+
+
 if __name__ == "__main__":
     unittest.main()

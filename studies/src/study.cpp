@@ -15,6 +15,7 @@
 #include "iss/solvers/registry.hpp"
 #include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
+#include "iss/stage_cache.hpp"
 
 namespace iss {
 
@@ -403,6 +404,13 @@ PendingRun prepare_run(const StudySpec& spec, const std::vector<Scene>& scenes, 
   return p;
 }
 
+// Per stage, the run it was taken from (empty: solved by this run).
+std::vector<std::string> reused_from(const PipelineResult& r) {
+  std::vector<std::string> out;
+  for (const auto& st : r.stages) out.push_back(st.reused_from);
+  return out;
+}
+
 // The result first, then the meta file that marks the run as finished (resume looks for both).
 void write_run(const PendingRun& p, const StudyFiles& files) {
   const RunKey& key = *p.key;
@@ -422,6 +430,7 @@ void write_run(const PendingRun& p, const StudyFiles& files) {
                      {"elastica", p.po.planar_elastica ? "planar" : "full"},
                      {"repeats", p.repeats},
                      {"wall_times_s", p.times},
+                     {"reused_from", reused_from(p.last)},
                      {"repeat_starts_s", p.starts}};
   write_output_file(files.result(id).string(), result_to_json(p.last).dump(1) + "\n");
   write_output_file(files.meta(id).string(), meta.dump(1) + "\n");
@@ -431,9 +440,15 @@ void write_run(const PendingRun& p, const StudyFiles& files) {
 // back-end go round-robin, one repeat of each back-end in turn, so that a slow phase of the machine
 // falls on every back-end of the problem alike instead of on one back-end's repeats, and the timing
 // ratios within a problem stay comparable. Each run is written once its last repeat ends.
+// A stage that an earlier run of this invocation solved with the same inputs (the same strands,
+// clamps, start, overlaps, back-end and options: stage_cache.hpp) is taken from it, repeat by repeat,
+// and the run names it in reused_from: each distinct stage problem is solved once per back-end and
+// repeat. Whole stages only (reuse_subproblems off), so a stage's counts are always a whole stage's;
+// nested runs, whose stages add the coarser levels' costs, solve every stage.
 void execute_runs(const StudySpec& spec, const std::vector<Scene>& scenes, const std::vector<RunKey>& keys,
                   const StudyFiles& files, bool resume, std::ostream& progress) {
   ProgressBar bar(progress, static_cast<int>(keys.size()));
+  std::map<int, StageCache> caches;  // by repeat
   for (size_t g = 0; g < keys.size();) {
     size_t g_end = g + 1;
     while (g_end < keys.size() && keys[g_end].same_problem(keys[g])) ++g_end;
@@ -455,6 +470,11 @@ void execute_runs(const StudySpec& spec, const std::vector<Scene>& scenes, const
         p.starts.push_back(bar.seconds());
         Stopwatch repeat_clock;
         const StudySolver& sv = *p.key->solver;
+        if (sv.nested == 0) {
+          p.po.cache = &caches[r];
+          p.po.run_label = p.key->id();
+          p.po.reuse_subproblems = false;
+        }
         p.last = sv.nested > 0 ? run_nested_pipeline(p.scene, sv.label, p.info->solve, p.po, sv.nested)
                                : run_pipeline(p.scene, sv.label, p.info->solve, p.po);
         p.times.resize(p.last.stages.size());
@@ -488,6 +508,7 @@ struct Row {
   double time_median = 0, time_min = 0, time_max = 0, energy = 0, violation = 0, kkt = 0, stationarity = 0;
   double energy_error = NAN;  // relative to the reference energy of its problem and stage, when there is one
   std::string reference_run;
+  std::string reused_from;  // the run this stage was taken from (empty: solved by this run)
   json history;
 };
 
@@ -545,6 +566,8 @@ std::vector<Row> collect_rows(const std::vector<RunKey>& keys, const StudyFiles&
       r.kkt = jnum(st["kkt_residual"]);
       r.stationarity = st["stationarity"].is_null() ? std::numeric_limits<double>::infinity() : jnum(st["stationarity"]);
       r.history = st["history"];
+      // Runs written before the stage cache existed have no reused_from: every stage their own.
+      if (meta.contains("reused_from") && s < meta["reused_from"].size()) r.reused_from = meta["reused_from"][s].get<std::string>();
       rows.push_back(std::move(r));
     }
   }
@@ -615,7 +638,7 @@ constexpr const char* kRunsColumns =
     "run,scene,solver,label,options,tolerance,edges,overlap,perturbation,seed,stage,status,solver_exit,iterations,"
     "evals_energy,evals_gradient,evals_constraints,evals_jacobian,evals_hessian,repeats,wall_time_s,"
     "wall_time_min_s,wall_time_max_s,energy,energy_error,reference_run,max_violation,kkt_residual,solver_message,"
-    "largest_subproblem_iterations,stationarity,stationarity_floor,edge_iterations";
+    "largest_subproblem_iterations,stationarity,stationarity_floor,edge_iterations,reused_from";
 constexpr const char* kHistoriesColumns =
     "run,scene,label,tolerance,edges,overlap,perturbation,seed,stage,iteration,energy,energy_error,max_violation,"
     "time_s,evaluations";
@@ -633,7 +656,7 @@ void write_runs_csv(const fs::path& file, const std::vector<Row>& rows) {
       << (std::isnan(r.energy_error) ? std::string("") : fmt_g(r.energy_error, 17)) << ","
       << csv_escape(r.reference_run) << "," << r.violation << "," << r.kkt << "," << csv_escape(r.message) << ","
       << r.largest_subproblem_iterations << "," << r.stationarity << "," << r.stationarity_floor << ","
-      << r.edge_iterations << "\n";
+      << r.edge_iterations << "," << csv_escape(r.reused_from) << "\n";
   write_output_file(file.string(), c.str());
 }
 
@@ -692,16 +715,26 @@ void write_summary(const fs::path& file, const StudySpec& spec, size_t num_runs,
         << (std::isnan(r.energy_error) ? std::string("n/a") : fmt_g(r.energy_error, 2)) << " | "
         << fmt_g(r.violation, 2) << " | " << fmt_g(r.stationarity, 2) << " | " << fmt_g(r.kkt, 2) << " | "
         << r.iterations << " | "
-        << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | " << fmt_g(r.time_median, 3) << " |\n";
+        << (r.ev_f + r.ev_g + r.ev_c + r.ev_j + r.ev_h) << " | "
+        << (r.reused_from.empty() ? fmt_g(r.time_median, 3) : std::string("reused")) << " |\n";
     }
+    if (std::any_of(rows.begin(), rows.end(), [&](const Row& r) { return r.stage == stage && !r.reused_from.empty(); }))
+      m << "\nRows timed `reused` are a stage that an earlier run solved with the same inputs (its run is in the "
+           "`reused_from` column of runs.csv); their iterations and evaluations are that run's, and its time is "
+           "counted once, there.\n";
     m << "\n";
   }
-  m << "## Success rate per back-end\n\n| back-end | stages converged | of |\n|---|---|---|\n";
+  m << "## Success rate per back-end\n\nDistinct stages: each stage problem once, however many scenes share it "
+       "(the rows not reused from another run).\n\n"
+    << "| back-end | stages converged | of | distinct stages converged | of |\n|---|---|---|---|---|\n";
   for (const auto& sv : spec.solvers) {
-    int ok = 0, all = 0;
-    for (const auto& r : rows)
-      if (r.label == sv.label) ++all, ok += r.status == StageStatus::Converged;
-    m << "| " << sv.label << " | " << ok << " | " << all << " |\n";
+    int ok = 0, all = 0, distinct_ok = 0, distinct = 0;
+    for (const auto& r : rows) {
+      if (r.label != sv.label) continue;
+      ++all, ok += r.status == StageStatus::Converged;
+      if (r.reused_from.empty()) ++distinct, distinct_ok += r.status == StageStatus::Converged;
+    }
+    m << "| " << sv.label << " | " << ok << " | " << all << " | " << distinct_ok << " | " << distinct << " |\n";
   }
   m << "\n## Reference energies\n\n| scene | edges | overlap | stage | energy (J) | from run |\n|---|---|---|---|---|---|\n";
   for (const auto& [key, e] : ref)
