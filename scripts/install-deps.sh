@@ -19,6 +19,9 @@ PACKAGES=(
 if [[ "${ISS_WITH_PYTHON:-0}" == 1 ]]; then
   PACKAGES+=(python3 python3-venv)
 fi
+if [[ "${ISS_WITH_BROWSER:-0}" == 1 ]]; then
+  PACKAGES+=(chromium)   # the explorer's browser test and latency benchmark (scripts/test-explorer.sh)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
