@@ -78,16 +78,13 @@ def vertex_fields(vertices: np.ndarray, directors: np.ndarray, stiffness: Sequen
     bend /= 2 * lv
     # Twist: the angle from m1 of edge i-1, transported onto edge i by the smallest rotation taking
     # t^{i-1} to t^i, to m1^i.
-    twist = np.empty(len(kb))
-    for i in range(1, len(e)):
-        a, b = t[i - 1], t[i]
-        axis = np.cross(a, b)
-        s, c = np.linalg.norm(axis), float(np.dot(a, b))
-        u = m1[i - 1]
-        if s > 1e-15:
-            axis = axis / s
-            u = u * c + np.cross(axis, u) * s + axis * np.dot(axis, u) * (1 - c)
-        twist[i - 1] = math.atan2(float(np.dot(np.cross(u, m1[i]), b)), float(np.dot(u, m1[i])))
+    a, b, u = t[:-1], t[1:], m1[:-1]
+    axis = np.cross(a, b)
+    sin = np.linalg.norm(axis, axis=1)
+    cos = np.einsum("ij,ij->i", a, b)
+    k = axis / np.where(sin > 1e-15, sin, 1.0)[:, None]  # no turn: any axis, the rotation is the identity
+    u = u * cos[:, None] + np.cross(k, u) * sin[:, None] + k * (np.einsum("ij,ij->i", k, u) * (1 - cos))[:, None]
+    twist = np.arctan2(np.einsum("ij,ij->i", np.cross(u, m1[1:]), b), np.einsum("ij,ij->i", u, m1[1:]))
     inner = {"curvature": np.linalg.norm(kb, axis=1) / ebar, "twist rate": twist / ebar,
              "bending energy density": bend / lv}
     return {k: np.concatenate([v[:1], v, v[-1:]]) for k, v in inner.items()}
@@ -111,7 +108,8 @@ class Shape:
     scene: "iss.Scene"
     solver: str
     seconds: float              # wall time of the solve call (solve + verdict), s
-    smallest_eigenvalue: float  # of the reduced Hessian at stage III (unit-free); NaN: not computed
+    smallest_eigenvalue: float  # of the reduced Hessian at the last stage (unit-free); NaN: not computed
+    stability_assessed: bool = False
 
     @property
     def converged(self) -> bool:
@@ -138,21 +136,29 @@ class Session:
         self.last: Optional[Shape] = None
         self._count = 0
 
-    def solve(self, scene: "iss.Scene", solver: str, **options) -> Shape:
+    def solve(self, scene: "iss.Scene", solver: str, stability: bool = True, **options) -> Shape:
         """Solves `scene` warm-started from the last converged shape (reusing every cached stage) and
         records it; the last converged shape changes only when this one converged. `options` are
-        iss.solve's (the CLI's defaults otherwise)."""
+        iss.solve's (the CLI's defaults otherwise). Without `stability` the eigenvalue is left to
+        assess_stability (the explorer shows the shape first: the eigenvalue costs more than the solve)."""
         t0 = time.perf_counter()
         start = self.good.result if self.good is not None else None
         result = iss.solve(scene, solver=solver, start=start, cache=self.cache, label=f"shape {self._count + 1}",
                            **options)
         seconds = time.perf_counter() - t0
         self._count += 1
-        shape = Shape(self._count, result, scene.copy(), solver, seconds, smallest_eigenvalue(result))
+        shape = Shape(self._count, result, scene.copy(), solver, seconds, float("nan"))
+        if stability:
+            self.assess_stability(shape)
         self.last = shape
         if shape.converged:
             self.good = shape
         return shape
+
+    @staticmethod
+    def assess_stability(shape: Shape) -> None:
+        shape.smallest_eigenvalue = smallest_eigenvalue(shape.result)
+        shape.stability_assessed = True
 
 
 def status_markdown(shape: Shape, shown: Shape, error: Optional[str] = None) -> str:
@@ -169,11 +175,16 @@ def status_markdown(shape: Shape, shown: Shape, error: Optional[str] = None) -> 
     for st in shape.result.stages:
         reused = getattr(st, "reused_from", "")
         part = getattr(st, "reused_subproblems", 0)
-        solved = "reused" if reused else (f"{st.subproblems - part} of {st.subproblems}" if part else "yes")
+        solved = f"reused ({reused})" if reused else (f"{st.subproblems - part} of {st.subproblems}" if part else "yes")
         rows.append(f"| {st.name} | {st.status} | {st.energy:.6g} | {st.max_violation:.1e} | {st.stationarity:.1e} | "
                     f"{st.iterations} | {1e3 * st.wall_time_s:.1f} | {solved} |")
     ev = shape.smallest_eigenvalue
-    stab = ("not computed" if math.isnan(ev) else f"{ev:.3g} ({'stable' if ev > 0 else 'UNSTABLE: a saddle'})")
+    if not shape.stability_assessed:
+        stab = "computing ..."
+    elif math.isnan(ev):
+        stab = "not available"
+    else:
+        stab = f"{ev:.3g} ({'stable' if ev > 0 else 'UNSTABLE: a saddle'})"
     return "\n".join([head, "", *rows, "",
                       f"Smallest reduced-Hessian eigenvalue (unit-free): {stab}  ",
                       f"Solve and verdict: {1e3 * shape.seconds:.1f} ms"])
@@ -193,17 +204,21 @@ class Explorer:
         self.editing = self.session.scene.copy()  # what the controls change; solved as a snapshot
         self.server = viser.ViserServer(host=host, port=port, label="iss-explore")
         self.server.scene.set_up_direction("+z")
+        self.server.gui.configure_theme(control_width="large")
+        self.server.initial_camera.position = (7.0, -7.0, 5.0)
+        self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
         self._lock = threading.Lock()
         self._pending = threading.Event()
         self._idle = threading.Event()
         self._stop = False
         self._syncing = False
-        self.on_shape: List[Callable[[Shape], None]] = []  # observers (latency benchmark)
+        # Observers (the latency benchmark): a shape drawn, and its eigenvalue shown.
+        self.on_shape: List[Callable[[Shape], None]] = []
+        self.on_stability: List[Callable[[Shape], None]] = []
         self.field = "strand"
-        self._nodes: Dict[str, list] = {}  # scene nodes drawn per prefix, removed before a redraw
+        self._nodes: Dict[str, tuple] = {}  # scene node name -> (signature, handle), updated in place
         self._build_gui()
-        first = self.session.solve(self.editing.copy(), solver)
-        self._publish(first)
+        self._publish(self.session.solve(self.editing.copy(), solver))
         self._worker = threading.Thread(target=self._work, daemon=True)
         self._worker.start()
 
@@ -332,10 +347,18 @@ class Explorer:
             with self._lock:
                 scene = self.editing.copy()
             try:
-                shape = self.session.solve(scene, self.solver_pick.value)
-                self._publish(shape)
+                shape = self.session.solve(scene, self.solver_pick.value, stability=False)
             except ValueError as e:  # iss.SceneError: the change is refused, the shape stays
                 self.status.content = status_markdown(self.session.last, self.session.good, error=str(e))
+            else:
+                self._publish(shape)
+                # The eigenvalue next, unless a newer change already waits (its shape replaces this one).
+                if not self._pending.is_set():
+                    self.session.assess_stability(shape)
+                    self._show_status(shape)
+                    self.server.flush()
+                    for fn in self.on_stability:
+                        fn(shape)
             if not self._pending.is_set():
                 self._idle.set()
 
@@ -351,28 +374,44 @@ class Explorer:
             if good is not None:
                 self._draw_shape(good, "/shape", failed=False)
             if shape.converged:
-                self._remove("/failed")
+                self._hide("/failed")
             else:
                 self._draw_shape(shape, "/failed", failed=True)
-            self.status.content = status_markdown(shape, good if good is not None else shape)
+            self._show_status(shape)
         self.server.flush()
         for fn in self.on_shape:
             fn(shape)
 
-    def _remove(self, prefix: str) -> None:
-        for node in self._nodes.get(prefix, []):
-            node.remove()
-        self._nodes[prefix] = []
+    def _show_status(self, shape: Shape) -> None:
+        good = self.session.good
+        self.status.content = status_markdown(shape, good if good is not None else shape)
+
+    def _node(self, name: str, signature, make: Callable[[], object], update: Callable[[object], None]) -> None:
+        """Draws node `name`: updates the one drawn before in place when its `signature` (kind and
+        array shapes) is the same, which costs a tenth of making it anew; else replaces it."""
+        old = self._nodes.get(name)
+        if old is not None and old[0] == signature:
+            update(old[1])
+            old[1].visible = True
+            return
+        if old is not None:
+            old[1].remove()
+        self._nodes[name] = (signature, make())
+
+    def _hide(self, prefix: str) -> None:
+        for name, (_, node) in self._nodes.items():
+            if name.startswith(prefix):
+                node.visible = False
 
     def _draw_shape(self, shape: Shape, prefix: str, failed: bool) -> None:
-        self._remove(prefix)
-        nodes = self._nodes[prefix]
+        scene = self.server.scene
         stage = shape.result.stages[-1]
         widths = {s.id: s.material.width for s in shape.scene.strands}
+        colour_by_field = self.field != "strand" and not failed
         fields = {st.id: vertex_fields(st.vertices, st.directors, st.stiffness, st.rest_edge_length)
-                  for st in stage.strands}
+                  for st in stage.strands} if colour_by_field else {}
         lo = hi = 0.0
-        if self.field != "strand" and not failed:
+        if colour_by_field:
             allv = np.concatenate([f[self.field] for f in fields.values()])
             lo, hi = float(np.min(allv)), float(np.max(allv))
             self.legend.content = f"{self.field}: {lo:.3g} (blue) to {hi:.3g} (yellow)"
@@ -381,29 +420,35 @@ class Explorer:
         for k, st in enumerate(stage.strands):
             pts, faces = ribbon_mesh(st.vertices, st.directors, widths[st.id])
             name = f"{prefix}/ribbon/{st.id}"
-            if failed:
-                nodes.append(self.server.scene.add_mesh_simple(name, pts, faces, color=FAILED_COLOUR, opacity=0.45,
-                                                               side="double", wireframe=False))
-            elif self.field == "strand":
-                nodes.append(self.server.scene.add_mesh_simple(name, pts, faces, color=STRAND_COLOURS[k % 10],
-                                                               side="double"))
-            else:
+            colour = FAILED_COLOUR if failed else STRAND_COLOURS[k % len(STRAND_COLOURS)]
+            if not colour_by_field:
+                def update(node, pts=pts, colour=colour):
+                    node.vertices, node.color = pts, colour
+                self._node(name, ("mesh", pts.shape), lambda pts=pts, faces=faces, colour=colour: scene.add_mesh_simple(
+                    name, pts, faces, color=colour, side="double", opacity=0.45 if failed else None), update)
+            else:  # per-vertex colours travel in a GLB: made anew each time
                 import trimesh
                 colours = np.repeat(colour_ramp(fields[st.id][self.field], lo, hi), 2, axis=0)
                 mesh = trimesh.Trimesh(pts, faces, vertex_colors=colours, process=False)
-                nodes.append(self.server.scene.add_mesh_trimesh(name, mesh))
+                self._node(name, ("glb", id(mesh)), lambda mesh=mesh, name=name: scene.add_mesh_trimesh(name, mesh),
+                           lambda node: None)
         if failed:
             return
         supports = np.array([p for s in shape.scene.strands for p in (s.start, s.end)], float)
-        nodes.append(self.server.scene.add_point_cloud(f"{prefix}/supports", supports,
-                                                       colors=(40, 40, 40), point_size=0.08, point_shape="square"))
+        self._node(f"{prefix}/supports", ("points", supports.shape),
+                   lambda: scene.add_point_cloud(f"{prefix}/supports", supports, colors=(40, 40, 40), point_size=0.08,
+                                                 point_shape="square"),
+                   lambda node: setattr(node, "points", supports))
         # The crossing offsets: a segment from each overlap's top vertex to its bottom vertex.
         ids = {st.id: st for st in stage.strands}
-        segs = [[ids[o["top"]].vertices[o["top_vertex"]], ids[o["bottom"]].vertices[o["bottom_vertex"]]]
-                for o in stage.overlaps]
-        if segs:
-            nodes.append(self.server.scene.add_line_segments(f"{prefix}/offsets", np.array(segs, float),
-                                                             colors=(200, 0, 0), line_width=3.0))
+        segs = np.array([[ids[o["top"]].vertices[o["top_vertex"]], ids[o["bottom"]].vertices[o["bottom_vertex"]]]
+                         for o in stage.overlaps], float).reshape(-1, 2, 3)
+        if len(segs):
+            self._node(f"{prefix}/offsets", ("segments", segs.shape),
+                       lambda: scene.add_line_segments(f"{prefix}/offsets", segs, colors=(200, 0, 0), line_width=3.0),
+                       lambda node: setattr(node, "points", segs))
+        else:
+            self._hide(f"{prefix}/offsets")
 
     def _recolour(self) -> None:
         self.field = self.field_pick.value
