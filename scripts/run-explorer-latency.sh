@@ -6,5 +6,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ISS_WITH_BROWSER=1 bash scripts/install-deps.sh
-.venv/bin/python -m pip install -q -r python/requirements-explore.txt
+bash scripts/setup-venv.sh python/requirements-explore.txt
 nice -n 10 .venv/bin/python bench/explorer_latency.py --out results/explorer "$@"

@@ -8,6 +8,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$SECONDS
 ISS_WITH_BROWSER=1 bash scripts/install-deps.sh
-.venv/bin/python -m pip install -q -r python/requirements-explore.txt
+bash scripts/setup-venv.sh python/requirements-explore.txt
 .venv/bin/python python/tests/browser_explorer.py --out results/explorer
 echo "test-explorer: $((SECONDS - start)) s"
