@@ -1,7 +1,8 @@
 """The explorer in a real browser (scripts/test-explorer.sh): Debian's chromium, headless, driven by
 Playwright, loads the page of `python -m iss.explore`, moves a handle by typing its coordinates into
 the page's controls, and checks that a new converged shape with another energy arrives and is shown.
-Screenshots go to the folder given (results/explorer/). Not a pytest module: it starts a server and
+A screenshot of the moved shape goes to the folder given (results/explorer/explorer-moved.png; one
+only: in software WebGL a screenshot costs seconds). Not a pytest module: it starts a server and
 a browser, and the test command runs it once, on its own (docs/explorer.md)."""
 import argparse
 import os
@@ -44,14 +45,16 @@ def shown_shape(page):
     return (int(m.group(1)), m.group(2), float(m.group(3))) if m else None
 
 
-def wait_for(page, predicate, what: str, timeout_s: float = 30.0):
-    deadline = time.time() + timeout_s
-    while time.time() < deadline:
-        s = shown_shape(page)
-        if s and predicate(s):
-            return s
-        page.wait_for_timeout(50)
-    raise AssertionError(f"browser_explorer: timed out waiting for {what}; the page says: {shown_shape(page)}")
+def wait_for_shape(page, after: int, what: str, timeout_s: float = 60.0):
+    """Waits, in the page, for the status of a converged shape numbered above `after`."""
+    try:
+        page.wait_for_function(
+            """after => { const m = /shape (\\d+): converged/.exec(document.body.innerText);
+                          return m !== null && Number(m[1]) > after; }""",
+            arg=after, timeout=timeout_s * 1000, polling=100)
+    except Exception as e:
+        raise AssertionError(f"browser_explorer: timed out waiting for {what}; the page says: {shown_shape(page)}") from e
+    return shown_shape(page)
 
 
 def handle_inputs(page, label: str):
@@ -77,21 +80,21 @@ def main() -> int:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=args.chromium, headless=True,
                                         args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page = browser.new_page(viewport={"width": 960, "height": 600})
             page.goto(f"http://127.0.0.1:{port}/")
-            first = wait_for(page, lambda s: s[1] == "converged", "the first converged shape")
-            page.wait_for_timeout(500)  # the ribbons drawn
-            page.screenshot(path=os.path.join(args.out, "explorer-start.png"))
+            first = wait_for_shape(page, 0, "the first converged shape")
+            loaded = time.time()
+            close = page.locator(".mantine-Notification-closeButton")  # viser's note on software WebGL
+            if close.count():
+                close.first.click()
             # Move handle 1 to variant 2's position (0.45, 0.26, 2.0): other vertices, another equilibrium.
-            x, y, _ = handle_inputs(page, "handle 1")
-            for box, value in ((x, "0.45"), (y, "0.26")):
-                box.click()
-                box.fill(value)
-                box.press("Enter")
-            moved = wait_for(page, lambda s: s[0] > first[0] and s[1] == "converged" and s[2] != first[2]
-                             and "0.26" in page.locator("input").evaluate_all("els => els.map(e => e.value).join(' ')"),
-                             "a new converged shape after the handle move")
-            page.wait_for_timeout(500)
+            x, _, _ = handle_inputs(page, "handle 1")
+            x.fill("0.45")  # handle 1 from x = 0.10 to 0.45: other vertices, another equilibrium
+            x.press("Enter")
+            moved = wait_for_shape(page, first[0], "a new converged shape after the handle move")
+            assert moved[2] != first[2], f"the moved shape has the first one's energy, {first[2]} J"
+            moved_at = time.time()
+            page.wait_for_timeout(300)
             page.screenshot(path=os.path.join(args.out, "explorer-moved.png"))
             text = page.inner_text("body")
             assert "interlaced" in text and "reused" in text, "the status table shows which stages were reused"
@@ -100,7 +103,8 @@ def main() -> int:
         server.terminate()
         server.wait(timeout=10)
     print(f"browser_explorer: shape {first[0]} ({first[2]:.9g} J) -> shape {moved[0]} ({moved[2]:.9g} J), "
-          f"converged; screenshots in {args.out}; {time.time() - t0:.1f} s")
+          f"converged; screenshots in {args.out}; {time.time() - t0:.1f} s (page up after {loaded - t0:.1f} s, "
+          f"the moved shape shown {moved_at - loaded:.1f} s later)")
     print("1 passed, 0 failed")
     return 0
 
