@@ -331,7 +331,8 @@ class Explorer:
         mid, chord = 0.5 * (a + b), (b - a) / np.linalg.norm(b - a)
         half = 0.5 * float(self.span_input.value)
         if abs(2 * half - np.linalg.norm(b - a)) > 1e-12:  # the supports move symmetrically along the chord
-            s.start, s.end = tuple(mid - half * chord), tuple(mid + half * chord)
+            s.start = tuple(float(v) for v in mid - half * chord)
+            s.end = tuple(float(v) for v in mid + half * chord)
 
     def _set_edges(self) -> None:
         for s in self.editing.strands:
@@ -487,8 +488,8 @@ class Explorer:
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, f"shape.{fmt}")
             try:
-                good.result.export(path, format=fmt)
-            except (ImportError, ValueError, OSError) as e:
+                good.result.export(path)  # the format from the extension (.glb: binary glTF)
+            except (ImportError, ValueError, OSError, RuntimeError) as e:  # 3dm without rhino3dm
                 self.message.content = f"export {fmt} failed: {e}"
                 return
             with open(path, "rb") as f:
