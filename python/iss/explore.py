@@ -170,13 +170,14 @@ def status_markdown(shape: Shape, shown: Shape, error: Optional[str] = None) -> 
     else:
         head = (f"**shape {shape.number}: NOT CONVERGED** ({shape.result.stages[-1].status}), drawn in red; "
                 f"the ribbons are shape {shown.number}, the last converged one.")
-    rows = ["| stage | verdict | energy (J) | violation | stationarity | iterations | time (ms) | solved |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| stage | verdict | energy (J) | violation | stationarity | KKT | iterations | time (ms) | solved |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for st in shape.result.stages:
         reused = getattr(st, "reused_from", "")
         part = getattr(st, "reused_subproblems", 0)
         solved = f"reused ({reused})" if reused else (f"{st.subproblems - part} of {st.subproblems}" if part else "yes")
         rows.append(f"| {st.name} | {st.status} | {st.energy:.6g} | {st.max_violation:.1e} | {st.stationarity:.1e} | "
+                    f"{st.kkt_residual:.1e} | "
                     f"{st.iterations} | {1e3 * st.wall_time_s:.1f} | {solved} |")
     ev = shape.smallest_eigenvalue
     if not shape.stability_assessed:
