@@ -40,7 +40,18 @@ class NativeResult:
 
     def all_converged(self) -> bool: ...
 
-def solve(scene: NativeScene, solver: str, last_stage: str, options: Mapping[str, object], start: NativeResult | None) -> NativeResult:
+class NativeStageCache:
+    """Stage results by a content hash of their inputs (iss::StageCache)."""
+
+    def __init__(self) -> None: ...
+
+    def size(self) -> int: ...
+
+    def clear(self) -> None: ...
+
+    def counts(self) -> dict: ...
+
+def solve(scene: NativeScene, solver: str, last_stage: str, options: Mapping[str, object], start: NativeResult | None, cache: NativeStageCache | None, label: str) -> NativeResult:
     """Runs the pipeline (the GIL is released while it runs)."""
 
 def save_result(result: NativeResult, path: str) -> None: ...

@@ -170,15 +170,14 @@ def status_markdown(shape: Shape, shown: Shape, error: Optional[str] = None) -> 
     else:
         head = (f"**shape {shape.number}: NOT CONVERGED** ({shape.result.stages[-1].status}), drawn in red; "
                 f"the ribbons are shape {shown.number}, the last converged one.")
-    rows = ["| stage | verdict | energy (J) | violation | stationarity | KKT | iterations | time (ms) | solved |",
+    rows = ["| stage | verdict | E (J) | viol. | stat. | KKT | it. | ms | solved |",
             "|---|---|---|---|---|---|---|---|---|"]
     for st in shape.result.stages:
         reused = getattr(st, "reused_from", "")
         part = getattr(st, "reused_subproblems", 0)
         solved = f"reused ({reused})" if reused else (f"{st.subproblems - part} of {st.subproblems}" if part else "yes")
-        rows.append(f"| {st.name} | {st.status} | {st.energy:.6g} | {st.max_violation:.1e} | {st.stationarity:.1e} | "
-                    f"{st.kkt_residual:.1e} | "
-                    f"{st.iterations} | {1e3 * st.wall_time_s:.1f} | {solved} |")
+        rows.append(f"| {st.name} | {st.status} | {st.energy:.6g} | {st.max_violation:.0e} | {st.stationarity:.0e} | "
+                    f"{st.kkt_residual:.0e} | {st.iterations} | {1e3 * st.wall_time_s:.1f} | {solved} |")
     ev = shape.smallest_eigenvalue
     if not shape.stability_assessed:
         stab = "computing ..."
@@ -186,7 +185,8 @@ def status_markdown(shape: Shape, shown: Shape, error: Optional[str] = None) -> 
         stab = "not available"
     else:
         stab = f"{ev:.3g} ({'stable' if ev > 0 else 'UNSTABLE: a saddle'})"
-    return "\n".join([head, "", *rows, "",
+    return "\n".join([head, "", *rows, "", "(viol.: largest violation, m or rad; stat.: the verdict's stationarity "
+                      "measure; it.: iterations)  ",
                       f"Smallest reduced-Hessian eigenvalue (unit-free): {stab}  ",
                       f"Solve and verdict: {1e3 * shape.seconds:.1f} ms"])
 
@@ -206,7 +206,7 @@ class Explorer:
         self.server = viser.ViserServer(host=host, port=port, label="iss-explore")
         self.server.scene.set_up_direction("+z")
         self.server.gui.configure_theme(control_width="large")
-        self.server.initial_camera.position = (7.0, -7.0, 5.0)
+        self.server.initial_camera.position = (5.0, -6.0, 4.0)
         self.server.initial_camera.look_at = (0.0, 0.0, 1.0)
         self._lock = threading.Lock()
         self._pending = threading.Event()
