@@ -123,7 +123,7 @@ def main():
         f"moves of handle 1 as a drag makes them: a pseudo-random walk (seed {args.seed}) of steps of {args.step} m "
         f"within a disc of radius {args.radius} m around its position, each solve warm-started from the shape "
         "before, Debian's chromium connected headless (rendering in software, on the same two cores). Latency: from the change (what the page's handle "
-        "controls call) to the new shape, its verdict and its smallest reduced-Hessian eigenvalue flushed to the "
+        "controls call) to the new shape and its verdict flushed to the "
         "page's websocket (`latency`), and to the smallest reduced-Hessian eigenvalue shown after it (`with "
         "stability`: the eigenvalues of every stage's reduced Hessian, computed after the shape is shown); each "
         "move waits for the one before. Machine: "
