@@ -43,6 +43,9 @@ struct LoadedResult {
   double start_perturbation = 0.0;
   std::uint64_t perturbation_seed = 1;
   std::vector<LoadedStage> stages;
+  // The finest level's edges over the scene's, for an `iss solve --accuracy` result (1 otherwise):
+  // its shapes have the scene's edge counts times this.
+  int refinement = 1;
 };
 // The result a loaded file describes (for warm starts and re-saving): every field the file records;
 // per-strand energies and stiffnesses from the file.
