@@ -18,18 +18,41 @@ from ._errors import SceneError
 from ._result import STAGES, CheckReport, Result, Stage, StageCheck, StageForces, StrandForces, StrandShape, check
 from ._scene import Crossing, Material, Scene, Strand
 
-__all__ = ["Scene", "Strand", "Crossing", "Material", "SceneError", "solve", "Result", "Stage", "StrandShape",
+__all__ = ["StageCache", "Scene", "Strand", "Crossing", "Material", "SceneError", "solve", "Result", "Stage", "StrandShape",
            "check", "CheckReport", "StageCheck", "StageForces", "StrandForces", "solvers", "SolverInfo", "STAGES"]
 __version__ = "0.1.0"
 
 
+class StageCache:
+    """What ``iss.solve`` has solved, by a content hash of each stage's inputs (docs/model.md, "The
+    stage cache"): a solve given the cache reuses every stage, strand and overlap component whose
+    inputs are unchanged and solves only the rest. Not for solves in several threads at once."""
+
+    def __init__(self):
+        self._native = _iss.NativeStageCache()
+
+    def __len__(self) -> int:
+        return self._native.size()
+
+    def clear(self) -> None:
+        self._native.clear()
+
+    @property
+    def counts(self) -> dict:
+        """Hits and misses so far, of whole stages and of subproblems."""
+        return self._native.counts()
+
+
 def solve(scene: Scene, solver: str = "newton", stages: Optional[List[str]] = None, start: Optional[Result] = None,
-          **options) -> Result:
+          cache: Optional[StageCache] = None, label: str = "", **options) -> Result:
     """Finds the scene's shape, as ``iss solve SCENE --solver SOLVER`` does, with its defaults.
 
     ``stages``: a prefix of ``["elastica", "twisted", "interlaced"]`` (None: all three).
     ``start``: an earlier Result of a scene with the same strands, to warm-start every stage from
     its shape (resampled to this scene's edge counts).
+    ``cache``: a StageCache: the stages (strands, components) it holds with the same inputs are
+    reused rather than solved, and what this solve solves is stored there under ``label``, which
+    the stages that reuse it report as ``reused_from``.
     ``options``: the CLI's options by name without dashes: ``tol``, ``constraint_tol``,
     ``max_iter``, ``time_limit`` (s per stage), ``lbfgs_history``, ``feasibility_tol``,
     ``stationarity_tol``, ``threads`` (newton only), ``frame`` (auto, bishop, reference, edges), ``overlap`` (vector, paper),
@@ -47,7 +70,10 @@ def solve(scene: Scene, solver: str = "newton", stages: Optional[List[str]] = No
         last = stages[-1]
     if start is not None and not isinstance(start, Result):
         raise TypeError("start: expected an iss.Result")
-    native = _iss.solve(scene._native(), solver, last, options, None if start is None else start._native)
+    if cache is not None and not isinstance(cache, StageCache):
+        raise TypeError("cache: expected an iss.StageCache")
+    native = _iss.solve(scene._native(), solver, last, options, None if start is None else start._native,
+                        None if cache is None else cache._native, label)
     return Result(native, scene.copy())
 
 

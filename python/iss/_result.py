@@ -68,6 +68,11 @@ class Stage:
     ``kkt_residual`` (NaN where the back-end has no such measure), one float64 array each."""
     strands: List[StrandShape]
     overlaps: List[Dict[str, Any]]
+    reused_from: str = ""
+    """Empty when this solve solved the stage; else the ``label`` of the solve it was taken from,
+    whole, through the ``cache`` given to ``iss.solve`` (its iterations and times are that solve's)."""
+    reused_subproblems: int = 0
+    """Subproblems (strands, overlap components) taken from the cache instead of solved."""
 
     @property
     def converged(self) -> bool:

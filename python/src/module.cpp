@@ -18,6 +18,7 @@
 #include "iss/scene.hpp"
 #include "iss/solvers/registry.hpp"
 #include "iss/stability.hpp"
+#include "iss/stage_cache.hpp"
 #include "internal_forces.hpp"
 
 namespace nb = nanobind;
@@ -164,7 +165,8 @@ SolveRequest read_options(const std::map<std::string, nb::object>& options) {
 }
 
 iss::PipelineResult solve(const iss::Scene& scene, const std::string& solver, const std::string& last_stage,
-                          const std::map<std::string, nb::object>& options, const iss::PipelineResult* start) {
+                          const std::map<std::string, nb::object>& options, const iss::PipelineResult* start,
+                          iss::StageCache* cache, const std::string& label) {
   const iss::SolverInfo* s = iss::find_solver(solver);
   if (!s) throw nb::value_error(("iss.solve: " + iss::unknown_solver_message(solver)).c_str());
   const auto last = iss::from_string<iss::StageKind>(last_stage);
@@ -184,6 +186,8 @@ iss::PipelineResult solve(const iss::Scene& scene, const std::string& solver, co
     if (!same) throw nb::value_error("iss.solve: start: its strands are not the scene's (the same ids, in order)");
     rq.po.start = start;
   }
+  rq.po.cache = cache;  // reuse what an earlier solve with the same inputs gave (stage_cache.hpp)
+  rq.po.run_label = label;
   nb::gil_scoped_release release;  // the pipeline touches no Python object
   return rq.nested > 0 ? iss::run_nested_pipeline(scene, s->name, s->solve, rq.po, rq.nested)
                        : iss::run_pipeline(scene, s->name, s->solve, rq.po);
@@ -207,6 +211,8 @@ nb::dict stage_dict(const iss::StageResult& st) {
   d["wall_time_s"] = st.wall_time_s;
   d["solver_exit"] = iss::to_string(st.solver_exit);
   d["solver_message"] = st.solver_message;
+  d["reused_from"] = st.reused_from;
+  d["reused_subproblems"] = st.reused_subproblems;
   const auto& e = st.evaluations;
   d["evaluations"] = make_dict("energy", e.energy, "gradient", e.gradient, "constraints", e.constraints,
                               "jacobian", e.jacobian, "hessian", e.hessian);
@@ -359,8 +365,17 @@ NB_MODULE(_iss, m) {
       })
       .def("all_converged", &iss::PipelineResult::all_converged);
 
-  m.def("solve", &solve, "scene"_a, "solver"_a, "last_stage"_a, "options"_a, "start"_a.none(),
-        "Runs the pipeline (the GIL is released while it runs).");
+  nb::class_<iss::StageCache>(m, "NativeStageCache", "Stage results by a content hash of their inputs (iss::StageCache).")
+      .def(nb::init<>())
+      .def("size", &iss::StageCache::size)
+      .def("clear", &iss::StageCache::clear)
+      .def("counts", [](const iss::StageCache& c) {
+        const auto& n = c.counts();
+        return make_dict("stage_hits", n.stage_hits, "stage_misses", n.stage_misses, "subproblem_hits",
+                         n.subproblem_hits, "subproblem_misses", n.subproblem_misses);
+      });
+  m.def("solve", &solve, "scene"_a, "solver"_a, "last_stage"_a, "options"_a, "start"_a.none(), "cache"_a.none(),
+        "label"_a, "Runs the pipeline (the GIL is released while it runs).");
   m.def("save_result", &save_result, "result"_a, "path"_a);
   m.def("load_result", [](const std::string& path) {
     try {
