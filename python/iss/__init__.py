@@ -55,7 +55,7 @@ def solve(scene: Scene, solver: str = "newton", stages: Optional[List[str]] = No
     the stages that reuse it report as ``reused_from``.
     ``options``: the CLI's options by name without dashes: ``tol``, ``constraint_tol``,
     ``max_iter``, ``time_limit`` (s per stage), ``lbfgs_history``, ``feasibility_tol``,
-    ``stationarity_tol``, ``frame`` (auto, bishop, reference, edges), ``overlap`` (vector, paper),
+    ``stationarity_tol``, ``threads`` (newton only), ``frame`` (auto, bishop, reference, edges), ``overlap`` (vector, paper),
     ``elastica`` (planar, full), ``perturb``, ``seed``, ``nested``, ``verbose``; any other name is a
     back-end option (``--option KEY=VALUE``).
 

@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from . import _iss
+from ._errors import SceneError
 
 Point = Tuple[float, float, float]
 
@@ -70,6 +72,9 @@ class Crossing:
     order: List[str]
     """Strand ids, top to bottom."""
     offset: float = 0.2
+    crossing_point: str = "nearest-vertex"
+    """Where the overlap sits on each strand: ``"nearest-vertex"`` (the paper's rule) or
+    ``"interpolated"`` (the material point nearest the handle, docs/accuracy.md)."""
 
     def __post_init__(self):
         self.handle = _point(self.handle)
@@ -78,7 +83,8 @@ class Crossing:
         self.order = [str(s) for s in self.order]
 
     def to_dict(self) -> Dict[str, Any]:
-        return {"handle": list(_point(self.handle)), "order": ">".join(self.order), "offset": self.offset}
+        return {"handle": list(_point(self.handle)), "order": ">".join(self.order), "offset": self.offset,
+                "crossing_point": self.crossing_point}
 
 
 class Scene:
@@ -110,7 +116,7 @@ class Scene:
         try:
             text = json.dumps(d, allow_nan=False)
         except (TypeError, ValueError) as e:
-            raise _errors_scene(source, "$", f"not a JSON document: {e}") from None
+            raise SceneError(source, "$", f"not a JSON document: {e}") from None
         return cls._from_native(_iss.parse_scene(text, source))
 
     @classmethod
@@ -120,7 +126,8 @@ class Scene:
                           material=Material(**s["material"]), edges=s["edges"],
                           twist_start_deg=s["twist_start_deg"], twist_end_deg=s["twist_end_deg"])
                    for s in d["strands"]]
-        crossings = [Crossing(handle=c["handle"], order=c["order"], offset=c["offset"]) for c in d["crossings"]]
+        crossings = [Crossing(handle=c["handle"], order=c["order"], offset=c["offset"], crossing_point=c["crossing_point"])
+                     for c in d["crossings"]]
         scene = cls(d["name"], strands, crossings, source=native.source)
         scene._native_cache = (scene._key(), native)
         return scene
@@ -158,7 +165,7 @@ class Scene:
         try:
             text = json.dumps(self.to_dict(), allow_nan=False)
         except ValueError:
-            raise _errors_scene(self.source, "$", "a field is NaN or infinite") from None
+            raise SceneError(self.source, _nonfinite_path(self.to_dict()) or "$", "not a finite number") from None
         native = _iss.parse_scene(text, self.source)
         self._native_cache = (key, native)
         return native
@@ -173,6 +180,14 @@ class Scene:
         return isinstance(other, Scene) and self.to_dict() == other.to_dict()
 
 
-def _errors_scene(file: str, path: str, reason: str):
-    from ._errors import SceneError
-    return SceneError(file, path, reason)
+def _nonfinite_path(value, path: str = "") -> Optional[str]:
+    """The JSON path (as the C++ reader writes them: strands[0].length) of the first NaN or infinity."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path or "$"
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, v in items:
+        sub = f"{path}[{key}]" if isinstance(key, int) else (f"{path}.{key}" if path else key)
+        found = _nonfinite_path(v, sub)
+        if found:
+            return found
+    return None
