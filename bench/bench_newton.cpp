@@ -6,6 +6,8 @@
 // The counters are per iteration, in microseconds; `factorisation_us` is BM_Factorisation's.
 #include <benchmark/benchmark.h>
 
+#include <Eigen/SparseCholesky>
+
 #include <any>
 #include <memory>
 #include <numeric>
@@ -114,6 +116,36 @@ void BM_Factorisation(benchmark::State& state, const std::string& name) {
   state.counters["kkt_nonzeros"] = static_cast<double>(kkt.nonzeros());
 }
 
+// Eigen's SimplicialLDLT (what KktSystem used before it kept its symbolic analysis) on the same
+// permuted matrix as BM_Factorisation, in the same run; it also checks that KktSystem's pivots agree
+// with Eigen's bit for bit (KktSystem performs the same operations in the same order).
+void BM_FactorisationEigen(benchmark::State& state, const std::string& name) {
+  const auto s3 = stage_three(name);
+  iss::Problem& p = *s3->problem;
+  const int n = p.num_variables(), m = p.num_constraints();
+  std::vector<double> x(n), lambda(m, 0.0), h(p.hessian_structure().size()), a(p.jacobian_structure().size());
+  p.start_point(x);
+  p.hessian_values(x, 1.0, lambda, h);
+  p.jacobian_values(x, a);
+  iss::KktSystem kkt(n, m, p.hessian_structure(), p.jacobian_structure());
+  double h_max = 0;
+  for (double v : h) h_max = std::max(h_max, std::abs(v));
+  kkt.assemble(h.data(), a.data(), 1e-8 * h_max, 1e-4 / std::max(h_max, 1e-300));
+  int pos = 0, neg = 0;
+  kkt.factorize(pos, neg);
+  using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+  Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
+  const SpMat& K = kkt.permuted_matrix();
+  ldlt.analyzePattern(K);
+  ldlt.factorize(K);
+  const Eigen::VectorXd d = ldlt.vectorD();
+  bool same = d.size() == static_cast<Eigen::Index>(kkt.pivots().size());
+  for (Eigen::Index i = 0; same && i < d.size(); ++i) same = d[i] == kkt.pivots()[static_cast<size_t>(i)];
+  if (!same) state.SkipWithError("KktSystem's pivots differ from Eigen's SimplicialLDLT");
+  for (auto _ : state) ldlt.factorize(K);
+  state.counters["same_pivots"] = same;
+}
+
 // The three stages of a scene, verdicts included (the pipeline as `iss solve` runs it, one thread).
 void BM_ThreeStages(benchmark::State& state, const std::string& name) {
   const iss::Scene scene = scene_named(name);
@@ -133,13 +165,16 @@ void BM_ThreeStages(benchmark::State& state, const std::string& name) {
 
 BENCHMARK_CAPTURE(BM_NewtonStageThree, case_study_v1, "case-study-v1")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationEigen, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, case_study_v2, "case-study-v2")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, case_study_v2, "case-study-v2")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ThreeStages, case_study_v1, "case-study-v1")->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationEigen, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationEigen, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ThreeStages, plain_20x20, "plain-20x20-100")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(1);

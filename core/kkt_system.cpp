@@ -137,7 +137,59 @@ KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const s
   h_slot_.assign(slot.begin(), slot.begin() + static_cast<long>(hs.size()));
   a_slot_.assign(slot.begin() + static_cast<long>(hs.size()), slot.begin() + static_cast<long>(hs.size() + js.size()));
   d_slot_.assign(slot.begin() + static_cast<long>(hs.size() + js.size()), slot.end());
-  ldlt_.analyzePattern(K_);
+  analyse();
+}
+
+void KktSystem::analyse() {
+  const int N = n_ + m_;
+  const int* outer = K_.outerIndexPtr();
+  const int* inner = K_.innerIndexPtr();
+  // The elimination tree and the count of each column of L, as Eigen's analyzePattern computes them.
+  std::vector<int> parent(static_cast<size_t>(N), -1), tags(static_cast<size_t>(N)), count(static_cast<size_t>(N), 0);
+  for (int k = 0; k < N; ++k) {
+    tags[k] = k;
+    for (int q = outer[k]; q < outer[k + 1]; ++q)
+      for (int i = inner[q]; i < k && tags[i] != k; i = parent[i]) {
+        if (parent[i] == -1) parent[i] = k;
+        ++count[i];
+        tags[i] = k;
+      }
+  }
+  l_start_.assign(static_cast<size_t>(N) + 1, 0);
+  for (int k = 0; k < N; ++k) l_start_[k + 1] = l_start_[k] + count[k];
+  const size_t nnz = static_cast<size_t>(l_start_[N]);
+  l_row_.assign(nnz, 0);
+  l_val_.assign(nnz, 0.0);
+  row_col_.assign(nnz, 0);
+  row_slot_.assign(nnz, 0);
+  row_start_.assign(static_cast<size_t>(N) + 1, 0);
+  // Each row's pattern in the topological order of the numeric factorisation (the reach of column k's
+  // entries in the tree, each path pushed on a stack), and the slot each entry fills in its column.
+  std::vector<int> pattern(static_cast<size_t>(N)), filled(static_cast<size_t>(N), 0);
+  std::fill(tags.begin(), tags.end(), -1);
+  size_t t = 0;
+  for (int k = 0; k < N; ++k) {
+    int top = N;
+    tags[k] = k;
+    for (int q = outer[k]; q < outer[k + 1]; ++q) {
+      int i = inner[q];
+      if (i > k) continue;
+      int len = 0;
+      for (; tags[i] != k; i = parent[i]) pattern[len++] = i, tags[i] = k;
+      while (len > 0) pattern[--top] = pattern[--len];
+    }
+    for (; top < N; ++top, ++t) {
+      const int i = pattern[top];
+      const int slot = l_start_[i] + filled[i]++;
+      row_col_[t] = i;
+      row_slot_[t] = slot;
+      l_row_[slot] = k;
+    }
+    row_start_[k + 1] = static_cast<int>(t);
+  }
+  d_.assign(static_cast<size_t>(N), 0.0);
+  work_.assign(static_cast<size_t>(N), 0.0);
+  analysed_ = t == nnz;
 }
 
 void KktSystem::assemble(const double* h, const double* a, double dw, double dc) {
@@ -171,17 +223,43 @@ double KktSystem::norm() {
   return norm_ = inf_norm(rows);
 }
 
-bool KktSystem::factorize(int& positive, int& negative) {
+bool KktSystem::factorize(int& positive, int& negative, bool until_wrong_inertia) {
   const Timed timed(factor_s);
   ++factorizations;
   positive = negative = 0;
-  ldlt_.factorize(K_);
-  if (ldlt_.info() != Eigen::Success) return false;
-  const Vec d = ldlt_.vectorD();
-  for (Eigen::Index i = 0; i < d.size(); ++i) {
-    if (!std::isfinite(d[i]) || d[i] == 0.0) return false;
-    (d[i] > 0 ? positive : negative)++;
+  factorised_ = false;
+  const int N = n_ + m_;
+  const int* outer = K_.outerIndexPtr();
+  const int* inner = K_.innerIndexPtr();
+  const double* v = K_.valuePtr();
+  double* y = work_.data();  // zero between rows
+  double* lx = l_val_.data();
+  const int* li = l_row_.data();
+  for (int k = 0; k < N; ++k) {
+    for (int q = outer[k]; q < outer[k + 1]; ++q) y[inner[q]] += v[q];  // column k of the upper triangle
+    double d = y[k];
+    y[k] = 0.0;
+    for (int t = row_start_[k]; t < row_start_[k + 1]; ++t) {
+      const int i = row_col_[t], slot = row_slot_[t];
+      const double yi = y[i];
+      y[i] = 0.0;
+      const double l_ki = yi / d_[i];
+      for (int p = l_start_[i]; p < slot; ++p) y[li[p]] -= lx[p] * yi;
+      d -= l_ki * yi;
+      lx[slot] = l_ki;
+    }
+    d_[k] = d;
+    if (!std::isfinite(d) || d == 0.0) {
+      std::fill(y, y + N, 0.0);  // rows below k may have been scattered into
+      return false;
+    }
+    (d > 0 ? positive : negative)++;
+    if (until_wrong_inertia && (positive > n_ || negative > m_)) {
+      std::fill(y, y + N, 0.0);
+      return true;
+    }
   }
+  factorised_ = true;
   return true;
 }
 
@@ -236,9 +314,25 @@ Vec KktSystem::solve(const Vec& rhs, double eta, bool& exact) {
 }
 
 Vec KktSystem::ldl_solve(const Vec& b) const {
+  if (!factorised_) return Vec::Constant(n_ + m_, std::numeric_limits<double>::quiet_NaN());
   Vec bp(n_ + m_);
   for (int i = 0; i < n_ + m_; ++i) bp[pos_[i]] = b[i];
-  const Vec sp = ldlt_.solve(bp);
+  // L z = b, z /= D, L^T x = z, in the order (and with the operations) of Eigen's triangular solves.
+  const int N = n_ + m_;
+  const double* lx = l_val_.data();
+  const int* li = l_row_.data();
+  for (int i = 0; i < N; ++i) {
+    const double t = bp[i];
+    if (t != 0.0)
+      for (int p = l_start_[i]; p < l_start_[i + 1]; ++p) bp[li[p]] -= t * lx[p];
+  }
+  for (int i = 0; i < N; ++i) bp[i] = (1.0 / d_[i]) * bp[i];
+  for (int i = N - 1; i >= 0; --i) {
+    double t = bp[i];
+    for (int p = l_start_[i]; p < l_start_[i + 1]; ++p) t -= lx[p] * bp[li[p]];
+    bp[i] = t;
+  }
+  const Vec& sp = bp;
   Vec out(n_ + m_);
   for (int i = 0; i < n_ + m_; ++i) out[i] = sp[pos_[i]];
   return out;

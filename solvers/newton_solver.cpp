@@ -9,7 +9,6 @@
 
 #include "iss/kkt_system.hpp"
 
-#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
 #include <algorithm>
@@ -174,7 +173,7 @@ void NewtonRun::least_squares_multipliers() {
 // n positive and m negative pivots. False (with the reason) when no admissible shift is found.
 double NewtonRun::measure_stationarity(const Vec& grad_l, bool& factorised, int& positive, int& negative) {
   kkt_.assemble(hval_.data(), aval_.data(), 0.0, dc_);
-  factorised = kkt_.factorize(positive, negative);
+  factorised = kkt_.factorize(positive, negative, true);
   if (!factorised || positive != n_ || negative != m_) return std::numeric_limits<double>::infinity();
   Vec rhs = Vec::Zero(n_ + m_);
   rhs.head(n_) = -grad_l;
@@ -194,7 +193,7 @@ bool NewtonRun::newton_step(double dw_floor, bool zero_factorised, int zero_posi
   const auto admissible = [&](double w) {
     kkt_.assemble(hval_.data(), aval_.data(), w, dc_);
     int pos = 0, neg = 0;
-    return kkt_.factorize(pos, neg) && pos == n_ && neg == m_;
+    return kkt_.factorize(pos, neg, true) && pos == n_ && neg == m_;
   };
   double dw_failed = -1;  // the largest shift seen to fail in this search
   for (bool first = true;; first = false) {
@@ -202,7 +201,7 @@ bool NewtonRun::newton_step(double dw_floor, bool zero_factorised, int zero_posi
     bool ok = zero_factorised;
     if (!(first && dw == 0 && zero_factorised)) {
       kkt_.assemble(hval_.data(), aval_.data(), dw, dc_);
-      ok = kkt_.factorize(pos, neg);
+      ok = kkt_.factorize(pos, neg, true);
     }
     if (ok && pos == n_ && neg == m_) {
       // The growth overshoots the smallest admissible shift by up to its factor, and an overshooting
@@ -241,7 +240,8 @@ bool NewtonRun::newton_step(double dw_floor, bool zero_factorised, int zero_posi
     }
     if (!(dw <= dw_max) || !std::isfinite(dw)) {
       why = "inertia correction failed: the KKT matrix has the wrong inertia even with a Hessian shift of " +
-            sci(dw) + " (" + (ok ? std::to_string(pos) + " positive, " + std::to_string(neg) + " negative pivots"
+            sci(dw) + " (" + (ok ? (pos > n_ ? std::to_string(pos) + " positive pivots of " + std::to_string(n_ + m_)
+                                           : std::to_string(neg) + " negative pivots of " + std::to_string(n_ + m_)) + " before the factorisation stopped"
                                  : std::string("zero pivot")) + ")";
       return false;
     }

@@ -13,7 +13,12 @@
 // would make A^T A dense: they are left out of that pattern and eliminated last, after every
 // variable, so they only fill the last rows of L. Their pivots and the variables' may then take
 // either sign; the inertia is still the count of the signs.
-#include <Eigen/SparseCholesky>
+//
+// The factorisation is Eigen's up-looking simplicial LDL^T (the same operations in the same order, so
+// the same bits), with the symbolic part done once: the elimination tree, each row's pattern of L in
+// topological order and each entry's slot are computed when the pattern is analysed, where Eigen's
+// SimplicialLDLT walks the tree again in every numeric factorisation, and an inertia search factorises
+// the same pattern several times an iteration.
 #include <Eigen/SparseCore>
 
 #include <vector>
@@ -29,7 +34,7 @@ class KktSystem {
   KktSystem(int n, int m, const std::vector<SparsityEntry>& hessian_structure,
             const std::vector<SparsityEntry>& jacobian_structure, int dense_row_entries = kDenseRowEntries);
 
-  bool analysed() const { return ldlt_.info() == Eigen::Success; }
+  bool analysed() const { return analysed_; }
   long nonzeros() const { return K_.nonZeros(); }
   int dense_rows() const { return dense_rows_; }
 
@@ -38,8 +43,10 @@ class KktSystem {
   // block. The arrays must outlive the solves (apply() reads them).
   void assemble(const double* h, const double* a, double dw, double dc);
   // Numeric LDL^T; false on a zero or non-finite pivot. positive / negative: the pivots' signs, which
-  // are the inertia of K.
-  bool factorize(int& positive, int& negative);
+  // are the inertia of K. With `until_wrong_inertia` the factorisation stops (returning true) as soon
+  // as more than n positive or m negative pivots are counted: K's inertia is then known to be wrong,
+  // which is all an inertia search needs, and the counts are partial. Solves need a full one.
+  bool factorize(int& positive, int& negative, bool until_wrong_inertia = false);
   // Solves K0 s = rhs (K0: the assembled matrix with dc = 0) with the factorisation of K and
   // iterative refinement against K0, which removes dc's effect whenever A has full row rank (the
   // iteration contracts at a rate ~ dc / (dc + sigma_min(A H^-1 A^T))). Refinement stops once
@@ -48,6 +55,10 @@ class KktSystem {
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs, double eta, bool& exact);
   // y = K0 s.
   void apply(const Eigen::VectorXd& s, Eigen::VectorXd& y) const;
+  // The assembled K in elimination order (its upper triangle) and the pivots of the last complete
+  // factorisation, so that benchmarks and tests can compare against another factorisation of it.
+  const Eigen::SparseMatrix<double, Eigen::ColMajor, int>& permuted_matrix() const { return K_; }
+  const std::vector<double>& pivots() const { return d_; }
 
   // Where the time goes, for reports.
   double factor_s = 0, solve_s = 0;
@@ -55,7 +66,7 @@ class KktSystem {
 
  private:
   using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-  using Ldlt = Eigen::SimplicialLDLT<SpMat, Eigen::Upper, Eigen::NaturalOrdering<int>>;
+  void analyse();  // elimination tree, row patterns and slots of L from the pattern of K_
   double norm();  // infinity norm of the assembled K0
   Eigen::VectorXd ldl_solve(const Eigen::VectorXd& b) const;
   std::pair<int, int> upper(int i, int j) const;
@@ -66,7 +77,12 @@ class KktSystem {
   std::vector<int> pos_;  // original index (variables, then constraints) -> position in K_
   SpMat K_;
   std::vector<int> h_slot_, a_slot_, d_slot_;
-  Ldlt ldlt_;
+  // L (unit lower, diagonal not stored) by columns: l_start_ (N + 1), l_row_ and l_val_ (one per
+  // entry). Row k of L in the order the elimination visits it: row_start_ (N + 1), row_col_ (the
+  // column i of each entry) and row_slot_ (its position in l_val_). d_: the pivots.
+  std::vector<int> l_start_, l_row_, row_start_, row_col_, row_slot_;
+  std::vector<double> l_val_, d_, work_;
+  bool analysed_ = false, factorised_ = false;
   const double* h_ = nullptr;
   const double* a_ = nullptr;
   double dw_ = 0, norm_ = 0;
