@@ -301,7 +301,11 @@ TEST_CASE("a feasible start takes the curvature-balanced initial penalty and sti
 // and for the Ceres ones a least-squares energy (HS6 offers one).
 template <class P>
 void expect_hock_schittkowski(P& p, const Backend& b) {
-  const SolverReport r = b.solve(p, tight_options(), nullptr);
+  // The driver's own start rule: the tuned start penalties (gsl-al's rho0 = 1) were chosen on rod
+  // stages in their unit-free numbers, not on these problems (on HS39 rho0 = 1 stalls at 1.2e-9).
+  SolverOptions o = tight_options();
+  o.extra["rho0"] = "0";
+  const SolverReport r = b.solve(p, o, nullptr);
   INFO(b.name << ": " << iss::to_string(r.exit) << ", " << r.message);
   if (std::string(b.name) == "ceres-al") CHECK(r.exit == SolverExit::Success);
   else CHECK(success_or_stall(r));
