@@ -43,6 +43,13 @@ if(ISS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined -g1)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen picks its allocator by a macro: under ASan it assumes malloc is not 16-byte aligned and
+  # uses its hand-made aligned blocks, while Debian's static libceres.a (not instrumented) carries
+  # plain-malloc copies of the same inline Eigen templates. The linker keeps one copy of each (for
+  # minimum_degree_ordering, Ceres's), so a block reallocated by one rule was freed by the other, a
+  # heap-buffer-overflow report in KktSystem. ASan's malloc and realloc are 16-byte aligned, so the
+  # plain rule is right here too, and it makes every copy the same code.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)

@@ -1,5 +1,6 @@
 #include "iss/kkt_system.hpp"
 
+#include <Eigen/OrderingMethods>
 #include <algorithm>
 #include <cmath>
 #include <limits>
