@@ -15,16 +15,6 @@ using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 double inf_norm(const Vec& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
 
-// Adds the lifetime of the object to a time account.
-struct Timed {
-  explicit Timed(double& to) : to_(to) {}
-  ~Timed() { to_ += t_.seconds(); }
-  Timed(const Timed&) = delete;
-  Timed& operator=(const Timed&) = delete;
-  double& to_;
-  Stopwatch t_;
-};
-
 // An N x N compressed-column matrix with the given pattern (outer: N + 1 column starts, inner: row
 // indices, sorted within each column) and every stored value equal to `value`.
 SpMat pattern_matrix(int N, const std::vector<int>& outer, const std::vector<int>& inner, double value) {
@@ -225,7 +215,7 @@ double KktSystem::norm() {
 }
 
 bool KktSystem::factorize(int& positive, int& negative, bool until_wrong_inertia) {
-  const Timed timed(factor_s);
+  const ScopedTime timed(factor_s);
   ++factorizations;
   positive = negative = 0;
   factorised_ = false;
@@ -284,7 +274,7 @@ void KktSystem::apply(const Vec& s, Vec& y) const {
 }
 
 Vec KktSystem::solve(const Vec& rhs, double eta, bool& exact) {
-  const Timed timed(solve_s);
+  const ScopedTime timed(solve_s);
   Vec s = ldl_solve(rhs);
   ++solves;
   Vec y(n_ + m_);

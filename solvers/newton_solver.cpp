@@ -39,16 +39,6 @@ std::string sci(double v) {
   return buf;
 }
 
-// Adds the lifetime of the object to a time account.
-struct Timed {
-  explicit Timed(double& to) : to_(to) {}
-  ~Timed() { to_ += t_.seconds(); }
-  Timed(const Timed&) = delete;
-  Timed& operator=(const Timed&) = delete;
-  double& to_;
-  Stopwatch t_;
-};
-
 class NewtonRun {
  public:
   NewtonRun(Problem& p, const SolverOptions& o, const NewtonOptions& no, const IterationObserver& obs,
@@ -72,7 +62,7 @@ class NewtonRun {
  private:
   // Objective and shifted constraints c - cl at x; false when either is not finite.
   bool eval_fc(const Vec& x, double& f, Vec& c) {
-    const Timed timed(fc_s_);
+    const ScopedTime timed(fc_s_);
     f = p_.energy(cspan(x));
     c.resize(m_);
     if (m_ > 0) {
@@ -82,7 +72,7 @@ class NewtonRun {
     return std::isfinite(f) && all_finite(c);
   }
   bool eval_derivatives(const Vec& x) {
-    const Timed timed(gj_s_);
+    const ScopedTime timed(gj_s_);
     g_.resize(n_);
     p_.gradient(cspan(x), mspan(g_));
     aval_.resize(static_cast<Eigen::Index>(js_.size()));
@@ -405,7 +395,7 @@ void NewtonRun::run() {
     const double stat = inf_norm(caller_gradient(grad_l)) / std::max(1.0, inf_norm(caller_gradient(g_)));
     residuals_.push_back(std::max(viol, stat));
     if (!hs_.empty()) {
-      const Timed timed(h_s_);
+      const ScopedTime timed(h_s_);
       p_.hessian_values(cspan(x_), 1.0, cspan(lam_), mspan(hval_));
     }
     if (!all_finite(hval_)) return finish(SolverExit::Diverged, "non-finite Hessian at iteration " + std::to_string(k));

@@ -127,7 +127,7 @@ TEST_CASE("study: every committed study file and its scenes read", "[study]") {
   for (const fs::path& dir : {fs::path(ISS_SOURCE_DIR) / "studies", fs::path(ISS_SOURCE_DIR) / "studies" / "stress"})
     for (const auto& e : fs::directory_iterator(dir))
       if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path());
-  CHECK(files.size() >= 9);  // six in studies/, three in studies/stress/ today
+  CHECK(files.size() >= 9);  // the study files of studies/ and studies/stress/ the README names
   for (const auto& f : files) {
     INFO(f.string());
     // A study that names a back-end this build leaves out is refused, and says which option builds it.

@@ -241,6 +241,19 @@ class Stopwatch {
   std::chrono::steady_clock::time_point t0_;
 };
 
+// Adds its own lifetime, in seconds, to a time account (newton's and the KKT system's splits).
+class ScopedTime {
+ public:
+  explicit ScopedTime(double& account) : account_(account) {}
+  ~ScopedTime() { account_ += clock_.seconds(); }
+  ScopedTime(const ScopedTime&) = delete;
+  ScopedTime& operator=(const ScopedTime&) = delete;
+
+ private:
+  double& account_;
+  Stopwatch clock_;
+};
+
 // Largest violation of cl <= c <= cu.
 double max_violation(std::span<const double> c, std::span<const double> cl, std::span<const double> cu);
 
