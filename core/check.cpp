@@ -27,8 +27,10 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
   }
   if (r.scene != scene.name) bad("result is for scene '" + r.scene + "', not '" + scene.name + "'");
   const size_t ns = scene.strands.size();
+  // Clamps from the scene for stage I, from stage I's shape after it; overlaps from the previous shape.
   std::vector<std::vector<double>> fixed_source(ns);
   for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
+  std::vector<std::vector<double>> previous = fixed_source;
   for (size_t k = 0; k < r.stages.size(); ++k) {
     const auto& st = r.stages[k];
     const std::string where = std::string("stages[") + std::to_string(k) + "] (" + to_string(st.kind) + ")";
@@ -52,7 +54,7 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
     std::vector<SceneOverlap> overlaps;
     if (st.kind == StageKind::Interlaced) {
       try {
-        overlaps = select_overlaps(scene, fixed_source);
+        overlaps = select_overlaps(scene, previous);
       } catch (const SceneError& e) {
         bad(where + ": " + e.what());
         return rep;
@@ -100,7 +102,8 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
          << a.verdict.kkt_residual;
     rep.lines.push_back(line.str());
     rep.stages.push_back(a);
-    fixed_source = dofs_from_geometry(scene, st.geometry);
+    previous = dofs_from_geometry(scene, st.geometry);
+    if (st.kind == StageKind::Elastica) fixed_source = previous;
   }
   return rep;
 }

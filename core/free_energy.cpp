@@ -4,6 +4,8 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "iss/support_stencil.hpp"
+
 namespace iss {
 
 double discrete_twist(const Vec3& t_prev, const Vec3& t_next, const Vec3& m1_prev, const Vec3& m1_next) {
@@ -35,11 +37,22 @@ RodEnergy geometry_energy(const StrandGeometry& g) {
     const double tau = discrete_twist(t[i - 1], t[i], m1[i - 1], m1[i]);
     E.twisting += k.beta * tau * tau / lbar;
   }
+  for (StrandEnd end : {StrandEnd::Start, StrandEnd::End}) {
+    const auto& f = end == StrandEnd::Start ? g.start_support : g.end_support;
+    if (!f) continue;
+    const int j = end == StrandEnd::Start ? 0 : n - 1;
+    const auto w = refrod::support_strains(refrod::v3(e[j]), refrod::v3(t[j]), refrod::v3(m1[j]), refrod::v3(m2[j]), *f,
+                                           end, eb);
+    double b = 0, tw = 0;
+    refrod::support_energy(w, eb, k, b, tw);
+    E.bending += b, E.twisting += tw;
+  }
   return E;
 }
 
 StrandGeometry strand_geometry(const BishopRod& rod, const RodState& s) {
-  return {s.x, s.m1, rod.parameters().rest_edge_length, rod.parameters().stiffness};
+  const auto& p = rod.parameters();
+  return {s.x, s.m1, p.rest_edge_length, p.stiffness, p.start_support, p.end_support};
 }
 
 std::vector<double> bishop_dofs_from_geometry(const BishopRod& rod, const std::vector<Vec3>& vertices,

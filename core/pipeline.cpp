@@ -110,7 +110,11 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
   a.max_violation = std::max(a.verdict.max_violation, dev);
   a.verdict.max_violation = a.max_violation;
   a.verdict.feasible = a.verdict.feasible && dev <= tol.feasibility;
-  for (const auto& g : geometry) {
+  for (size_t s = 0; s < geometry.size(); ++s) {
+    // The strand's energy from its geometry and its supports' frames (those of a support clamp).
+    StrandGeometry g = geometry[s];
+    g.start_support = p.system().rods[s].parameters().start_support;
+    g.end_support = p.system().rods[s].parameters().end_support;
     a.energies.push_back(geometry_energy(g));
     a.total.bending += a.energies.back().bending;
     a.total.twisting += a.energies.back().twisting;
@@ -285,14 +289,14 @@ void add_solve_inputs(ContentHasher& h, StageKind kind, const std::string& solve
   if (kind == StageKind::Interlaced) h.add(static_cast<int>(opt.overlap));
 }
 
-// A strand's spec as far as stage `kind` depends on it (stage I does not see the twists).
+// A strand's spec as far as stage `kind` depends on it (stage I does not see the twists or the clamp).
 void add_strand(ContentHasher& h, StageKind kind, const StrandSpec& s) {
   h.add(s.id);
   for (int c = 0; c < 3; ++c) h.add(s.start[c]).add(s.end[c]);
   h.add(s.length).add(s.edges);
   const Material& m = s.material;
   h.add(m.youngs_modulus).add(m.poisson_ratio).add(m.width).add(m.thickness).add(static_cast<int>(m.torsion));
-  if (kind != StageKind::Elastica) h.add(s.twist_start_deg).add(s.twist_end_deg);
+  if (kind != StageKind::Elastica) h.add(s.twist_start_deg).add(s.twist_end_deg).add(static_cast<int>(s.clamp));
 }
 
 StageDigest subproblem_digest(StageKind kind, const Scene& scene, const std::vector<int>& group, const GroupInputs& in,
@@ -385,8 +389,8 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     } else {
       for (size_t s = 0; s < ns; ++s) groups.push_back({static_cast<int>(s)});
     }
-    // The stage's own clamps: stage I from the scene, later stages from stage I's shape (= previous).
-    const auto& fixed_src = kind == StageKind::Elastica ? q_fixed : q_prev;
+    // The stage's own clamps: stage I from the scene, later stages from stage I's shape.
+    const auto& fixed_src = q_fixed;
     // Every group's inputs: clamps, overlaps, the usual start and the warm start (empty: none).
     std::vector<GroupInputs> inputs;
     for (const auto& grp : groups) {

@@ -3,7 +3,59 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "iss/jets.hpp"
+#include "iss/support_stencil.hpp"
+
 namespace iss {
+
+namespace {
+
+int support_edge(const BishopRod& rod, StrandEnd end) { return end == StrandEnd::Start ? 0 : rod.edges() - 1; }
+
+// The support stencils' energy (support_stencil.hpp) at state s, and with `grad` non-empty their
+// gradient added into it: in (e, m1, m2) of the end edge by jets, then through the edge vector and
+// the frame's motion (add_frame_functional_gradient).
+RodEnergy add_support_energy(const BishopRod& rod, const RodState& s, std::span<double> grad) {
+  using refrod::V3;
+  using refrod::ad::Jet1;
+  using refrod::ad::seed;
+  const auto& p = rod.parameters();
+  RodEnergy E;
+  for (StrandEnd end : {StrandEnd::Start, StrandEnd::End}) {
+    const auto& f = p.support(end);
+    if (!f) continue;
+    const int j = support_edge(rod, end);
+    if (grad.empty()) {
+      const auto w = refrod::support_strains(refrod::v3(s.e[j]), refrod::v3(s.t[j]), refrod::v3(s.m1[j]),
+                                             refrod::v3(s.m2[j]), *f, end, p.rest_edge_length);
+      double b = 0, t = 0;
+      refrod::support_energy(w, p.rest_edge_length, p.stiffness, b, t);
+      E.bending += b, E.twisting += t;
+      continue;
+    }
+    using J = Jet1<9>;
+    V3<J> e, m1, m2;
+    for (int r = 0; r < 3; ++r) {
+      e[r] = seed<Jet1, 9>(s.e[j][r], r);
+      m1[r] = seed<Jet1, 9>(s.m1[j][r], 3 + r);
+      m2[r] = seed<Jet1, 9>(s.m2[j][r], 6 + r);
+    }
+    const J len = sqrt(dot(e, e));
+    const auto w = refrod::support_strains(e, e * (1.0 / len), m1, m2, *f, end, p.rest_edge_length);
+    J b, t;
+    refrod::support_energy(w, p.rest_edge_length, p.stiffness, b, t);
+    E.bending += b.v, E.twisting += t.v;
+    const Eigen::Matrix<double, 9, 1> g = b.g + t.g;
+    for (int r = 0; r < 3; ++r) {
+      grad[3 * (j + 1) + r] += g[r];
+      grad[3 * j + r] -= g[r];
+    }
+    add_frame_functional_gradient(rod, s, j, g.segment<3>(3), g.segment<3>(6), Vec3::Zero(), 1.0, grad);
+  }
+  return E;
+}
+
+}  // namespace
 
 BishopRod::BishopRod(const RodParameters& p) : StrandLayout(p.edges), p_(p) {
   if (p.edges < 2) throw std::invalid_argument("BishopRod: a strand needs at least 2 edges");
@@ -66,6 +118,8 @@ RodEnergy energy(const BishopRod& rod, const RodState& s) {
     const double tau = s.theta[i] - s.theta[i - 1];
     E.twisting += k.beta * tau * tau / lbar;
   }
+  const RodEnergy Es = add_support_energy(rod, s, {});
+  E.bending += Es.bending, E.twisting += Es.twisting;
   return E;
 }
 
@@ -134,6 +188,8 @@ RodEnergy energy_and_gradient(const BishopRod& rod, const RodState& s, std::span
   const Vec3 d1 = -s.kb_reference / (2.0 * s.length[0]);
   gx(0) -= S * d1;
   gx(1) += S * d1;
+  const RodEnergy Es = add_support_energy(rod, s, grad);
+  E.bending += Es.bending, E.twisting += Es.twisting;
   return E;
 }
 

@@ -291,6 +291,12 @@ class Validator {
     fail(path, "unknown crossing point " + json_quote(word) + " (expected " + expected_words<CrossingPoint>() + ")");
   }
 
+  ClampRule clamp(const json& j, const std::string& path) const {
+    const std::string word = string(j, path);
+    if (const auto c = from_string<ClampRule>(word)) return *c;
+    fail(path, "unknown clamp " + json_quote(word) + " (expected " + expected_words<ClampRule>() + ")");
+  }
+
   int edges(const json& j, const std::string& path) const {
     if (!j.is_number()) fail(path, "expected an integer number of edges, got " + type_name(j));
     const double v = j.get<double>();
@@ -342,12 +348,13 @@ struct Defaults {
   double twist_start_deg = 0, twist_end_deg = 0;
   double offset = 0.2;
   CrossingPoint point = CrossingPoint::NearestVertex;
+  ClampRule clamp = ClampRule::EndEdge;
 };
 
 Defaults read_defaults(const Validator& v, const json& j, const std::string& path) {
   Defaults d;
   v.object(j, path);
-  v.only_keys(j, path, {"material", "edges", "twist_start_deg", "twist_end_deg", "offset", "crossing_point"});
+  v.only_keys(j, path, {"material", "edges", "twist_start_deg", "twist_end_deg", "offset", "crossing_point", "clamp"});
   if (j.contains("material")) {
     d.material = v.material(j["material"], child(path, "material"), d.material);
     d.has_material = true;
@@ -357,6 +364,7 @@ Defaults read_defaults(const Validator& v, const json& j, const std::string& pat
   if (j.contains("twist_end_deg")) d.twist_end_deg = v.number(j["twist_end_deg"], child(path, "twist_end_deg"));
   if (j.contains("offset")) d.offset = v.positive(j["offset"], child(path, "offset"), " m");
   if (j.contains("crossing_point")) d.point = v.crossing_point(j["crossing_point"], child(path, "crossing_point"));
+  if (j.contains("clamp")) d.clamp = v.clamp(j["clamp"], child(path, "clamp"));
   return d;
 }
 
@@ -372,7 +380,7 @@ void check_stiffness(const Validator& v, const Material& m, const std::string& p
 
 StrandSpec read_strand(const Validator& v, const json& j, const std::string& path, const Defaults& d) {
   v.object(j, path);
-  v.only_keys(j, path, {"id", "start", "end", "length", "material", "edges", "twist_start_deg", "twist_end_deg"});
+  v.only_keys(j, path, {"id", "start", "end", "length", "material", "edges", "twist_start_deg", "twist_end_deg", "clamp"});
   StrandSpec s;
   const std::string id_path = child(path, "id");
   s.id = v.string(v.required(j, path, "id", "the strand's name, matching [A-Za-z0-9_-]+"), id_path);
@@ -390,6 +398,7 @@ StrandSpec read_strand(const Validator& v, const json& j, const std::string& pat
   s.edges = j.contains("edges") ? v.edges(j["edges"], child(path, "edges")) : d.edges;
   s.twist_start_deg = j.contains("twist_start_deg") ? v.number(j["twist_start_deg"], child(path, "twist_start_deg")) : d.twist_start_deg;
   s.twist_end_deg = j.contains("twist_end_deg") ? v.number(j["twist_end_deg"], child(path, "twist_end_deg")) : d.twist_end_deg;
+  s.clamp = j.contains("clamp") ? v.clamp(j["clamp"], child(path, "clamp")) : d.clamp;
 
   // Geometry of the supports.
   const Vec3 chord = s.end - s.start;

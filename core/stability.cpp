@@ -62,13 +62,16 @@ ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene,
 }
 
 std::vector<ReducedCurvature> result_curvatures(const Scene& scene, const LoadedResult& r) {
-  std::vector<std::vector<double>> fixed_source;
+  // Clamps from the scene for stage I, from stage I's shape after it; overlaps from the previous shape.
+  std::vector<std::vector<double>> fixed_source, previous;
   for (const auto& spec : scene.strands) fixed_source.push_back(elastica_start(spec, make_rod(spec)));
+  previous = fixed_source;
   std::vector<ReducedCurvature> out;
   for (const auto& st : r.stages) {
-    const auto overlaps = st.kind == StageKind::Interlaced ? select_overlaps(scene, fixed_source) : std::vector<SceneOverlap>{};
+    const auto overlaps = st.kind == StageKind::Interlaced ? select_overlaps(scene, previous) : std::vector<SceneOverlap>{};
     out.push_back(stage_reduced_curvature(st.kind, scene, fixed_source, st.geometry, overlaps, r.overlap));
-    fixed_source = dofs_from_geometry(scene, st.geometry);
+    previous = dofs_from_geometry(scene, st.geometry);
+    if (st.kind == StageKind::Elastica) fixed_source = previous;
   }
   return out;
 }

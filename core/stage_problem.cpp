@@ -4,11 +4,37 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "iss/jets.hpp"
+#include "iss/support_stencil.hpp"
+
 namespace iss {
 
 namespace {
+
+int interior_residual_count(const BishopRod& rod) { return 5 * (rod.edges() - 1); }
+
+// The supports a rod is clamped to, in the order of their residual rows (after the interior ones).
+std::vector<StrandEnd> supports_of(const BishopRod& rod) {
+  std::vector<StrandEnd> out;
+  for (StrandEnd end : {StrandEnd::Start, StrandEnd::End})
+    if (rod.parameters().support(end)) out.push_back(end);
+  return out;
+}
+
+// A support stencil's residual rows (support_stencil.hpp) depend on its end edge's vector and frame:
+// edge 0's frame on x_0, x_1 and theta^0; edge n-1's on every vertex (the holonomy) and theta^{n-1}.
+std::vector<int> support_columns(const BishopRod& rod, StrandEnd end) {
+  const int j = end == StrandEnd::Start ? 0 : rod.edges() - 1;
+  std::vector<int> cols;
+  for (int c = 0; c < 3 * (j + 2); ++c) cols.push_back(c);
+  cols.push_back(rod.theta_dof(j));
+  return cols;
+}
+
 // Columns of residual row k of a rod (strand-local DOFs), in a fixed order.
 std::vector<int> residual_columns(const BishopRod& rod, int k) {
+  if (k >= interior_residual_count(rod))
+    return support_columns(rod, supports_of(rod)[(k - interior_residual_count(rod)) / refrod::kSupportResiduals]);
   const int i = k / 5 + 1, sub = k % 5;
   std::vector<int> cols;
   if (sub == 4) return {rod.theta_dof(i - 1), rod.theta_dof(i)};
@@ -18,9 +44,44 @@ std::vector<int> residual_columns(const BishopRod& rod, int k) {
   cols.push_back(rod.theta_dof(j));
   return cols;
 }
+// The support stencils' residuals of a rod, and with J non-empty their dense Jacobian rows
+// (row-major, num_dofs columns) through the end edge's vector and frame, as the energy's gradient.
+void support_residuals(const BishopRod& rod, const RodState& s, std::span<double> r, double* J) {
+  using refrod::V3;
+  using refrod::ad::Jet1;
+  using refrod::ad::seed;
+  const auto& p = rod.parameters();
+  const int nd = rod.num_dofs();
+  int row = 0;
+  for (StrandEnd end : supports_of(rod)) {
+    const int j = end == StrandEnd::Start ? 0 : rod.edges() - 1;
+    V3<Jet1<9>> e, m1, m2;
+    for (int c = 0; c < 3; ++c) {
+      e[c] = seed<Jet1, 9>(s.e[j][c], c);
+      m1[c] = seed<Jet1, 9>(s.m1[j][c], 3 + c);
+      m2[c] = seed<Jet1, 9>(s.m2[j][c], 6 + c);
+    }
+    const Jet1<9> len = sqrt(dot(e, e));
+    const auto w = refrod::support_strains(e, e * (1.0 / len), m1, m2, *p.support(end), end, p.rest_edge_length);
+    const auto res = refrod::support_residuals(w, p.rest_edge_length, p.stiffness);
+    for (int k = 0; k < refrod::kSupportResiduals; ++k, ++row) {
+      r[row] = res[k].v;
+      if (!J) continue;
+      std::span<double> out(J + static_cast<size_t>(row) * nd, nd);
+      for (int c = 0; c < 3; ++c) {
+        out[3 * (j + 1) + c] += res[k].g[c];
+        out[3 * j + c] -= res[k].g[c];
+      }
+      add_frame_functional_gradient(rod, s, j, res[k].g.segment<3>(3), res[k].g.segment<3>(6), Vec3::Zero(), 1.0, out);
+    }
+  }
+}
+
 }  // namespace
 
-int rod_residual_count(const BishopRod& rod) { return 5 * (rod.edges() - 1); }
+int rod_residual_count(const BishopRod& rod) {
+  return interior_residual_count(rod) + refrod::kSupportResiduals * static_cast<int>(supports_of(rod).size());
+}
 
 void rod_residuals(const BishopRod& rod, const RodState& s, std::span<double> r) {
   const auto& k = rod.parameters().stiffness;
@@ -35,6 +96,8 @@ void rod_residuals(const BishopRod& rod, const RodState& s, std::span<double> r)
     }
     ri[4] = st * (s.theta[i] - s.theta[i - 1]);
   }
+  const int m = interior_residual_count(rod);
+  support_residuals(rod, s, r.subspan(m), nullptr);
 }
 
 void rod_residual_jacobian_dense(const BishopRod& rod, const RodState& s, std::vector<double>& J) {
@@ -74,6 +137,9 @@ void rod_residual_jacobian_dense(const BishopRod& rod, const RodState& s, std::v
     rt[rod.theta_dof(i)] = st;
     rt[rod.theta_dof(i - 1)] = -st;
   }
+  const int m = interior_residual_count(rod);
+  std::vector<double> r(static_cast<size_t>(rows - m));
+  support_residuals(rod, s, r, J.data() + static_cast<size_t>(m) * nd);
 }
 
 StageProblem::StageProblem(RodSystem system, std::vector<double> q_fixed, std::vector<double> q_start,

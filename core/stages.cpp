@@ -6,6 +6,7 @@
 #include <numbers>
 #include <random>
 #include <stdexcept>
+#include <tuple>
 
 namespace iss {
 
@@ -176,12 +177,35 @@ Vec3 target_director(const StrandSpec& s, const Vec3& t, double twist_deg) {
   return rotate_about(n0, t, twist_deg * std::numbers::pi / 180.0);
 }
 
+std::pair<SupportFrame, SupportFrame> support_frames(const StrandSpec& s, const BishopRod& rod,
+                                                    std::span<const double> q_elastica) {
+  RodState st;
+  evaluate_state(rod, q_elastica, st);
+  const int n = rod.edges();
+  // t^0 and t^1 are the tangents at s = h/2 and 3h/2 to O(h^2); their linear extrapolation to the
+  // support is too, where t^0 alone would be O(h) off a curved end.
+  const Vec3 t0 = (3.0 * st.t[0] - st.t[1]).normalized();
+  const Vec3 tn = (3.0 * st.t[n - 1] - st.t[n - 2]).normalized();
+  return {SupportFrame{t0, target_director(s, t0, s.twist_start_deg)},
+          SupportFrame{tn, target_director(s, tn, s.twist_end_deg)}};
+}
+
 StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<int>& strands,
                         const std::vector<std::vector<double>>& fixed_source,
                         const std::vector<std::vector<double>>& start, const std::vector<SceneOverlap>& overlaps,
                         OverlapForm form) {
   RodSystem sys;
-  for (int s : strands) sys.add(make_rod(scene.strands[s]));
+  for (size_t r = 0; r < strands.size(); ++r) {
+    const StrandSpec& spec = scene.strands[strands[r]];
+    const BishopRod rod = make_rod(spec);
+    if (kind == StageKind::Elastica || spec.clamp != ClampRule::Support) {
+      sys.add(rod);
+      continue;
+    }
+    RodParameters p = rod.parameters();
+    std::tie(p.start_support, p.end_support) = support_frames(spec, rod, fixed_source[r]);
+    sys.add(BishopRod(p));
+  }
   std::vector<double> qf(sys.num_dofs, 0.0), q0(sys.num_dofs, 0.0);
   std::vector<bool> fixed(sys.num_dofs, false);
   ConstraintSet cs;
@@ -208,6 +232,11 @@ StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<in
       cs.add(plane_constraint(static_cast<int>(r), 0, n0));
       cs.add(plane_constraint(static_cast<int>(r), n - 1, n0));
       cs.add(end_frame_alignment_constraint(static_cast<int>(r), n - 1, n0));
+    } else if (spec.clamp == ClampRule::Support) {
+      // The supports' frames are in the rod's energy (support_stencils); every edge and angle is free.
+      fix_vertex(0, nullptr);
+      fix_vertex(n, nullptr);
+      for (int j = 0; j < n; ++j) cs.add(edge_length_constraint(static_cast<int>(r), j, eb));
     } else {
       for (int i : {0, 1, n - 1, n}) fix_vertex(i, nullptr);
       // Edge 0 is clamped, so its Bishop frame is fixed and its end twist is a fixed angle.

@@ -12,6 +12,9 @@ struct StrandGeometry {
   std::vector<Vec3> directors;  // n, m1 (panel width direction), unit, perpendicular to the edge
   double rest_edge_length = 0;
   SectionStiffness stiffness;
+  // The support frames of a strand clamped at its supports (ClampRule::Support): their boundary
+  // stencils are part of its energy. Not stored in result files: the scene and stage I give them.
+  std::optional<SupportFrame> start_support, end_support;
 };
 
 // Discrete twist at vertex i: signed angle about t^i from the space-parallel transport of m1^{i-1}

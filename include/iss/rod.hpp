@@ -6,6 +6,7 @@
 // director u^0 is the smallest rotation of a fixed reference director onto t^0 (the reference tangent
 // and director are fixed per strand); this makes the energy a smooth function of x_0 and x_1 too.
 // m1^j = cos(theta^j) u^j + sin(theta^j) v^j is the panel width direction, m2^j = t^j x m1^j the normal.
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -15,12 +16,26 @@
 
 namespace iss {
 
+// The frame a strand clamped at a support has at the support point itself (ClampRule::Support,
+// docs/accuracy.md "Clamps"): unit tangent T and unit director M perpendicular to it. The energy
+// gets a boundary stencil between this frame and the strand's end edge (support_stencil.hpp).
+struct SupportFrame {
+  Vec3 tangent, director;
+};
+enum class StrandEnd { Start, End };
+
 struct RodParameters {
   int edges = 0;
   double rest_edge_length = 0;  // e-bar, uniform: l_init / n
   SectionStiffness stiffness;
   Vec3 reference_tangent = Vec3::UnitX();   // unit
   Vec3 reference_director = Vec3::UnitY();  // unit, perpendicular to reference_tangent
+  // Supports whose frame the strand is clamped to (before edge 0, after edge n-1); none: the ends
+  // are held by fixed degrees of freedom and constraints only.
+  std::optional<SupportFrame> start_support, end_support;
+  const std::optional<SupportFrame>& support(StrandEnd end) const {
+    return end == StrandEnd::Start ? start_support : end_support;
+  }
 };
 
 class BishopRod : public StrandLayout {

@@ -10,6 +10,19 @@
 
 namespace iss {
 
+// How stages II and III hold a strand at its supports (docs/accuracy.md, "Clamps"): `end-edge` (the
+// paper's rule) keeps vertices 0, 1, n-1, n from stage I and twists the end edges, so the clamp sits
+// half an edge inside each support and moves with the edge count; `support` fixes vertices 0 and n
+// only and prescribes the tangent and director at the support point itself, through a boundary
+// stencil against a virtual edge (support_stencil.hpp), the same for every edge count.
+enum class ClampRule { EndEdge, Support };
+template <>
+struct EnumWords<ClampRule> {
+  static constexpr const char* what = "clamp";
+  static constexpr std::array<std::pair<ClampRule, const char*>, 2> words{
+      {{ClampRule::EndEdge, "end-edge"}, {ClampRule::Support, "support"}}};
+};
+
 struct StrandSpec {
   std::string id;
   Vec3 start = Vec3::Zero(), end = Vec3::Zero();  // supports x-bar_0, x-bar_n (m)
@@ -17,6 +30,7 @@ struct StrandSpec {
   Material material;
   int edges = 21;
   double twist_start_deg = 0, twist_end_deg = 0;
+  ClampRule clamp = ClampRule::EndEdge;
   double span() const { return (end - start).norm(); }
 };
 

@@ -3,6 +3,7 @@
 // of strands of a scene: ElasticaStage (I), TwistedElasticaStage (II), InterlacedStage (III).
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "iss/enum_words.hpp"
@@ -82,10 +83,17 @@ struct SceneOverlap {
   double top_sigma = 0, bottom_sigma = 0;  // interpolated rule: the material coordinates (overlap_kernels.hpp)
 };
 
+// The support frames of a strand clamped at its supports (ClampRule::Support, docs/accuracy.md
+// "Clamps"), from its stage I shape: the tangent at each support, extrapolated linearly from the
+// first (last) two edges' tangents (an O(h^2) estimate), and n0 turned about it by the prescribed
+// twist (target_director).
+std::pair<SupportFrame, SupportFrame> support_frames(const StrandSpec& s, const BishopRod& rod,
+                                                    std::span<const double> q_elastica);
+
 // Builds a stage over `strands` (indices into scene.strands). For every listed strand:
 //   fixed_source: the vector the clamped values come from (stage I: supports from the scene, theta^0
-//     = 0; stages II and III: vertices 0, 1, n-1, n and the end twist from this vector, i.e. from where
-//     stage I left them);
+//     = 0; stages II and III: the stage I shape, whose vertices 0, 1, n-1, n and end twists the
+//     end-edge clamp keeps, and from which the support clamp takes its frames (support_frames));
 //   start: the start point.
 // overlaps (stage III only) must only involve listed strands.
 StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<int>& strands,

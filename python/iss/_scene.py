@@ -53,6 +53,9 @@ class Strand:
     edges: int = 21
     twist_start_deg: float = 0.0
     twist_end_deg: float = 0.0
+    clamp: str = "end-edge"
+    """How stages II and III hold the strand at its supports: ``"end-edge"`` (the paper's rule) or
+    ``"support"`` (tangent and director prescribed at the support point, docs/accuracy.md)."""
 
     def __post_init__(self):
         self.start = _point(self.start)
@@ -61,7 +64,7 @@ class Strand:
     def to_dict(self) -> Dict[str, Any]:
         return {"id": self.id, "start": list(_point(self.start)), "end": list(_point(self.end)),
                 "length": self.length, "edges": self.edges, "twist_start_deg": self.twist_start_deg,
-                "twist_end_deg": self.twist_end_deg, "material": self.material.to_dict()}
+                "twist_end_deg": self.twist_end_deg, "clamp": self.clamp, "material": self.material.to_dict()}
 
 
 @dataclass
@@ -124,7 +127,7 @@ class Scene:
         d = json.loads(native.to_json())
         strands = [Strand(id=s["id"], start=s["start"], end=s["end"], length=s["length"],
                           material=Material(**s["material"]), edges=s["edges"],
-                          twist_start_deg=s["twist_start_deg"], twist_end_deg=s["twist_end_deg"])
+                          twist_start_deg=s["twist_start_deg"], twist_end_deg=s["twist_end_deg"], clamp=s["clamp"])
                    for s in d["strands"]]
         crossings = [Crossing(handle=c["handle"], order=c["order"], offset=c["offset"], crossing_point=c["crossing_point"])
                      for c in d["crossings"]]

@@ -79,7 +79,7 @@ StageForces stage_forces(const Scene& scene, const LoadedResult& r, size_t stage
   const size_t ns = scene.strands.size();
   std::vector<std::vector<double>> fixed_source(ns);
   for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
-  for (size_t k = 0; k < stage; ++k) fixed_source = dofs_from_geometry(scene, r.stages[k].geometry);
+  if (stage > 0) fixed_source = dofs_from_geometry(scene, r.stages[0].geometry);  // later stages: stage I's shape
   const LoadedStage& st = r.stages[stage];
   if (st.geometry.size() != ns) throw std::invalid_argument("stage_forces: the result's strands are not the scene's");
   std::vector<SceneOverlap> overlaps;

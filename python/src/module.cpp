@@ -72,6 +72,7 @@ nlohmann::json scene_to_json(const iss::Scene& sc) {
                        {"edges", s.edges},
                        {"twist_start_deg", s.twist_start_deg},
                        {"twist_end_deg", s.twist_end_deg},
+                       {"clamp", iss::to_string(s.clamp)},
                        {"material",
                         {{"E", m.youngs_modulus},
                          {"nu", m.poisson_ratio},
