@@ -37,9 +37,10 @@ option(ISS_WITH_GSL "Back-end gsl-al (GSL multimin)" ON)
 
 if(ISS_SANITIZE)
   # UBSan's alignment and null checks make g++ 12 spend many minutes on the fixed-size jets of
-  # core/reference_rod.cpp (measured: >300 s for that file alone, 28 s without them). Both are
-  # covered anyway: Eigen's fixed-size types are aligned by construction, and a null dereference
-  # still stops the run through ASan's SEGV report. -g1 keeps line tables for the stack traces.
+  # core/reference_stencils.cpp and core/reference_constraints.cpp (measured on this code: >300 s,
+  # 28 s without them). Both are covered anyway: Eigen's fixed-size types are aligned by
+  # construction, and a null dereference still stops the run through ASan's SEGV report. -g1 keeps
+  # line tables for the stack traces.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined -g1)
   add_link_options(-fsanitize=address,undefined)

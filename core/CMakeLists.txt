@@ -4,7 +4,9 @@ add_library(iss_core STATIC
   section.cpp
   rod.cpp
   free_energy.cpp
-  reference_rod.cpp
+  reference_frames.cpp
+  reference_stencils.cpp
+  reference_constraints.cpp
   constraints.cpp
   problem.cpp
   scene.cpp

@@ -1,8 +1,8 @@
 #pragma once
 // The overlap of stage III (docs/model.md, "III. Interlaced"), written once on local geometry and
 // templated on the scalar: double evaluates it, the jets of jets.hpp differentiate the same code, so
-// every parametrisation (Bishop frames in constraints.cpp, reference frames in reference_rod.cpp)
-// gets its values, Jacobians and, where asked, Hessians from these lines.
+// every parametrisation (Bishop frames in constraints.cpp, reference frames in
+// reference_constraints.cpp) gets its values, Jacobians and, where asked, Hessians from these lines.
 #include <array>
 #include <cmath>
 

@@ -13,7 +13,8 @@
 // pi of it. Twist tau_i = theta^i - theta^{i-1} + m_i, the same discrete twist as free_energy.hpp's.
 // Every energy term at vertex i then depends on (x_{i-1}, x_i, x_{i+1}, theta^{i-1}, theta^i) only:
 // the Hessian is banded. Gradient and Hessian come from forward-mode automatic differentiation
-// with fixed-size derivative vectors (reference_rod.cpp): constraints differentiate the templated
+// with fixed-size derivative vectors (jets.hpp; the energy in reference_stencils.cpp, the constraints
+// in reference_constraints.cpp): constraints differentiate the templated
 // kernels below directly; the energy is differentiated in layers (an edge's frame in its own 3
 // variables, the reference twist and curvature terms in the stencil's 6 edge components, the
 // angles last), an algebraically equal rearrangement of vertex_energy, which energy() evaluates.
