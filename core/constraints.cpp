@@ -1,5 +1,6 @@
 #include "iss/constraints.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -209,14 +210,14 @@ class OverlapVector final : public Overlap {
   }
 };
 
-// The overlap at material points, its value the shared kernel of overlap_kernels.hpp on 18 local
-// numbers: top x_j, x_{j+1}, m2^k, m2^{k+1}, bottom x_l, x_{l+1}. The Jacobian differentiates that
-// kernel with first-order jets and chains the normals through the Bishop frames
-// (add_frame_functional_gradient), which move with every vertex before them.
+// The overlap at material points, its value the shared kernel of overlap_kernels.hpp on 36 local
+// numbers: the top's four interpolation vertices and four edge normals m2, the bottom's four
+// vertices. The Jacobian differentiates that kernel with first-order jets and chains the normals
+// through the Bishop frames (add_frame_functional_gradient), which move with every vertex before them.
 template <int R>
 class InterpolatedOverlap final : public ConstraintBlock {
  public:
-  static constexpr int kLocal = 18;
+  static constexpr int kLocal = 36;
   InterpolatedOverlap(const InterpolatedOverlapSpec& o, ConstraintKind kind) : o_(o), kind_(kind) {
     if (o.top_rod == o.bottom_rod) throw std::invalid_argument("overlap: a strand cannot overlap itself");
   }
@@ -251,18 +252,19 @@ class InterpolatedOverlap final : public ConstraintBlock {
     const auto& s = st.rods[o_.top_rod];
     const MaterialPoint pt = top_point(sys);
     const auto cols = columns(sys);
-    const int top_cols = static_cast<int>(cols.size()) - 6;
+    const int top_cols = static_cast<int>(cols.size()) - 12;
     std::vector<double> g(rod.num_dofs());
     for (int r = 0; r < R; ++r) {
       const auto& d = rows[r].g;
       std::fill(g.begin(), g.end(), 0.0);
-      for (int c = 0; c < 3; ++c) g[3 * pt.edge + c] += d[c], g[3 * (pt.edge + 1) + c] += d[3 + c];
-      add_frame_functional_gradient(rod, s, pt.first_director, Vec3::Zero(), Vec3(d[6], d[7], d[8]), Vec3::Zero(), 1.0, g);
-      add_frame_functional_gradient(rod, s, pt.first_director + 1, Vec3::Zero(), Vec3(d[9], d[10], d[11]), Vec3::Zero(),
-                                    1.0, g);
+      for (int a = 0; a < 4; ++a) {
+        for (int c = 0; c < 3; ++c) g[3 * (pt.first_vertex + a) + c] += d[3 * a + c];
+        add_frame_functional_gradient(rod, s, pt.first_director + a, Vec3::Zero(),
+                                      Vec3(d[12 + 3 * a], d[13 + 3 * a], d[14 + 3 * a]), Vec3::Zero(), 1.0, g);
+      }
       std::span<double> row = values.subspan(static_cast<size_t>(r) * cols.size(), cols.size());
       for (int k = 0; k < top_cols; ++k) row[k] = g[cols[k] - sys.offset[o_.top_rod]];
-      for (int k = 0; k < 6; ++k) row[top_cols + k] = d[12 + k];
+      for (int k = 0; k < 12; ++k) row[top_cols + k] = d[24 + k];
     }
   }
 
@@ -271,33 +273,40 @@ class InterpolatedOverlap final : public ConstraintBlock {
   MaterialPoint bottom_point(const RodSystem& sys) const {
     return material_point(o_.bottom_sigma, sys.rods[o_.bottom_rod].edges());
   }
-  // Top: x_0 .. x_{k+2}, theta^k, theta^{k+1} (frame of edge k + 1, which contains edge k's); bottom
-  // x_l, x_{l+1}.
+  // Top: x_0 .. x_{k+4} and theta^k .. theta^{k+3} (the frames of edges k .. k+3, k the first
+  // director; they contain the interpolation vertices); bottom: its four interpolation vertices.
   std::vector<int> columns(const RodSystem& sys) const {
     const MaterialPoint pt = top_point(sys), pb = bottom_point(sys);
-    auto cols = frame_columns(sys, o_.top_rod, pt.first_director + 1);
-    cols.insert(cols.end() - 1, sys.offset[o_.top_rod] + sys.rods[o_.top_rod].theta_dof(pt.first_director));
-    for (int v : {pb.edge, pb.edge + 1})
-      for (int r = 0; r < 3; ++r) cols.push_back(xdof(sys, o_.bottom_rod, v, r));
+    auto cols = frame_columns(sys, o_.top_rod, pt.first_director + 3);
+    for (int a = 0; a < 3; ++a)
+      cols.insert(cols.end() - 1, sys.offset[o_.top_rod] + sys.rods[o_.top_rod].theta_dof(pt.first_director + a));
+    for (int a = 0; a < 4; ++a)
+      for (int r = 0; r < 3; ++r) cols.push_back(xdof(sys, o_.bottom_rod, pb.first_vertex + a, r));
     return cols;
   }
   std::array<double, kLocal> local_values(const RodSystem& sys, const SystemState& st) const {
     const MaterialPoint pt = top_point(sys), pb = bottom_point(sys);
     const auto& a = st.rods[o_.top_rod];
     const auto& b = st.rods[o_.bottom_rod];
-    const Vec3 parts[6] = {a.x[pt.edge], a.x[pt.edge + 1], a.m2[pt.first_director], a.m2[pt.first_director + 1],
-                           b.x[pb.edge], b.x[pb.edge + 1]};
     std::array<double, kLocal> v{};
-    for (int p = 0; p < 6; ++p)
-      for (int c = 0; c < 3; ++c) v[3 * p + c] = parts[p][c];
+    for (int i = 0; i < 4; ++i)
+      for (int c = 0; c < 3; ++c) {
+        v[3 * i + c] = a.x[pt.first_vertex + i][c];
+        v[12 + 3 * i + c] = a.m2[pt.first_director + i][c];
+        v[24 + 3 * i + c] = b.x[pb.first_vertex + i][c];
+      }
     return v;
   }
   template <class T>
   std::array<T, R> rows_of(const RodSystem& sys, const std::array<T, kLocal>& v) const {
     const MaterialPoint pt = top_point(sys), pb = bottom_point(sys);
-    auto part = [&](int p) { return refrod::V3<T>{{v[3 * p], v[3 * p + 1], v[3 * p + 2]}}; };
-    const auto D = overlap_kernel::lerp(part(0), part(1), pt.fraction) - overlap_kernel::lerp(part(4), part(5), pb.fraction);
-    const auto m2 = overlap_kernel::interpolated_normal(part(2), part(3), pt.director_fraction);
+    auto four = [&](int first) {
+      std::array<refrod::V3<T>, 4> p;
+      for (int i = 0; i < 4; ++i) p[i] = refrod::V3<T>{{v[first + 3 * i], v[first + 3 * i + 1], v[first + 3 * i + 2]}};
+      return p;
+    };
+    const auto D = overlap_kernel::combine(four(0), pt.vertex_weights) - overlap_kernel::combine(four(24), pb.vertex_weights);
+    const auto m2 = overlap_kernel::interpolated_normal(four(12), pt.director_weights);
     if constexpr (R == 3) return overlap_kernel::vector_rows(D, m2, o_.offset);
     else return overlap_kernel::paper_rows(D, m2, o_.offset);
   }
@@ -308,16 +317,35 @@ class InterpolatedOverlap final : public ConstraintBlock {
 
 }  // namespace
 
+namespace {
+// Cubic Lagrange weights of the nodes 0, 1, 2, 3 at t.
+std::array<double, 4> cubic_weights(double t) {
+  std::array<double, 4> w{};
+  for (int a = 0; a < 4; ++a) {
+    double num = 1, den = 1;
+    for (int b = 0; b < 4; ++b)
+      if (b != a) num *= t - b, den *= a - b;
+    w[a] = num / den;
+  }
+  return w;
+}
+}  // namespace
+
 MaterialPoint material_point(double sigma, int edges) {
+  if (edges < 4)
+    throw std::invalid_argument("material_point: a strand of " + std::to_string(edges) +
+                                " edges is too short for an interpolated crossing (at least 4)");
   if (!(sigma >= 0.5 && sigma <= edges - 0.5))
     throw std::invalid_argument("material_point: coordinate " + std::to_string(sigma) + " is outside [1/2, " +
                                 std::to_string(edges) + " - 1/2], beyond the first or last edge midpoint");
   MaterialPoint p;
   p.sigma = sigma;
   p.edge = std::min(static_cast<int>(std::floor(sigma)), edges - 1);
-  p.fraction = sigma - p.edge;
-  p.first_director = std::min(static_cast<int>(std::floor(sigma - 0.5)), edges - 2);
-  p.director_fraction = sigma - 0.5 - p.first_director;
+  // Vertices v .. v+3 around sigma (vertex i at sigma = i), edge midpoints k .. k+3 (at k + a + 1/2).
+  p.first_vertex = std::clamp(p.edge - 1, 0, edges - 3);
+  p.vertex_weights = cubic_weights(sigma - p.first_vertex);
+  p.first_director = std::clamp(static_cast<int>(std::floor(sigma - 0.5)) - 1, 0, edges - 4);
+  p.director_weights = cubic_weights(sigma - 0.5 - p.first_director);
   return p;
 }
 

@@ -268,15 +268,17 @@ void EdgeStageProblem::constraint_pass(const std::vector<std::vector<double>>& q
         };
         std::vector<Term> sum;
         Vec3 D = s.base - bottom.base;
-        const auto add_point = [&](const Strand& st, const std::vector<double>& qs, int whole_edges, double fraction,
-                                   double sign) {
-          for (int j = 0; j < whole_edges; ++j) {
-            D += sign * edge_of(qs, j);
-            if (st.edge_var[j] >= 0) sum.push_back({st.edge_var[j], sign});
+        // The point sum_a w_a x_{v+a} = x_0 + sum_j c_j e^j, c_j = sum of the w_a with v + a > j (x_0
+        // is in D already): every edge before v counts whole, edges v .. v+2 in part.
+        const auto add_point = [&](const Strand& st, const std::vector<double>& qs, int v,
+                                   const std::array<double, 4>& w, double sign) {
+          for (int j = 0; j < v + 3; ++j) {
+            double c = 0;
+            for (int a = std::max(j + 1 - v, 0); a < 4; ++a) c += w[a];
+            if (c == 0.0) continue;
+            D += sign * c * edge_of(qs, j);
+            if (st.edge_var[j] >= 0) sum.push_back({st.edge_var[j], sign * c});
           }
-          if (fraction == 0.0) return;
-          D += sign * fraction * edge_of(qs, whole_edges);
-          if (st.edge_var[whole_edges] >= 0) sum.push_back({st.edge_var[whole_edges], sign * fraction});
         };
         // The rows from D and the top's panel normal m2 (a LocalConstraint<3, W> on the variables lv).
         const auto emit = [&](const auto& m2, const auto& lv) {
@@ -331,19 +333,24 @@ void EdgeStageProblem::constraint_pass(const std::vector<std::vector<double>>& q
         };
         if (interpolated) {
           const MaterialPoint pt = material_point(d.top_sigma, n), pb = material_point(d.bottom_sigma, bottom.rod.edges());
-          add_point(s, q, pt.edge, pt.fraction, 1.0);
-          add_point(bottom, qb, pb.edge, pb.fraction, -1.0);
+          add_point(s, q, pt.first_vertex, pt.vertex_weights, 1.0);
+          add_point(bottom, qb, pb.first_vertex, pb.vertex_weights, -1.0);
           const int k = pt.first_director;
-          const auto m2 = interpolated_panel_normal_of_edges(s.rod, edge_of(q, k), q[3 * n + k], edge_of(q, k + 1),
-                                                             q[3 * n + k + 1], k, pt.director_fraction, order);
-          const auto a = local_vars(s, k), b = local_vars(s, k + 1);
-          emit(m2, std::array<int, 8>{a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]});
+          std::array<Vec3, 4> edges;
+          std::array<double, 4> thetas;
+          std::array<int, 16> vars;
+          for (int a = 0; a < 4; ++a) {
+            edges[a] = edge_of(q, k + a), thetas[a] = q[3 * n + k + a];
+            const auto v = local_vars(s, k + a);
+            std::copy(v.begin(), v.end(), vars.begin() + 4 * a);
+          }
+          emit(interpolated_panel_normal_of_edges(s.rod, edges, thetas, k, pt.director_weights, order), vars);
         } else {
           const int p = d.top_vertex, l = d.bottom_vertex, e = std::min(p, n - 1);
           if (p >= n)
             throw std::invalid_argument("EdgeStageProblem: an overlap at the last vertex of a strand is not supported");
-          add_point(s, q, p, 0.0, 1.0);
-          add_point(bottom, qb, l, 0.0, -1.0);
+          add_point(s, q, p, {1.0, 0.0, 0.0, 0.0}, 1.0);
+          add_point(bottom, qb, l, {1.0, 0.0, 0.0, 0.0}, -1.0);
           emit(panel_normal_of_edge(s.rod, edge_of(q, e), q[3 * n + e], e, order), local_vars(s, e));
         }
         break;

@@ -60,6 +60,10 @@ std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<
       const int n = rod.edges();
       std::ostringstream m;
       if (cr.point == CrossingPoint::Interpolated) {
+        if (n < 4) {  // its cubic interpolation needs four vertices and four edges (overlap_kernels.hpp)
+          m << "strand " << id << " has " << n << " edges; an interpolated crossing needs at least 4";
+          throw SceneError(scene.source, "crossings[" + std::to_string(c) + "].crossing_point", m.str());
+        }
         // Outside the end edges, which stages II and III clamp (docs/model.md, "III. Interlaced").
         const double x = closest_material_coordinate(rod, q[s], cr.handle);
         if (x <= 1.0 || x >= n - 1.0) {

@@ -196,37 +196,50 @@ LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const d
 namespace {
 
 // Top x_k .. x_{k+2}, theta^k, theta^{k+1}, bottom x_l, x_{l+1}.
-std::array<LocalDof, 17> interpolated_overlap_dofs(const ReferenceRod& top, const MaterialPoint& pt,
-                                                   const MaterialPoint& pb, std::array<double, 17>& values,
-                                                   std::span<const double> q_top, std::span<const double> q_bottom) {
-  std::array<LocalDof, 17> d{};
+// The interpolated overlap's 31 local variables: the top's vertices x_k .. x_{k+4} and angles
+// theta^k .. theta^{k+3} (its four interpolation edges k .. k+3, which contain the interpolation
+// vertices), the bottom's four interpolation vertices.
+constexpr int kInterpolatedLocal = 31;
+std::array<LocalDof, kInterpolatedLocal> interpolated_overlap_dofs(const ReferenceRod& top, const MaterialPoint& pt,
+                                                                   const MaterialPoint& pb,
+                                                                   std::array<double, kInterpolatedLocal>& values,
+                                                                   std::span<const double> q_top,
+                                                                   std::span<const double> q_bottom) {
+  std::array<LocalDof, kInterpolatedLocal> d{};
   const int k = pt.first_director;
-  for (int r = 0; r < 9; ++r) d[r] = {0, 3 * k + r}, values[r] = q_top[3 * k + r];
-  for (int i = 0; i < 2; ++i) d[9 + i] = {0, top.theta_dof(k + i)}, values[9 + i] = q_top[top.theta_dof(k + i)];
-  for (int r = 0; r < 6; ++r) d[11 + r] = {1, 3 * pb.edge + r}, values[11 + r] = q_bottom[3 * pb.edge + r];
+  for (int r = 0; r < 15; ++r) d[r] = {0, 3 * k + r}, values[r] = q_top[3 * k + r];
+  for (int i = 0; i < 4; ++i) d[15 + i] = {0, top.theta_dof(k + i)}, values[15 + i] = q_top[top.theta_dof(k + i)];
+  for (int r = 0; r < 12; ++r) d[19 + r] = {1, 3 * pb.first_vertex + r}, values[19 + r] = q_bottom[3 * pb.first_vertex + r];
   return d;
 }
 
-// D and the interpolated m2 on the 17 variables above.
+// D and the interpolated m2 on the variables above.
 template <class T>
 void interpolated_overlap_geometry(const ReferenceRod& top, const MaterialPoint& pt, const MaterialPoint& pb,
-                                   const std::array<T, 17>& v, V3<T>& D, V3<T>& m2) {
+                                   const std::array<T, kInterpolatedLocal>& v, V3<T>& D, V3<T>& m2) {
   auto at = [&](int first) { return V3<T>{{v[first], v[first + 1], v[first + 2]}}; };
-  const int k = pt.first_director, j = pt.edge - k;  // the position's edge, 0 or 1 past k
-  const auto f0 = refrod::edge_frame(at(3) - at(0), v[9], top.frames().tangent[k], top.frames().director[k]);
-  const auto f1 = refrod::edge_frame(at(6) - at(3), v[10], top.frames().tangent[k + 1], top.frames().director[k + 1]);
-  m2 = overlap_kernel::interpolated_normal(f0.m2, f1.m2, pt.director_fraction);
-  D = overlap_kernel::lerp(at(3 * j), at(3 * j + 3), pt.fraction) - overlap_kernel::lerp(at(11), at(14), pb.fraction);
+  const int k = pt.first_director;
+  std::array<V3<T>, 4> normals, xt, xb;
+  for (int a = 0; a < 4; ++a) {
+    normals[a] = refrod::edge_frame(at(3 * a + 3) - at(3 * a), v[15 + a], top.frames().tangent[k + a],
+                                    top.frames().director[k + a])
+                     .m2;
+    xt[a] = at(3 * (pt.first_vertex - k + a));
+    xb[a] = at(19 + 3 * a);
+  }
+  m2 = overlap_kernel::interpolated_normal(normals, pt.director_weights);
+  D = overlap_kernel::combine(xt, pt.vertex_weights) - overlap_kernel::combine(xb, pb.vertex_weights);
 }
 
 template <int R>
-LocalConstraint<R, 17> interpolated_overlap(const ReferenceRod& top, std::span<const double> q_top, double top_sigma,
-                                            const ReferenceRod& bottom, std::span<const double> q_bottom,
-                                            double bottom_sigma, double d, ConstraintOrder order) {
+LocalConstraint<R, kInterpolatedLocal> interpolated_overlap(const ReferenceRod& top, std::span<const double> q_top,
+                                                            double top_sigma, const ReferenceRod& bottom,
+                                                            std::span<const double> q_bottom, double bottom_sigma,
+                                                            double d, ConstraintOrder order) {
   const MaterialPoint pt = material_point(top_sigma, top.edges()), pb = material_point(bottom_sigma, bottom.edges());
-  std::array<double, 17> x{};
+  std::array<double, kInterpolatedLocal> x{};
   const auto dofs = interpolated_overlap_dofs(top, pt, pb, x, q_top, q_bottom);
-  return local_constraint<R, 17>(dofs, x, order, [&](const auto& v) {
+  return local_constraint<R, kInterpolatedLocal>(dofs, x, order, [&](const auto& v) {
     using T = std::decay_t<decltype(v[0])>;
     V3<T> D, m2;
     interpolated_overlap_geometry(top, pt, pb, v, D, m2);
@@ -237,34 +250,39 @@ LocalConstraint<R, 17> interpolated_overlap(const ReferenceRod& top, std::span<c
 
 }  // namespace
 
-LocalConstraint<2, 17> interpolated_overlap_paper(const ReferenceRod& top, std::span<const double> q_top,
+LocalConstraint<2, 31> interpolated_overlap_paper(const ReferenceRod& top, std::span<const double> q_top,
                                                   double top_sigma, const ReferenceRod& bottom,
                                                   std::span<const double> q_bottom, double bottom_sigma, double d,
                                                   ConstraintOrder order) {
   return interpolated_overlap<2>(top, q_top, top_sigma, bottom, q_bottom, bottom_sigma, d, order);
 }
 
-LocalConstraint<3, 17> interpolated_overlap_vector(const ReferenceRod& top, std::span<const double> q_top,
+LocalConstraint<3, 31> interpolated_overlap_vector(const ReferenceRod& top, std::span<const double> q_top,
                                                    double top_sigma, const ReferenceRod& bottom,
                                                    std::span<const double> q_bottom, double bottom_sigma, double d,
                                                    ConstraintOrder order) {
   return interpolated_overlap<3>(top, q_top, top_sigma, bottom, q_bottom, bottom_sigma, d, order);
 }
 
-LocalConstraint<3, 8> interpolated_panel_normal_of_edges(const ReferenceRod& rod, const Vec3& ek, double theta_k,
-                                                         const Vec3& ek1, double theta_k1, int k, double w,
-                                                         ConstraintOrder order) {
-  check_edge(rod, k, "interpolated_panel_normal_of_edges");
-  check_edge(rod, k + 1, "interpolated_panel_normal_of_edges");
-  std::array<LocalDof, 8> d{};
-  for (int r = 0; r < 8; ++r) d[r] = {0, r};
-  const std::array<double, 8> x{ek[0], ek[1], ek[2], theta_k, ek1[0], ek1[1], ek1[2], theta_k1};
-  return local_constraint<3, 8>(d, x, order, [&](const auto& v) {
+LocalConstraint<3, 16> interpolated_panel_normal_of_edges(const ReferenceRod& rod, const std::array<Vec3, 4>& edges,
+                                                          const std::array<double, 4>& thetas, int k,
+                                                          const std::array<double, 4>& weights, ConstraintOrder order) {
+  for (int a = 0; a < 4; ++a) check_edge(rod, k + a, "interpolated_panel_normal_of_edges");
+  std::array<LocalDof, 16> d{};
+  std::array<double, 16> x{};
+  for (int a = 0; a < 4; ++a) {
+    for (int c = 0; c < 3; ++c) x[4 * a + c] = edges[a][c];
+    x[4 * a + 3] = thetas[a];
+  }
+  for (int r = 0; r < 16; ++r) d[r] = {0, r};
+  return local_constraint<3, 16>(d, x, order, [&](const auto& v) {
     using T = std::decay_t<decltype(v[0])>;
-    const auto f0 = refrod::edge_frame(V3<T>{{v[0], v[1], v[2]}}, v[3], rod.frames().tangent[k], rod.frames().director[k]);
-    const auto f1 =
-        refrod::edge_frame(V3<T>{{v[4], v[5], v[6]}}, v[7], rod.frames().tangent[k + 1], rod.frames().director[k + 1]);
-    const auto m2 = overlap_kernel::interpolated_normal(f0.m2, f1.m2, w);
+    std::array<V3<T>, 4> normals;
+    for (int a = 0; a < 4; ++a)
+      normals[a] = refrod::edge_frame(V3<T>{{v[4 * a], v[4 * a + 1], v[4 * a + 2]}}, v[4 * a + 3],
+                                      rod.frames().tangent[k + a], rod.frames().director[k + a])
+                       .m2;
+    const auto m2 = overlap_kernel::interpolated_normal(normals, weights);
     return std::array<T, 3>{m2[0], m2[1], m2[2]};
   });
 }

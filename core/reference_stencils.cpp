@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "iss/jets.hpp"
+#include "iss/support_stencil.hpp"
 #include "reference_rod_internal.hpp"
 
 namespace iss {
@@ -184,8 +185,50 @@ struct Stencil8 {
     for (int i = j + 1; i < 8; ++i) H(j, i) = H(i, j);
 }
 
-// Visits every interior vertex with its Stencil8, edge layers shared between neighbours; edge(j)
-// gives the vector of edge j, theta(j) its angle.
+// ---- The support stencils (support_stencil.hpp) of a strand clamped at its supports. ----
+// Each is a function of its end edge's vector and angle only, differentiated in those 4 variables
+// and handed on as a term of the interior stencil that shares the edge (vertex 1 for the start,
+// n-1 for the end), so that every consumer of the vertex stencils takes it as it takes theirs.
+using Vector8 = Eigen::Matrix<double, 8, 1>;
+struct SupportJets {
+  int stencil;                // the interior stencil it joins
+  std::array<int, 4> locals;  // its (e, theta) among that stencil's 8 variables
+  Jet2<4> bending, twisting;
+};
+
+// Calls visit(SupportJets) for each support of the rod; edge(j), theta(j) as for_each_stencil8's.
+template <class Edge, class Theta, class F>
+void for_each_support(const ReferenceRod& rod, Edge&& edge, Theta&& theta, F&& visit) {
+  using refrod::ad::seed;
+  const auto& p = rod.parameters();
+  const int n = rod.edges();
+  for (StrandEnd end : {StrandEnd::Start, StrandEnd::End}) {
+    const auto& frame = p.support(end);
+    if (!frame) continue;
+    const bool start = end == StrandEnd::Start;
+    const int j = start ? 0 : n - 1;
+    const Vec3 e = edge(j);
+    const V3<Jet2<4>> x{{seed<Jet2, 4>(e[0], 0), seed<Jet2, 4>(e[1], 1), seed<Jet2, 4>(e[2], 2)}};
+    const auto f = refrod::edge_frame(x, seed<Jet2, 4>(theta(j), 3), rod.frames().tangent[j], rod.frames().director[j]);
+    SupportJets s{start ? 1 : n - 1, start ? std::array<int, 4>{0, 1, 2, 6} : std::array<int, 4>{3, 4, 5, 7}, {}, {}};
+    refrod::support_energy(refrod::support_strains(x, f.t, f.m1, f.m2, *frame, end, p.rest_edge_length),
+                           p.rest_edge_length, p.stiffness, s.bending, s.twisting);
+    visit(s);
+  }
+}
+
+// Its gradient in the 8 variables of its stencil, and the gradient's term magnitudes.
+void support_gradient8(const SupportJets& s, Vector8& g8, Vector8& a8) {
+  g8.setZero(), a8.setZero();
+  for (int a = 0; a < 4; ++a) {
+    g8[s.locals[a]] = s.bending.g[a] + s.twisting.g[a];
+    a8[s.locals[a]] = std::abs(s.bending.g[a]) + std::abs(s.twisting.g[a]);
+  }
+}
+
+// Visits every interior vertex with its Stencil8, edge layers shared between neighbours, then each
+// support stencil as a Stencil8 of the vertex it joins; edge(j) gives the vector of edge j, theta(j)
+// its angle.
 template <class Edge, class Theta, class F>
 void for_each_stencil8(const ReferenceRod& rod, Edge&& edge, Theta&& theta, F&& visit) {
   const auto& f = rod.frames();
@@ -200,6 +243,16 @@ void for_each_stencil8(const ReferenceRod& rod, Edge&& edge, Theta&& theta, F&& 
     vertex_stencil8(E0, E1, theta(i - 1), theta(i), f.twist[i], p, s);
     visit(i, s);
   }
+  for_each_support(rod, edge, theta, [&](const SupportJets& sj) {
+    s.energy = {sj.bending.v, sj.twisting.v};
+    Vector8 unused;
+    support_gradient8(sj, s.g, unused);
+    const auto H = (sj.bending + sj.twisting).hessian();
+    s.H.setZero();
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) s.H(sj.locals[a], sj.locals[b]) = H(a, b);
+    visit(sj.stencil, s);
+  });
 }
 
 template <class F>
@@ -239,6 +292,9 @@ RodEnergy energy(const ReferenceRod& rod, std::span<const double> q) {
     E.bending += b;
     E.twisting += t;
   }
+  for_each_support(
+      rod, [&](int j) { return Vec3(vertex(q, j + 1) - vertex(q, j)); }, [&](int j) { return q[rod.theta_dof(j)]; },
+      [&](const SupportJets& sj) { E.bending += sj.bending.v, E.twisting += sj.twisting.v; });
   return E;
 }
 
@@ -249,15 +305,8 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
   std::fill(grad.begin(), grad.end(), 0.0);
   std::fill(magnitudes.begin(), magnitudes.end(), 0.0);
   RodEnergy E;
-  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, vertex(q, 1) - vertex(q, 0), 0), {}};
-  for (int i = 1; i < rod.edges(); ++i) {
-    layer[i & 1] = edge_layer<Jet1>(rod, vertex(q, i + 1) - vertex(q, i), i);
-    Jet1<8> b, t;
-    vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)], b, t);
-    E.bending += b.v;
-    E.twisting += t.v;
-    // g = A^T g8 as map_to_stencil has it: A's entries are 0 and +-1, so no product rounds.
-    const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
+  // g = A^T g8 as map_to_stencil has it: A's entries are 0 and +-1, so no product rounds.
+  const auto add = [&](int i, const Vector8& g8, const Vector8& a8) {
     const int v0 = 3 * (i - 1);
     for (int r = 0; r < 3; ++r) {
       grad[v0 + r] += -g8[r];
@@ -267,7 +316,6 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
     grad[rod.theta_dof(i - 1)] += g8[6];
     grad[rod.theta_dof(i)] += g8[7];
     if (!magnitudes.empty()) {
-      const Eigen::Matrix<double, 8, 1> a8 = b.g.cwiseAbs() + t.g.cwiseAbs();
       for (int r = 0; r < 3; ++r) {
         magnitudes[v0 + r] += a8[r];
         magnitudes[v0 + 3 + r] += a8[r] + a8[3 + r];
@@ -276,7 +324,24 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
       magnitudes[rod.theta_dof(i - 1)] += a8[6];
       magnitudes[rod.theta_dof(i)] += a8[7];
     }
+  };
+  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, vertex(q, 1) - vertex(q, 0), 0), {}};
+  for (int i = 1; i < rod.edges(); ++i) {
+    layer[i & 1] = edge_layer<Jet1>(rod, vertex(q, i + 1) - vertex(q, i), i);
+    Jet1<8> b, t;
+    vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)], b, t);
+    E.bending += b.v;
+    E.twisting += t.v;
+    add(i, b.g + t.g, b.g.cwiseAbs() + t.g.cwiseAbs());
   }
+  for_each_support(
+      rod, [&](int j) { return Vec3(vertex(q, j + 1) - vertex(q, j)); }, [&](int j) { return q[rod.theta_dof(j)]; },
+      [&](const SupportJets& sj) {
+        E.bending += sj.bending.v, E.twisting += sj.twisting.v;
+        Vector8 g8, a8;
+        support_gradient8(sj, g8, a8);
+        add(sj.stencil, g8, a8);
+      });
   return E;
 }
 
@@ -387,6 +452,9 @@ RodEnergy energy_in_edges(const ReferenceRod& rod, std::span<const double> qe) {
     E.bending += b;
     E.twisting += t;
   }
+  for_each_support(
+      rod, [&](int j) { return edge_of(qe, j); }, [&](int j) { return qe[3 * n + j]; },
+      [&](const SupportJets& sj) { E.bending += sj.bending.v, E.twisting += sj.twisting.v; });
   return E;
 }
 
@@ -399,6 +467,16 @@ RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const doub
   std::fill(magnitudes.begin(), magnitudes.end(), 0.0);
   const int n = rod.edges();
   RodEnergy E;
+  const auto add = [&](int i, const Vector8& g8, const Vector8& a8) {
+    for (int r = 0; r < 6; ++r) grad[3 * (i - 1) + r] += g8[r];
+    grad[3 * n + i - 1] += g8[6];
+    grad[3 * n + i] += g8[7];
+    if (!magnitudes.empty()) {
+      for (int r = 0; r < 6; ++r) magnitudes[3 * (i - 1) + r] += a8[r];
+      magnitudes[3 * n + i - 1] += a8[6];
+      magnitudes[3 * n + i] += a8[7];
+    }
+  };
   EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, edge_of(qe, 0), 0), {}};
   for (int i = 1; i < n; ++i) {
     layer[i & 1] = edge_layer<Jet1>(rod, edge_of(qe, i), i);
@@ -406,16 +484,16 @@ RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const doub
     vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], qe[3 * n + i - 1], qe[3 * n + i], b, t);
     E.bending += b.v;
     E.twisting += t.v;
-    const Eigen::Matrix<double, 8, 1> g8 = b.g + t.g;
-    for (int r = 0; r < 6; ++r) grad[3 * (i - 1) + r] += g8[r];
-    grad[3 * n + i - 1] += g8[6];
-    grad[3 * n + i] += g8[7];
-    if (!magnitudes.empty()) {
-      for (int r = 0; r < 6; ++r) magnitudes[3 * (i - 1) + r] += std::abs(b.g[r]) + std::abs(t.g[r]);
-      magnitudes[3 * n + i - 1] += std::abs(b.g[6]) + std::abs(t.g[6]);
-      magnitudes[3 * n + i] += std::abs(b.g[7]) + std::abs(t.g[7]);
-    }
+    add(i, b.g + t.g, b.g.cwiseAbs() + t.g.cwiseAbs());
   }
+  for_each_support(
+      rod, [&](int j) { return edge_of(qe, j); }, [&](int j) { return qe[3 * n + j]; },
+      [&](const SupportJets& sj) {
+        E.bending += sj.bending.v, E.twisting += sj.twisting.v;
+        Vector8 g8, a8;
+        support_gradient8(sj, g8, a8);
+        add(sj.stencil, g8, a8);
+      });
   return E;
 }
 

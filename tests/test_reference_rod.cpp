@@ -436,17 +436,17 @@ TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod
       CHECK(same(overlap_paper(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_paper_constraint(o))) <= 1e-12);
       CHECK(same(overlap_vector(rod, top.q, p, bottom.q, l, d).value, bishop_values(sys, qs, *overlap_vector_constraint(o))) <= 1e-12);
     }
-    // Material points on the short strands only: 17 jet variables make the finite differences of
+    // Material points on the short strands only: 31 jet variables make the finite differences of
     // the 200-edge strand's full vector slow, and the kernel does not depend on n.
     for (double sigma : {0.5, 1.3, 0.5 * n + 0.71, n - 1.0, n - 0.5}) {
       if (n > 21) break;
       INFO("top material point " << sigma);
       const double sb = 0.5 * n + 0.37, d = 0.2;
       const ReferenceRod& brod = bottom.rod;
-      check_constraint<2, 17>(
+      check_constraint<2, 31>(
           "interpolated_overlap_paper",
           [&](auto qt, auto qb) { return interpolated_overlap_paper(rod, qt, sigma, brod, qb, sb, d); }, q, nt, fd_step(n));
-      check_constraint<3, 17>(
+      check_constraint<3, 31>(
           "interpolated_overlap_vector",
           [&](auto qt, auto qb) { return interpolated_overlap_vector(rod, qt, sigma, brod, qb, sb, d); }, q, nt, fd_step(n));
       const InterpolatedOverlapSpec o{0, sigma, 1, sb, d};

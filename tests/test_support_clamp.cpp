@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <numeric>
 #include <random>
 
 #include "fd.hpp"
@@ -124,5 +125,96 @@ TEST_CASE("support clamp: a straight strand twisted uniformly has the continuum 
     CHECK(E.bending == Approx(0.0).margin(1e-14));
     CHECK(E.twisting == Approx(beta * Phi * Phi / (2.0 * L)).epsilon(1e-13));
     for (int j = 0; j < n; ++j) CHECK(g[rod.theta_dof(j)] == Approx(0.0).margin(1e-12));  // a stationary point
+  }
+}
+
+namespace {
+
+// The reference-frame rod of a clamped random strand, frames from a Bishop state near (not at) the
+// evaluation point, and its DOFs for the Bishop rod's geometry.
+struct ReferenceCase {
+  RandomRod rr;
+  ReferenceRod rod;
+  std::vector<double> q;
+};
+ReferenceCase reference_case(int n, unsigned seed, SectionStiffness k = {3.0, 1.0, 2.0}) {
+  RandomRod rr = random_clamped_rod(n, seed, k);
+  std::vector<double> qn = rr.q;
+  std::mt19937 rng(seed + 77);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int c = 0; c < 3 * rr.rod.num_vertices(); ++c) qn[c] += 0.15 * rr.rod.parameters().rest_edge_length * U(rng);
+  RodState near, at;
+  evaluate_state(rr.rod, qn, near);
+  evaluate_state(rr.rod, rr.q, at);
+  ReferenceRod rod(rr.rod.parameters(), reference_frames_from_bishop(near));
+  const StrandGeometry g = strand_geometry(rr.rod, at);
+  std::vector<double> q = dofs_from_geometry(rod, g.vertices, g.directors);
+  return {rr, rod, q};
+}
+
+double step(int edges) { return std::min(1e-6, 2e-5 / edges); }
+
+}  // namespace
+
+TEST_CASE("support stencils: the reference-frame energy, gradient and Hessian", "[derivatives][clamp]") {
+  for (SectionStiffness k : {SectionStiffness{3, 1, 2}, SectionStiffness{1, 0, 0}, SectionStiffness{0, 1, 0},
+                             SectionStiffness{0, 0, 1}, SectionStiffness{13500.0, 21.6, 33.2308}}) {
+    for (int n : {2, 3, 21}) {
+      INFO("B1 " << k.B1 << " B2 " << k.B2 << " beta " << k.beta << " edges " << n);
+      const ReferenceCase c = reference_case(n, 41 + n, k);
+      // The same geometry has the Bishop rod's energy.
+      CHECK(energy(c.rod, c.q).total() == Approx(bishop_energy(c.rr.rod, c.rr.q)).epsilon(1e-12));
+      const int nd = c.rod.num_dofs();
+      std::vector<double> g(nd), g2(nd), h(c.rod.hessian_structure().size());
+      energy_and_gradient(c.rod, c.q, g);
+      auto f = [&](std::span<const double> x, std::span<double> out) { out[0] = energy(c.rod, x).total(); };
+      CHECK(fd_relative_error(f, c.q, 1, g, step(n)) <= 1e-6);
+      energy_gradient_hessian(c.rod, c.q, g2, h);
+      double d = 0, s = 0;
+      for (int a = 0; a < nd; ++a) d = std::max(d, std::abs(g[a] - g2[a])), s = std::max(s, std::abs(g[a]));
+      CHECK(d <= 1e-13 * s);
+      std::vector<double> H(static_cast<size_t>(nd) * nd, 0.0);
+      const auto& S = c.rod.hessian_structure();
+      for (size_t e = 0; e < S.size(); ++e) {
+        H[static_cast<size_t>(S[e].row) * nd + S[e].col] += h[e];
+        if (S[e].row != S[e].col) H[static_cast<size_t>(S[e].col) * nd + S[e].row] += h[e];
+      }
+      auto grad = [&](std::span<const double> x, std::span<double> out) { energy_and_gradient(c.rod, x, out); };
+      CHECK(fd_relative_error(grad, c.q, nd, H, step(n)) <= 1e-6);
+      // add_energy_hessian, as the stage problems assemble, gives the same entries.
+      std::vector<int> slot(S.size());
+      std::iota(slot.begin(), slot.end(), 0);
+      std::vector<double> h2(S.size(), 0.0);
+      add_energy_hessian(c.rod, c.q, 1.0, slot, h2);
+      for (size_t e = 0; e < S.size(); ++e) CHECK(h2[e] == Approx(h[e]).margin(1e-13 * (1 + std::abs(h[e]))));
+    }
+  }
+}
+
+TEST_CASE("support stencils: the edge-vector energy, gradient and Hessian", "[derivatives][clamp]") {
+  for (int n : {2, 3, 21}) {
+    INFO("edges " << n);
+    const ReferenceCase c = reference_case(n, 61 + n, {13500.0, 21.6, 33.2308});
+    const auto qe = edge_form(c.rod, c.q);
+    const int m = edge_form_size(c.rod);
+    CHECK(energy_in_edges(c.rod, qe).total() == Approx(energy(c.rod, c.q).total()).epsilon(1e-13));
+    std::vector<double> g(m);
+    energy_gradient_in_edges(c.rod, qe, g);
+    auto f = [&](std::span<const double> x, std::span<double> out) { out[0] = energy_in_edges(c.rod, x).total(); };
+    CHECK(fd_relative_error(f, qe, 1, g, step(n)) <= 1e-6);
+    // The stencils' Hessians, assembled: local (e^{i-1}, e^i, theta^{i-1}, theta^i).
+    std::vector<double> H(static_cast<size_t>(m) * m, 0.0), gs(m, 0.0);
+    const RodEnergy E = for_each_edge_stencil(c.rod, qe, [&](int i, const EdgeStencil& st) {
+      const std::array<int, 8> v{3 * (i - 1), 3 * (i - 1) + 1, 3 * (i - 1) + 2, 3 * i, 3 * i + 1, 3 * i + 2,
+                                 3 * n + i - 1, 3 * n + i};
+      for (int a = 0; a < 8; ++a) {
+        gs[v[a]] += st.gradient[a];
+        for (int b = 0; b < 8; ++b) H[static_cast<size_t>(v[a]) * m + v[b]] += st.hessian(a, b);
+      }
+    });
+    CHECK(E.total() == Approx(energy_in_edges(c.rod, qe).total()).epsilon(1e-13));
+    for (int a = 0; a < m; ++a) CHECK(gs[a] == Approx(g[a]).margin(1e-12 * (1 + std::abs(g[a]))));
+    auto grad = [&](std::span<const double> x, std::span<double> out) { energy_gradient_in_edges(c.rod, x, out); };
+    CHECK(fd_relative_error(grad, qe, m, H, step(n)) <= 1e-6);
   }
 }

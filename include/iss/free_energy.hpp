@@ -14,7 +14,7 @@ struct StrandGeometry {
   SectionStiffness stiffness;
   // The support frames of a strand clamped at its supports (ClampRule::Support): their boundary
   // stencils are part of its energy. Not stored in result files: the scene and stage I give them.
-  std::optional<SupportFrame> start_support, end_support;
+  std::optional<SupportFrame> start_support = std::nullopt, end_support = std::nullopt;
 };
 
 // Discrete twist at vertex i: signed angle about t^i from the space-parallel transport of m1^{i-1}

@@ -12,35 +12,42 @@ namespace iss {
 
 // A material point of a strand with n edges at coordinate sigma = s / e-bar (s its arc length from
 // x_0), in the interpolated crossing rule (docs/accuracy.md, "Crossings at material points"):
-//   position  x(sigma) = (1 - a) x_j + a x_{j+1},            j = edge, a = fraction;
-//   normal    m2(sigma) = normalize((1 - b) m2^k + b m2^{k+1}), k = first_director, b = director_fraction,
-// the panel normal interpolated between the midpoints of edges k and k + 1 (sigma = k + 1/2 + b), where
-// the discrete directors live. Both interpolations are second-order accurate, so the constraint's
-// location and its director converge with the edge count instead of jumping with it.
+//   position  x(sigma) = sum_a w_a x_{v+a},              a = 0 .. 3,
+//   normal    m2(sigma) = normalize(sum_a u_a m2^{k+a}),  a = 0 .. 3,
+// cubic Lagrange interpolation through the four vertices around sigma (v = first_vertex) and through
+// the four edge midpoints around it (k = first_director, edge k + a's midpoint at sigma = k + a + 1/2),
+// where the discrete directors live; near an end the window keeps its four nodes and shifts inwards.
+// Cubic, not linear: a linear interpolant's error, (1/2) f (1 - f) h^2 x'' with f the point's fraction
+// of its edge, is O(h^2) like the energy's but with a coefficient that changes irregularly with the
+// edge count (f does), which would spoil the energy's clean second order under refinement; the
+// cubic's error is O(h^4).
 struct MaterialPoint {
   double sigma = 0;
-  int edge = 0;
-  double fraction = 0;
+  int edge = 0;  // the edge holding the point (its first vertex)
+  int first_vertex = 0;
+  std::array<double, 4> vertex_weights{};
   int first_director = 0;
-  double director_fraction = 0;
+  std::array<double, 4> director_weights{};
 };
 
 // The material point at sigma on a strand of `edges` edges. sigma must lie within [1/2, n - 1/2],
-// between the first and the last edge midpoint (std::invalid_argument otherwise).
+// between the first and the last edge midpoint, and the strand needs at least 4 edges
+// (std::invalid_argument otherwise).
 MaterialPoint material_point(double sigma, int edges);
 
 namespace overlap_kernel {
 
+// sum_a w_a p_a.
 template <class T>
-refrod::V3<T> lerp(const refrod::V3<T>& a, const refrod::V3<T>& b, double w) {
-  return a * (1.0 - w) + b * w;
+refrod::V3<T> combine(const std::array<refrod::V3<T>, 4>& p, const std::array<double, 4>& w) {
+  return p[0] * w[0] + p[1] * w[1] + p[2] * w[2] + p[3] * w[3];
 }
 
-// The unit panel normal between two edges' normals.
+// The unit panel normal interpolated between four edges' normals.
 template <class T>
-refrod::V3<T> interpolated_normal(const refrod::V3<T>& m2a, const refrod::V3<T>& m2b, double w) {
+refrod::V3<T> interpolated_normal(const std::array<refrod::V3<T>, 4>& m2, const std::array<double, 4>& w) {
   using std::sqrt;
-  const refrod::V3<T> m = lerp(m2a, m2b, w);
+  const refrod::V3<T> m = combine(m2, w);
   return m * (1.0 / sqrt(dot(m, m)));
 }
 

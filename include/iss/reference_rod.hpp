@@ -205,14 +205,15 @@ LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const d
                                       std::span<const double> q_bottom, int l, double d,
                                       ConstraintOrder order = ConstraintOrder::Hessian);
 // Overlap at material points (the interpolated crossing rule, overlap_kernels.hpp): the top strand's
-// point at coordinate top_sigma over the bottom strand's at bottom_sigma, D their positions'
-// difference, m2 the top's panel normal interpolated between edges k and k + 1 there. dofs: top
-// x_k, x_{k+1}, x_{k+2}, theta^k, theta^{k+1}, bottom x_l, x_{l+1} (l the edge holding its point).
-LocalConstraint<2, 17> interpolated_overlap_paper(const ReferenceRod& top, std::span<const double> q_top,
+// point at coordinate top_sigma over the bottom strand's at bottom_sigma, D their interpolated
+// positions' difference, m2 the top's panel normal interpolated between its edges k .. k+3 there
+// (k = MaterialPoint::first_director). dofs: top x_k .. x_{k+4}, theta^k .. theta^{k+3}, bottom
+// x_v .. x_{v+3} (v = MaterialPoint::first_vertex of its point).
+LocalConstraint<2, 31> interpolated_overlap_paper(const ReferenceRod& top, std::span<const double> q_top,
                                                   double top_sigma, const ReferenceRod& bottom,
                                                   std::span<const double> q_bottom, double bottom_sigma, double d,
                                                   ConstraintOrder order = ConstraintOrder::Hessian);
-LocalConstraint<3, 17> interpolated_overlap_vector(const ReferenceRod& top, std::span<const double> q_top,
+LocalConstraint<3, 31> interpolated_overlap_vector(const ReferenceRod& top, std::span<const double> q_top,
                                                    double top_sigma, const ReferenceRod& bottom,
                                                    std::span<const double> q_bottom, double bottom_sigma, double d,
                                                    ConstraintOrder order = ConstraintOrder::Hessian);
@@ -224,11 +225,12 @@ LocalConstraint<1, 4> end_frame_alignment_of_edge(const ReferenceRod& rod, const
 // The panel normal m2^j (3 rows), which the overlap constraints need.
 LocalConstraint<3, 4> panel_normal_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
                                            ConstraintOrder order = ConstraintOrder::Hessian);
-// The panel normal interpolated between edges k and k + 1 with weight w (overlap_kernels.hpp), from
-// their vectors and angles; dofs {0, 0 .. 7} for (e^k, theta^k, e^{k+1}, theta^{k+1}).
-LocalConstraint<3, 8> interpolated_panel_normal_of_edges(const ReferenceRod& rod, const Vec3& ek, double theta_k,
-                                                         const Vec3& ek1, double theta_k1, int k, double w,
-                                                         ConstraintOrder order = ConstraintOrder::Hessian);
+// The panel normal interpolated between edges k .. k+3 with weights w (overlap_kernels.hpp), from
+// their vectors and angles; dofs {0, 0 .. 15} for (e^{k+a}, theta^{k+a}), a = 0 .. 3.
+LocalConstraint<3, 16> interpolated_panel_normal_of_edges(const ReferenceRod& rod, const std::array<Vec3, 4>& edges,
+                                                          const std::array<double, 4>& thetas, int k,
+                                                          const std::array<double, 4>& weights,
+                                                          ConstraintOrder order = ConstraintOrder::Hessian);
 
 // ---------------------------------------------------------------------------------------------
 // The templated kernels (any scalar with +, -, *, / against double and itself, and sqrt, sin, cos,

@@ -32,7 +32,7 @@ struct RodParameters {
   Vec3 reference_director = Vec3::UnitY();  // unit, perpendicular to reference_tangent
   // Supports whose frame the strand is clamped to (before edge 0, after edge n-1); none: the ends
   // are held by fixed degrees of freedom and constraints only.
-  std::optional<SupportFrame> start_support, end_support;
+  std::optional<SupportFrame> start_support = std::nullopt, end_support = std::nullopt;
   const std::optional<SupportFrame>& support(StrandEnd end) const {
     return end == StrandEnd::Start ? start_support : end_support;
   }
