@@ -18,6 +18,7 @@ add_library(iss_core STATIC
   output_file.cpp
   result_reader.cpp
   check.cpp
+  dense_multipliers.cpp
   stability.cpp
   reference_stage_problem.cpp
   kkt_system.cpp

@@ -3,24 +3,16 @@
 #include <Eigen/Dense>
 #include <numeric>
 
+#include "iss/dense_multipliers.hpp"
 #include "iss/reference_stage_problem.hpp"
 
 namespace iss {
 
 ReducedCurvature reduced_curvature(Problem& p, std::span<const double> x) {
   const int n = p.num_variables(), m = p.num_constraints();
-  std::vector<double> g(n);
-  p.gradient(x, g);
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, n);
-  {
-    const auto& js = p.jacobian_structure();
-    std::vector<double> v(js.size());
-    p.jacobian_values(x, v);
-    for (size_t e = 0; e < js.size(); ++e) A(js[e].row, js[e].col) += v[e];
-  }
-  const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
-  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.transpose());
-  const Eigen::VectorXd lam = m > 0 ? Eigen::VectorXd(qr.solve(-gv)) : Eigen::VectorXd();
+  const DenseMultipliers d = dense_multipliers(p, x);
+  const Eigen::VectorXd& lam = d.lambda;
+  const auto& qr = d.jacobian_transpose_qr;
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   {
     const auto& hs = p.hessian_structure();

@@ -7,6 +7,7 @@
 #include <vector>
 #include <stdexcept>
 
+#include "iss/dense_multipliers.hpp"
 #include "iss/pipeline.hpp"
 #include "iss/stages.hpp"
 
@@ -93,20 +94,12 @@ StageForces stage_forces(const Scene& scene, const LoadedResult& r, size_t stage
   StageProblem p = make_stage(st.kind, scene, all, fixed_source, q, overlaps, r.overlap);
 
   const int n = p.num_variables(), m = p.num_constraints();
-  std::vector<double> x(n), g(n);
+  std::vector<double> x(n);
   p.start_point(x);  // the stage is built at the result's geometry
-  p.gradient(x, g);
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, n);
-  {
-    const auto& js = p.jacobian_structure();
-    std::vector<double> v(js.size());
-    p.jacobian_values(x, v);
-    for (size_t e = 0; e < js.size(); ++e) A(js[e].row, js[e].col) += v[e];
-  }
-  const Eigen::Map<const Eigen::VectorXd> gv(g.data(), n);
-  // Least-squares multipliers of g + A^T lambda = 0, the verdict's (verdict.hpp).
-  const Eigen::VectorXd lambda =
-      m > 0 ? Eigen::VectorXd(Eigen::ColPivHouseholderQR<Eigen::MatrixXd>(A.transpose()).solve(-gv)) : Eigen::VectorXd();
+  const DenseMultipliers d = dense_multipliers(p, x);  // the verdict's least-squares multipliers
+  const Eigen::VectorXd& gv = d.gradient;
+  const Eigen::VectorXd& lambda = d.lambda;
+  const Eigen::MatrixXd& A = d.jacobian;
 
   StageForces out;
   const Eigen::VectorXd res = m > 0 ? Eigen::VectorXd(gv + A.transpose() * lambda) : Eigen::VectorXd(gv);
