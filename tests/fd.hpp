@@ -1,5 +1,6 @@
 #pragma once
-// Central finite-difference checker and random rod configurations shared by the derivative tests.
+// Central finite-difference checker, a problem's derivatives as dense matrices for it, and random
+// rod configurations and points shared by the derivative tests.
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -7,6 +8,7 @@
 #include <span>
 #include <vector>
 
+#include "iss/problem.hpp"
 #include "iss/rod.hpp"
 
 namespace iss::test {
@@ -33,6 +35,69 @@ inline double fd_relative_error(const std::function<void(std::span<const double>
     scale = std::max(scale, std::abs(Jfd[i]));
   }
   return err / scale;
+}
+
+// The constraint Jacobian at x, dense row-major (m x n).
+inline std::vector<double> dense_jacobian(Problem& p, const std::vector<double>& x) {
+  const int n = p.num_variables(), m = p.num_constraints();
+  const auto& s = p.jacobian_structure();
+  std::vector<double> v(s.size()), J(static_cast<size_t>(m) * n, 0.0);
+  p.jacobian_values(x, v);
+  for (size_t k = 0; k < s.size(); ++k) J[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
+  return J;
+}
+
+// Full symmetric Hessian of the Lagrangian `of` f + l^T c at x, dense (n x n), from the
+// lower-triangle triplets.
+inline std::vector<double> dense_hessian(Problem& p, const std::vector<double>& x, double of,
+                                         const std::vector<double>& l) {
+  const int n = p.num_variables();
+  const auto& s = p.hessian_structure();
+  std::vector<double> v(s.size()), H(static_cast<size_t>(n) * n, 0.0);
+  p.hessian_values(x, of, l, v);
+  for (size_t k = 0; k < s.size(); ++k) {
+    H[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
+    if (s[k].row != s[k].col) H[static_cast<size_t>(s[k].col) * n + s[k].row] += v[k];
+  }
+  return H;
+}
+
+// fd_relative_error of a problem's gradient, of its constraint Jacobian, and of its Hessian of the
+// Lagrangian `of` f + l^T c against differences of that Lagrangian's gradient, all at x.
+struct DerivativeErrors {
+  double gradient = 0, jacobian = 0, lagrangian_hessian = 0;
+};
+
+inline DerivativeErrors derivative_errors(Problem& p, const std::vector<double>& x, double of,
+                                          const std::vector<double>& l) {
+  const int n = p.num_variables(), m = p.num_constraints();
+  DerivativeErrors err;
+  std::vector<double> g(n);
+  p.gradient(x, g);
+  const auto energy = [&](std::span<const double> y, std::span<double> o) { o[0] = p.energy(y); };
+  err.gradient = fd_relative_error(energy, x, 1, g);
+  const auto constraints = [&](std::span<const double> y, std::span<double> c) { p.constraints(y, c); };
+  err.jacobian = fd_relative_error(constraints, x, m, dense_jacobian(p, x));
+  const auto& s = p.jacobian_structure();
+  const auto lagrangian_gradient = [&](std::span<const double> y, std::span<double> out) {
+    std::vector<double> gy(n), jv(s.size());
+    p.gradient(y, gy);
+    p.jacobian_values(y, jv);
+    for (int i = 0; i < n; ++i) out[i] = of * gy[i];
+    for (size_t k = 0; k < s.size(); ++k) out[s[k].col] += l[s[k].row] * jv[k];
+  };
+  err.lagrangian_hessian = fd_relative_error(lagrangian_gradient, x, n, dense_hessian(p, x, of, l));
+  return err;
+}
+
+// A point near the problem's start: every variable moved by up to amp (uniformly, from `seed`).
+inline std::vector<double> near_start(Problem& p, unsigned seed, double amp) {
+  std::vector<double> x(p.num_variables());
+  p.start_point(x);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(-amp, amp);
+  for (auto& v : x) v += U(rng);
+  return x;
 }
 
 // A smooth, non-degenerate random strand: edges near e-bar but not on it (so the tests also cover

@@ -2,103 +2,59 @@
 // constraints (plus the closures of its clamps), exact derivatives.
 #include <catch2/catch.hpp>
 
-#include "case_study.hpp"
+#include "case_study_stages.hpp"
 #include "fd.hpp"
 #include "iss/edge_stage_problem.hpp"
-#include "iss/pipeline.hpp"
 
 using namespace iss;
 using namespace iss::test;
 
-namespace {
-
-std::vector<std::vector<double>> perturbed_starts(const Scene& sc, unsigned seed, double amp) {
-  std::vector<std::vector<double>> q;
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(-amp, amp);
-  for (const auto& s : sc.strands) {
-    q.push_back(elastica_start(s, make_rod(s)));
-    for (auto& v : q.back()) v += U(rng);
-  }
-  return q;
-}
-
-Scene with_crossing_point(Scene sc, CrossingPoint point) {
-  for (auto& c : sc.crossings) c.point = point;
-  return sc;
-}
-
-struct Stages {
-  CrossingPoint point = CrossingPoint::NearestVertex;
-  Scene sc = with_crossing_point(case_study_scene(), point);
-  std::vector<std::vector<double>> q = perturbed_starts(sc, 9, 0.02);
-  std::vector<SceneOverlap> ov = select_overlaps(sc, q);
-  StageProblem make(StageKind k, OverlapForm f) const {
-    return make_stage(k, sc, {0, 1, 2}, q, q, k == StageKind::Interlaced ? ov : std::vector<SceneOverlap>{}, f);
-  }
-};
-
-// A point near the start: every variable moved by up to amp.
-std::vector<double> near_start(Problem& p, unsigned seed, double amp) {
-  std::vector<double> x(p.num_variables());
-  p.start_point(x);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(-amp, amp);
-  for (auto& v : x) v += U(rng);
-  return x;
-}
-
-}  // namespace
-
 TEST_CASE("edge-vector stage: same energy and constraints as the Bishop stage at the same geometry", "[edge-stage]") {
   const CrossingPoint point = GENERATE(CrossingPoint::NearestVertex, CrossingPoint::Interpolated);
   INFO("crossing point " << to_string(point));
-  Stages S{point};
-  for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
-    for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
-      if (k != StageKind::Interlaced && f == OverlapForm::Paper) continue;
-      INFO(to_string(k) << " " << to_string(f));
-      auto bp = S.make(k, f);
-      EdgeStageProblem ep(bp);
-      REQUIRE(ep.bishop_rows() == bp.num_constraints());
-      // Closures: stage I one per strand (vertex n), stages II and III one per strand (n-1 from 1).
-      REQUIRE(ep.num_constraints() == bp.num_constraints() + 9);
-      // At the start the closures hold and the two stages are the same point.
-      std::vector<double> x0(ep.num_variables()), xb0(bp.num_variables());
-      ep.start_point(x0);
-      bp.start_point(xb0);
-      CHECK(ep.energy(x0) == Approx(bp.energy(xb0)).epsilon(1e-12));
-      std::vector<double> c0(ep.num_constraints());
-      ep.constraints(x0, c0);
-      for (int r = ep.bishop_rows(); r < ep.num_constraints(); ++r) CHECK(std::abs(c0[r]) <= 1e-14);
-      // Away from the start, through the geometry: the Bishop rows at the full geometry (its last
-      // clamped vertices where the edges put them) and the closures' offsets of those vertices.
-      const auto x = near_start(ep, 4, 0.01);
-      const auto qb = ep.bishop_full_point(x);
-      SystemState st;
-      evaluate_state(bp.system(), qb, st);
-      double Eb = 0;
-      for (size_t r = 0; r < st.rods.size(); ++r) Eb += iss::energy(bp.system().rods[r], st.rods[r]).total();
-      CHECK(ep.energy(x) == Approx(Eb).epsilon(1e-11));
-      std::vector<double> ce(ep.num_constraints()), cb(bp.num_constraints());
-      ep.constraints(x, ce);
-      bp.constraint_set().evaluate(bp.system(), st, cb);
-      for (int i = 0; i < bp.num_constraints(); ++i) CHECK(ce[i] == Approx(cb[i]).margin(1e-9));
-      const auto qf = bp.fixed_values();
-      int row = ep.bishop_rows();
-      for (size_t r = 0; r < st.rods.size(); ++r) {
-        const int n = bp.system().rods[r].edges(), off = bp.system().offset[r];
-        const int a = k == StageKind::Elastica ? 0 : 1, b = k == StageKind::Elastica ? n : n - 1;
-        for (int c = 0; c < 3; ++c, ++row) {
-          const double moved = qb[off + 3 * b + c] - qb[off + 3 * a + c];
-          const double clamped = qf[off + 3 * b + c] - qf[off + 3 * a + c];
-          CHECK(ce[row] == Approx(moved - clamped).margin(1e-12));
-        }
+  CaseStudyStages S{point};
+  for (const auto [k, f] : stage_forms()) {
+    INFO(to_string(k) << " " << to_string(f));
+    auto bp = S.make(k, f);
+    EdgeStageProblem ep(bp);
+    REQUIRE(ep.bishop_rows() == bp.num_constraints());
+    // Closures: stage I one per strand (vertex n), stages II and III one per strand (n-1 from 1).
+    REQUIRE(ep.num_constraints() == bp.num_constraints() + 9);
+    // At the start the closures hold and the two stages are the same point.
+    std::vector<double> x0(ep.num_variables()), xb0(bp.num_variables());
+    ep.start_point(x0);
+    bp.start_point(xb0);
+    CHECK(ep.energy(x0) == Approx(bp.energy(xb0)).epsilon(1e-12));
+    std::vector<double> c0(ep.num_constraints());
+    ep.constraints(x0, c0);
+    for (int r = ep.bishop_rows(); r < ep.num_constraints(); ++r) CHECK(std::abs(c0[r]) <= 1e-14);
+    // Away from the start, through the geometry: the Bishop rows at the full geometry (its last
+    // clamped vertices where the edges put them) and the closures' offsets of those vertices.
+    const auto x = near_start(ep, 4, 0.01);
+    const auto qb = ep.bishop_full_point(x);
+    SystemState st;
+    evaluate_state(bp.system(), qb, st);
+    double Eb = 0;
+    for (size_t r = 0; r < st.rods.size(); ++r) Eb += iss::energy(bp.system().rods[r], st.rods[r]).total();
+    CHECK(ep.energy(x) == Approx(Eb).epsilon(1e-11));
+    std::vector<double> ce(ep.num_constraints()), cb(bp.num_constraints());
+    ep.constraints(x, ce);
+    bp.constraint_set().evaluate(bp.system(), st, cb);
+    for (int i = 0; i < bp.num_constraints(); ++i) CHECK(ce[i] == Approx(cb[i]).margin(1e-9));
+    const auto qf = bp.fixed_values();
+    int row = ep.bishop_rows();
+    for (size_t r = 0; r < st.rods.size(); ++r) {
+      const int n = bp.system().rods[r].edges(), off = bp.system().offset[r];
+      const int a = k == StageKind::Elastica ? 0 : 1, b = k == StageKind::Elastica ? n : n - 1;
+      for (int c = 0; c < 3; ++c, ++row) {
+        const double moved = qb[off + 3 * b + c] - qb[off + 3 * a + c];
+        const double clamped = qf[off + 3 * b + c] - qf[off + 3 * a + c];
+        CHECK(ce[row] == Approx(moved - clamped).margin(1e-12));
       }
-      // Back from the Bishop geometry to the same point.
-      const auto x2 = ep.point_from_bishop(qb);
-      for (size_t i = 0; i < x.size(); ++i) CHECK(x2[i] == Approx(x[i]).margin(1e-12));
     }
+    // Back from the Bishop geometry to the same point.
+    const auto x2 = ep.point_from_bishop(qb);
+    for (size_t i = 0; i < x.size(); ++i) CHECK(x2[i] == Approx(x[i]).margin(1e-12));
   }
 }
 
@@ -106,43 +62,21 @@ TEST_CASE("edge-vector stage: gradient, Jacobian and Hessian of the Lagrangian m
           "[edge-stage]") {
   const CrossingPoint point = GENERATE(CrossingPoint::NearestVertex, CrossingPoint::Interpolated);
   INFO("crossing point " << to_string(point));
-  Stages S{point};
-  for (StageKind k : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
-    for (OverlapForm f : {OverlapForm::Vector, OverlapForm::Paper}) {
-      if (k != StageKind::Interlaced && f == OverlapForm::Paper) continue;
-      auto bp = S.make(k, f);
-      EdgeStageProblem p(bp);
-      const int n = p.num_variables(), m = p.num_constraints();
-      const auto x = near_start(p, 6, 0.005);
-      std::mt19937 rng(7);
-      std::uniform_real_distribution<double> U(-1.0, 1.0);
-      std::vector<double> lambda(m);
-      for (auto& l : lambda) l = 100 * U(rng);
-      INFO(to_string(k) << " " << to_string(f));
-      std::vector<double> g(n);
-      p.gradient(x, g);
-      CHECK(fd_relative_error([&](std::span<const double> y, std::span<double> o) { o[0] = p.energy(y); }, x, 1, g) <= 1e-6);
-      const auto& J = p.jacobian_structure();
-      std::vector<double> vals(J.size()), Jd(static_cast<size_t>(m) * n, 0.0);
-      p.jacobian_values(x, vals);
-      for (size_t e = 0; e < J.size(); ++e) Jd[static_cast<size_t>(J[e].row) * n + J[e].col] += vals[e];
-      CHECK(fd_relative_error([&](std::span<const double> y, std::span<double> c) { p.constraints(y, c); }, x, m, Jd) <= 1e-6);
-      const auto& H = p.hessian_structure();
-      std::vector<double> hv(H.size()), Hd(static_cast<size_t>(n) * n, 0.0);
-      p.hessian_values(x, 0.7, lambda, hv);
-      for (size_t e = 0; e < H.size(); ++e) {
-        REQUIRE(H[e].row >= H[e].col);
-        Hd[static_cast<size_t>(H[e].row) * n + H[e].col] += hv[e];
-        if (H[e].row != H[e].col) Hd[static_cast<size_t>(H[e].col) * n + H[e].row] += hv[e];
-      }
-      auto lag_grad = [&](std::span<const double> y, std::span<double> out) {
-        std::vector<double> gg(n), jv(J.size());
-        p.gradient(y, gg);
-        p.jacobian_values(y, jv);
-        for (int i = 0; i < n; ++i) out[i] = 0.7 * gg[i];
-        for (size_t e = 0; e < J.size(); ++e) out[J[e].col] += lambda[J[e].row] * jv[e];
-      };
-      CHECK(fd_relative_error(lag_grad, x, n, Hd) <= 1e-6);
-    }
+  CaseStudyStages S{point};
+  for (const auto [k, f] : stage_forms()) {
+    auto bp = S.make(k, f);
+    EdgeStageProblem p(bp);
+    const int m = p.num_constraints();
+    const auto x = near_start(p, 6, 0.005);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> U(-1.0, 1.0);
+    std::vector<double> lambda(m);
+    for (auto& l : lambda) l = 100 * U(rng);
+    INFO(to_string(k) << " " << to_string(f));
+    for (const auto& e : p.hessian_structure()) REQUIRE(e.row >= e.col);  // the lower triangle
+    const auto err = derivative_errors(p, x, 0.7, lambda);
+    CHECK(err.gradient <= 1e-6);
+    CHECK(err.jacobian <= 1e-6);
+    CHECK(err.lagrangian_hessian <= 1e-6);
   }
 }

@@ -16,20 +16,6 @@
 using namespace iss;
 using namespace iss::test;
 
-namespace {
-
-// An in-plane point near the start of strand s: the polygon arch, every coordinate moved a little.
-std::vector<double> near_start(PlanarElasticaProblem& p, unsigned seed, double amp) {
-  std::vector<double> x(p.num_variables());
-  p.start_point(x);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(-amp, amp);
-  for (auto& v : x) v += U(rng);
-  return x;
-}
-
-}  // namespace
-
 TEST_CASE("planar elastica: energy and constraints equal the Bishop stage I at the same planar shape",
           "[planar]") {
   const Scene sc = case_study_scene();

@@ -17,28 +17,6 @@ using std::span;
 
 namespace {
 
-std::vector<double> dense_jacobian(Problem& p, const std::vector<double>& x) {
-  const int n = p.num_variables(), m = p.num_constraints();
-  const auto& s = p.jacobian_structure();
-  std::vector<double> v(s.size()), J(static_cast<size_t>(m) * n, 0.0);
-  p.jacobian_values(x, v);
-  for (size_t k = 0; k < s.size(); ++k) J[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
-  return J;
-}
-
-// Full symmetric Hessian of the Lagrangian, from the lower-triangle triplets.
-std::vector<double> dense_hessian(Problem& p, const std::vector<double>& x, double of, const std::vector<double>& l) {
-  const int n = p.num_variables();
-  const auto& s = p.hessian_structure();
-  std::vector<double> v(s.size()), H(static_cast<size_t>(n) * n, 0.0);
-  p.hessian_values(x, of, l, v);
-  for (size_t k = 0; k < s.size(); ++k) {
-    H[static_cast<size_t>(s[k].row) * n + s[k].col] += v[k];
-    if (s[k].row != s[k].col) H[static_cast<size_t>(s[k].col) * n + s[k].row] += v[k];
-  }
-  return H;
-}
-
 // Checks gradient, Jacobian and Hessian of the Lagrangian of a test problem against central differences.
 void check_derivatives(Problem& p, const std::vector<double>& x, const std::vector<double>& lambda) {
   const int n = p.num_variables(), m = p.num_constraints();
