@@ -95,24 +95,39 @@ void BM_NewtonStageThree(benchmark::State& state, const std::string& name) {
                                d.hessian_s - d.factorization_s - d.solve_s) * per;
 }
 
-// One numeric LDL^T factorisation of the KKT matrix of the same problem at its start point (the
-// Hessian of the energy there, the constraint block regularised as newton's is), its pattern ordered
-// and analysed once outside the timing.
+// The KKT matrix of a problem at its start point (the Hessian of the energy there, the constraint
+// block regularised as newton's is), its pattern ordered and analysed, assembled, not factorised;
+// with the values it was assembled from, which KktSystem reads again in its solves.
+struct StartKkt {
+  std::vector<double> hessian, jacobian;
+  std::unique_ptr<iss::KktSystem> kkt;
+};
+
+std::unique_ptr<StartKkt> kkt_at_start(iss::Problem& p) {
+  const int n = p.num_variables(), m = p.num_constraints();
+  auto out = std::make_unique<StartKkt>();
+  std::vector<double> x(n), lambda(m, 0.0);
+  out->hessian.resize(p.hessian_structure().size());
+  out->jacobian.resize(p.jacobian_structure().size());
+  p.start_point(x);
+  p.hessian_values(x, 1.0, lambda, out->hessian);
+  p.jacobian_values(x, out->jacobian);
+  out->kkt = std::make_unique<iss::KktSystem>(n, m, p.hessian_structure(), p.jacobian_structure());
+  double h_max = 0;
+  for (double v : out->hessian) h_max = std::max(h_max, std::abs(v));
+  out->kkt->assemble(out->hessian.data(), out->jacobian.data(), 1e-8 * h_max, 1e-4 / std::max(h_max, 1e-300));
+  return out;
+}
+
+// One numeric LDL^T factorisation of the KKT matrix of stage III at its start point (kkt_at_start:
+// the ordering and analysis outside the timing).
 void BM_Factorisation(benchmark::State& state, const std::string& name) {
   const auto s3 = stage_three(name);
-  iss::Problem& p = *s3->problem;
-  const int n = p.num_variables(), m = p.num_constraints();
-  std::vector<double> x(n), lambda(m, 0.0), h(p.hessian_structure().size()), a(p.jacobian_structure().size());
-  p.start_point(x);
-  p.hessian_values(x, 1.0, lambda, h);
-  p.jacobian_values(x, a);
-  iss::KktSystem kkt(n, m, p.hessian_structure(), p.jacobian_structure());
-  double h_max = 0;
-  for (double v : h) h_max = std::max(h_max, std::abs(v));
-  kkt.assemble(h.data(), a.data(), 1e-8 * h_max, 1e-4 / std::max(h_max, 1e-300));
+  const auto start = kkt_at_start(*s3->problem);
+  iss::KktSystem& kkt = *start->kkt;
   int pos = 0, neg = 0;
   for (auto _ : state) benchmark::DoNotOptimize(kkt.factorize(pos, neg));
-  state.counters["kkt_rows"] = n + m;
+  state.counters["kkt_rows"] = s3->problem->num_variables() + s3->problem->num_constraints();
   state.counters["kkt_nonzeros"] = static_cast<double>(kkt.nonzeros());
 }
 
@@ -121,16 +136,8 @@ void BM_Factorisation(benchmark::State& state, const std::string& name) {
 // with Eigen's bit for bit (KktSystem performs the same operations in the same order).
 void BM_FactorisationEigen(benchmark::State& state, const std::string& name) {
   const auto s3 = stage_three(name);
-  iss::Problem& p = *s3->problem;
-  const int n = p.num_variables(), m = p.num_constraints();
-  std::vector<double> x(n), lambda(m, 0.0), h(p.hessian_structure().size()), a(p.jacobian_structure().size());
-  p.start_point(x);
-  p.hessian_values(x, 1.0, lambda, h);
-  p.jacobian_values(x, a);
-  iss::KktSystem kkt(n, m, p.hessian_structure(), p.jacobian_structure());
-  double h_max = 0;
-  for (double v : h) h_max = std::max(h_max, std::abs(v));
-  kkt.assemble(h.data(), a.data(), 1e-8 * h_max, 1e-4 / std::max(h_max, 1e-300));
+  const auto start = kkt_at_start(*s3->problem);
+  iss::KktSystem& kkt = *start->kkt;
   int pos = 0, neg = 0;
   kkt.factorize(pos, neg);
   using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
