@@ -89,6 +89,16 @@ def draw_shape(ax, result, triaxial):
     ax.set_zlabel("z (m)")
 
 
+def plan_and_shape_figure(scene, result, triaxial):
+    """The weave's plan and, given an iss-result/1 document (else None), its last stage's shape beside it."""
+    fig = plt.figure(figsize=(11 if result else 5.5, 5.2))
+    draw_plan(fig.add_subplot(1, 2 if result else 1, 1), scene, triaxial)
+    if result:
+        draw_shape(fig.add_subplot(1, 2, 2, projection="3d"), result, triaxial)
+    fig.tight_layout()
+    return fig
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scene")
@@ -102,16 +112,11 @@ def main():
         with open(args.result) as f:
             result = json.load(f)
     triaxial = any(s["id"].startswith("a") for s in scene["strands"])
-    fig = plt.figure(figsize=(11 if result else 5.5, 5.2))
-    draw_plan(fig.add_subplot(1, 2 if result else 1, 1), scene, triaxial)
-    if result:
-        draw_shape(fig.add_subplot(1, 2, 2, projection="3d"), result, triaxial)
-    fig.tight_layout()
     try:
-        save_figure(fig, args.out, dpi=150)
+        save_figure(plan_and_shape_figure(scene, result, triaxial), args.out, dpi=150)
     except OutputFileError as e:
         print(f"weave_figure.py: {e}", file=sys.stderr)
-        return e.exit_code()
+        return e.exit_code
     print(f"wrote {args.out}")
     return 0
 

@@ -24,7 +24,7 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "scripts"))
 from output_file import OutputFileError, save_figure, write_output_file  # noqa: E402
 from study_csv import StudyTableError, read_runs  # noqa: E402
-from weave_figure import draw_plan, draw_shape  # noqa: E402
+from weave_figure import plan_and_shape_figure  # noqa: E402
 
 STAGES = ["elastica", "twisted", "interlaced"]
 
@@ -116,16 +116,14 @@ def main():
             best = by.get((largest, "newton"), {}).get("interlaced")
         with open(size[largest][3]) as f:
             scene = json.load(f)
-        fig = plt.figure(figsize=(11, 5.2))
-        draw_plan(fig.add_subplot(1, 2, 1), scene, False)
+        result = None
         if best is not None:
             with open(os.path.join(args.study_dir, "results", best["run"] + ".json")) as f:
-                draw_shape(fig.add_subplot(1, 2, 2, projection="3d"), json.load(f), False)
-        fig.tight_layout()
-        save_figure(fig, os.path.join(out_dir, "largest-weave.png"), dpi=150)
+                result = json.load(f)
+        save_figure(plan_and_shape_figure(scene, result, False), os.path.join(out_dir, "largest-weave.png"), dpi=150)
     except OutputFileError as e:
         print(f"weaves.py: {e}", file=sys.stderr)
-        return e.exit_code()
+        return e.exit_code
     print(f"wrote {out_dir}/weaves.md, time-against-size.png, largest-weave.png")
     return 0
 
