@@ -1,6 +1,9 @@
 #pragma once
-// Central finite-difference checker, a problem's derivatives as dense matrices for it, and random
-// rod configurations and points shared by the derivative tests.
+// Central finite-difference checker, a problem's derivatives as dense matrices for it, the check of
+// a problem's derivatives against it, and random rod configurations and points shared by the
+// derivative tests.
+#include <catch2/catch.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -88,6 +91,17 @@ inline DerivativeErrors derivative_errors(Problem& p, const std::vector<double>&
   };
   err.lagrangian_hessian = fd_relative_error(lagrangian_gradient, x, n, dense_hessian(p, x, of, l));
   return err;
+}
+
+// Checks that the problem's Hessian structure is a lower triangle (REQUIRE) and that its gradient,
+// Jacobian and Hessian of the Lagrangian `of` f + l^T c are within tol of central differences at x.
+inline void check_lagrangian_derivatives(Problem& p, const std::vector<double>& x, double of,
+                                         const std::vector<double>& l, double tol) {
+  for (const auto& e : p.hessian_structure()) REQUIRE(e.row >= e.col);
+  const auto err = derivative_errors(p, x, of, l);
+  CHECK(err.gradient <= tol);
+  CHECK(err.jacobian <= tol);
+  CHECK(err.lagrangian_hessian <= tol);
 }
 
 // A point near the problem's start: every variable moved by up to amp (uniformly, from `seed`).

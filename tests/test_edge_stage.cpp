@@ -73,10 +73,6 @@ TEST_CASE("edge-vector stage: gradient, Jacobian and Hessian of the Lagrangian m
     std::vector<double> lambda(m);
     for (auto& l : lambda) l = 100 * U(rng);
     INFO(to_string(k) << " " << to_string(f));
-    for (const auto& e : p.hessian_structure()) REQUIRE(e.row >= e.col);  // the lower triangle
-    const auto err = derivative_errors(p, x, 0.7, lambda);
-    CHECK(err.gradient <= 1e-6);
-    CHECK(err.jacobian <= 1e-6);
-    CHECK(err.lagrangian_hessian <= 1e-6);
+    check_lagrangian_derivatives(p, x, 0.7, lambda, 1e-6);
   }
 }
