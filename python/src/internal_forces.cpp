@@ -10,6 +10,7 @@
 #include "iss/dense_multipliers.hpp"
 #include "iss/pipeline.hpp"
 #include "iss/stages.hpp"
+#include "iss/support_stencil.hpp"
 
 namespace iss::python {
 
@@ -72,6 +73,17 @@ std::vector<double> bending_length_sensitivity(const StrandGeometry& g) {
     }
     for (int j = i - 1; j <= i; ++j) d[j] += 2.0 * Ei * eb * eb / (len[j] * denom);
   }
+  // A support stencil (support_stencil.hpp) is the same with a virtual edge e-bar T of fixed length.
+  for (StrandEnd end : {StrandEnd::Start, StrandEnd::End}) {
+    const auto& f = end == StrandEnd::Start ? g.start_support : g.end_support;
+    if (!f) continue;
+    const int j = end == StrandEnd::Start ? 0 : n - 1;
+    const auto w = refrod::support_strains(refrod::v3(e[j]), refrod::v3(t[j]), refrod::v3(m1[j]), refrod::v3(m2[j]), *f,
+                                           end, eb);
+    double Eb = 0, Et = 0;
+    refrod::support_energy(w, eb, k, Eb, Et);
+    d[j] += 2.0 * Eb * eb / (len[j] * (eb + e[j].dot(f->tangent)));
+  }
   return d;
 }
 
@@ -109,7 +121,12 @@ StageForces stage_forces(const Scene& scene, const LoadedResult& r, size_t stage
     out.strands.back().axial_force.assign(st.geometry[s].directors.size(), std::numeric_limits<double>::quiet_NaN());
   }
   std::vector<std::vector<double>> sensitivity;
-  for (const auto& g : st.geometry) sensitivity.push_back(bending_length_sensitivity(g));
+  for (size_t s = 0; s < ns; ++s) {  // with the supports' frames of a support clamp
+    StrandGeometry g = st.geometry[s];
+    g.start_support = p.system().rods[s].parameters().start_support;
+    g.end_support = p.system().rods[s].parameters().end_support;
+    sensitivity.push_back(bending_length_sensitivity(g));
+  }
   const auto& cs = p.constraint_set();
   const auto& row_block = cs.row_block();
   for (int row = 0; row < m; ++row) {

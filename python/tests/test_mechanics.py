@@ -106,3 +106,23 @@ def test_what_needs_a_scene_says_so(case_study_result, tmp_path):
         r.internal_forces("interlaced")
     with pytest.raises(KeyError):
         case_study_result.stability("nonsense")
+
+
+def test_support_clamp_force_is_one_vector_along_a_free_strand():
+    # With no load between its supports a strand carries one force vector F through every edge, so
+    # the axial forces are N_j = F . t^j. Under the support clamp every edge has a length constraint
+    # and an axial force, the end edges' including their support stencils' length sensitivity
+    # (docs/python.md): a missing term there would leave edges 0 and n-1 off the fitted F.
+    scene = iss.Scene.load(scene_path("case-study-v1-consistent"))
+    assert all(s.clamp == "support" for s in scene.strands)
+    scene.crossings = []
+    r = iss.solve(scene, stages=["elastica", "twisted"])
+    assert r.converged
+    f = r.internal_forces("twisted")
+    for shape, forces in zip(r.stage("twisted").strands, f.strands):
+        t = np.diff(shape.vertices, axis=0)
+        t /= np.linalg.norm(t, axis=1)[:, None]
+        N = forces.axial_force
+        assert np.all(np.isfinite(N))
+        F, *_ = np.linalg.lstsq(t, N, rcond=None)
+        assert np.max(np.abs(t @ F - N)) < 1e-6 * np.max(np.abs(N))
