@@ -2,6 +2,7 @@
 // checked on sequences with known limits and on one strand against the elliptic-integral elastica.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <map>
 
 #include <sys/wait.h>
 
@@ -148,4 +149,36 @@ TEST_CASE("iss solve --accuracy: exit 1 with the reason when no regime shows, 2 
   CHECK(run("--stages elastica --accuracy 1e-9 --accuracy-levels 4") == 1);
   CHECK_THAT(slurp(err), Catch::Matchers::Contains("not reached within 4 levels"));
   std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("the support clamp gives stages II and III their formal second order, the end-edge clamp does not",
+          "[accuracy][pipeline][clamp]") {
+  // Variant 1 with interpolated crossings, end-edge (the paper's) and support clamps, at 84 ... 672
+  // edges: the observed order of the finest three levels. The interior stencils are midpoint rules,
+  // O(h^2) (docs/model.md, "Energies"); the end-edge clamp adds an O(h) boundary term
+  // (docs/accuracy.md, "Clamps"), which the support clamp removes.
+  std::map<std::string, std::array<RichardsonEstimate, 3>> est;
+  for (const char* name : {"case-study-v1-interpolated", "case-study-v1-consistent"}) {
+    const Scene base = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + name + ".json");
+    std::array<std::vector<double>, 3> energies;
+    for (int n : {84, 168, 336, 672}) {
+      Scene sc = base;
+      for (auto& s : sc.strands) s.edges = n;
+      PipelineOptions po;
+      po.frame = Frame::Reference;
+      const auto r = run_pipeline(sc, "newton", find_solver("newton")->solve, po);
+      INFO(name << " at " << n << " edges");
+      REQUIRE(r.all_converged());
+      for (int k = 0; k < 3; ++k) energies[k].push_back(r.stages[k].energy.total());
+    }
+    for (int k = 0; k < 3; ++k) est[name][k] = richardson(energies[k]);
+  }
+  for (int k = 0; k < 3; ++k) {
+    INFO("stage " << k + 1 << ": order " << est["case-study-v1-consistent"][k].order << " with the support clamp, "
+                  << est["case-study-v1-interpolated"][k].order << " with the end-edge clamp");
+    CHECK(est["case-study-v1-consistent"][k].order == Approx(2.0).margin(0.25));
+  }
+  // Stage I does not see the clamp of the later stages; stage II does.
+  CHECK(est["case-study-v1-interpolated"][0].order == Approx(2.0).margin(0.25));
+  CHECK(est["case-study-v1-interpolated"][1].order < 1.75);
 }

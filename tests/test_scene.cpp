@@ -723,6 +723,50 @@ TEST_CASE("crossing_point: defaults and per crossing, the crossing's wins, unkno
   check_error(s, "strands[0]", "unknown key \"crossing_point\"");
 }
 
+TEST_CASE("clamp: defaults and per strand, the strand's wins, unknown words named", "[scene][clamp]") {
+  json s = base_scene();
+  CHECK(parse(s).strands[0].clamp == iss::ClampRule::EndEdge);  // the paper's rule by default
+  s["defaults"]["clamp"] = "support";
+  CHECK(parse(s).strands[0].clamp == iss::ClampRule::Support);
+  CHECK(parse(s).strands[1].clamp == iss::ClampRule::Support);
+  s["strands"][0]["clamp"] = "end-edge";
+  CHECK(parse(s).strands[0].clamp == iss::ClampRule::EndEdge);
+  CHECK(parse(s).strands[1].clamp == iss::ClampRule::Support);
+  s["strands"][0]["clamp"] = "pinned";
+  check_error(s, "strands[0].clamp", "unknown clamp \"pinned\" (expected \"end-edge\" or \"support\")");
+  s["strands"][0].erase("clamp");
+  s["defaults"]["clamp"] = true;
+  check_error(s, "defaults.clamp", "expected a string");
+  // Crossings do not take it: it is the strand's.
+  s["defaults"].erase("clamp");
+  s["crossings"][0]["clamp"] = "support";
+  check_error(s, "crossings[0]", "unknown key \"clamp\"");
+}
+
+TEST_CASE("variants 1 and 2 have consistent twins: their interpolated twins with the support clamp", "[scene][clamp]") {
+  for (const char* name : {"case-study-v1", "case-study-v2"}) {
+    INFO(name);
+    const Scene a = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + "-interpolated.json"));
+    const Scene b = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + "-consistent.json"));
+    CHECK(b.name == std::string(name) + "-consistent");
+    REQUIRE(a.strands.size() == b.strands.size());
+    for (size_t k = 0; k < a.strands.size(); ++k) {
+      CHECK(a.strands[k].clamp == iss::ClampRule::EndEdge);
+      CHECK(b.strands[k].clamp == iss::ClampRule::Support);
+      CHECK(a.strands[k].start == b.strands[k].start);
+      CHECK(a.strands[k].end == b.strands[k].end);
+      CHECK(a.strands[k].length == b.strands[k].length);
+      CHECK(a.strands[k].twist_end_deg == b.strands[k].twist_end_deg);
+    }
+    REQUIRE(a.crossings.size() == b.crossings.size());
+    for (size_t k = 0; k < a.crossings.size(); ++k) {
+      CHECK(b.crossings[k].point == iss::CrossingPoint::Interpolated);
+      CHECK(a.crossings[k].handle == b.crossings[k].handle);
+      CHECK(a.crossings[k].order == b.crossings[k].order);
+    }
+  }
+}
+
 TEST_CASE("every case-study scene has an interpolated twin that differs only in its name and crossing rule", "[scene]") {
   for (const char* name : {"case-study-v1", "case-study-v2", "case-study-order-1-3-2", "case-study-order-2-1-3",
                            "case-study-order-2-3-1", "case-study-order-3-1-2", "case-study-order-3-2-1"}) {
