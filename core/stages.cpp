@@ -233,7 +233,7 @@ StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<in
       cs.add(plane_constraint(static_cast<int>(r), n - 1, n0));
       cs.add(end_frame_alignment_constraint(static_cast<int>(r), n - 1, n0));
     } else if (spec.clamp == ClampRule::Support) {
-      // The supports' frames are in the rod's energy (support_stencils); every edge and angle is free.
+      // The supports' frames are in the rod's energy (support_stencil.hpp); every edge and angle is free.
       fix_vertex(0, nullptr);
       fix_vertex(n, nullptr);
       for (int j = 0; j < n; ++j) cs.add(edge_length_constraint(static_cast<int>(r), j, eb));
