@@ -15,6 +15,7 @@
 #include "iss/refinement.hpp"
 #include "iss/planar_elastica_problem.hpp"
 #include "iss/reference_stage_problem.hpp"
+#include "iss/stability.hpp"
 #include "iss/stage_cache.hpp"
 
 namespace iss {
@@ -109,6 +110,13 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
   int longest = 0;
   for (const auto& s : scene.strands) longest = std::max(longest, s.edges);
   a.verdict = assess_start(p, longest, tol);
+  // A first-order point the inertia does not certify: the dense reduced Hessian decides, where it is
+  // affordable (it is rarely needed: at saddles, and where the KKT matrix is badly conditioned).
+  if (a.verdict.second_order == Verdict::SecondOrder::Unchecked && a.verdict.finite && a.verdict.feasible &&
+      a.verdict.stationary && p.num_variables() <= kDenseSecondOrderLimit) {
+    const ReducedCurvature rc = stage_reduced_curvature(kind, scene, fixed_source, geometry, overlaps, form);
+    a.verdict.second_order = rc.strict_minimum() ? Verdict::SecondOrder::Minimum : Verdict::SecondOrder::NotMinimum;
+  }
   // A moved clamp is a violated constraint too (it is eliminated from the variables, not absent).
   const double dev = p.fixed_dof_deviation(qfull);
   a.max_violation = std::max(a.verdict.max_violation, dev);
@@ -560,7 +568,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     stage.kkt_residual = a.verdict.kkt_residual;
     stage.stationarity = a.verdict.stationarity.measure;
     stage.stationarity_floor = a.verdict.stationarity.floor;
-    stage.stable = a.verdict.stationarity.minimum;
+    stage.stable = a.verdict.second_order == Verdict::SecondOrder::Minimum;
     for (size_t s = 0; s < ns; ++s) {
       const auto& spec = scene.strands[s];
       stage.strands.push_back({spec.id, geometry[s].rest_edge_length, geometry[s].stiffness, geometry[s].vertices,

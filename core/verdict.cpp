@@ -130,6 +130,7 @@ Verdict assess_point(Problem& p, std::span<const double> x, const VerdictToleran
   if (measured) v.stationarity = newton_stationarity(*measured, measured_x);
   else if (p.has_hessian()) v.stationarity = newton_stationarity(p, x);
   v.stationary = v.stationarity.computed && v.stationarity.measure <= tol.stationarity;
+  if (v.stationarity.minimum) v.second_order = Verdict::SecondOrder::Minimum;
   return v;
 }
 

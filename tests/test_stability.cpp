@@ -7,7 +7,9 @@
 
 #include <Eigen/Dense>
 
+#include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <cstdlib>
 #include <filesystem>
 #include <unistd.h>
@@ -18,7 +20,9 @@
 #include "backends.hpp"
 #include "case_study.hpp"
 #include "cli.hpp"
+#include "iss/check.hpp"
 #include "iss/pipeline.hpp"
+#include "iss/result_io.hpp"
 #include "iss/reference_stage_problem.hpp"
 #include "iss/solvers/registry.hpp"
 #include "iss/stability.hpp"
@@ -89,4 +93,33 @@ TEST_CASE("iss check --curvature prints each stage's second-order class", "[stab
   CHECK(count == 3);
   CHECK(text.find("reduced Hessian (156 directions)") != std::string::npos);
   fs::remove_all(dir);
+}
+
+TEST_CASE("the verdict refuses a saddle: a stage II point ipopt-exact called converged", "[stability][verdict]") {
+  // tests/data/saddle: a scene of the metamorphic suite (b0031-reverse, scripts/make-metamorphic-scenes.py)
+  // and ipopt-exact's result on it, written when the verdict was first order only: its stage II is
+  // feasible and stationary (measure 6e-13) but a saddle, 37 J above the minimum newton finds. The
+  // verdict must not call it converged; stages I and III are strict minima and stay converged.
+  const std::string dir = std::string(ISS_SOURCE_DIR) + "/tests/data/saddle/";
+  const Scene sc = read_scene_file(dir + "scene.json");
+  const LoadedResult r = read_result_file(dir + "ipopt-exact-result.json");
+  REQUIRE(r.stages.size() == 3);
+  REQUIRE(r.stages[1].status == StageStatus::Converged);  // as it was written
+  const CheckReport rep = check_result(sc, r, VerdictTolerances{});
+  REQUIRE(rep.stages.size() == 3);
+  const auto& v = rep.stages[1].verdict;
+  CHECK(v.feasible);
+  CHECK(v.stationary);
+  CHECK(v.second_order == Verdict::SecondOrder::NotMinimum);
+  CHECK_FALSE(v.converged());
+  for (int k : {0, 2}) {
+    INFO("stage " << k + 1);
+    CHECK(rep.stages[k].verdict.converged());
+  }
+  REQUIRE(rep.mismatches.size() == 1);
+  CHECK(rep.mismatches[0].find("stages[1] (twisted): status 'converged' but the recomputed verdict is not converged") !=
+        std::string::npos);
+  const auto rc = result_curvatures(sc, r);
+  CHECK(rc[1].saddle());
+  CHECK(rc[0].strict_minimum());
 }

@@ -117,7 +117,7 @@ struct StageResult {
   RodEnergy energy;
   double max_violation = 0, kkt_residual = 0;
   // The verdict's stationarity measure, its rounding floor (NaN: not estimated) and whether the
-  // reduced Hessian is positive definite there (verdict.hpp).
+  // reduced Hessian is known to be positive definite there (verdict.hpp, Verdict::second_order).
   double stationarity = 0, stationarity_floor = 0;
   bool stable = false;
   std::vector<StrandResult> strands;
@@ -184,14 +184,19 @@ PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver
 std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<std::vector<double>>& q_twisted);
 
 // Re-evaluation of one stage from geometry alone (what `iss check` and the pipeline both use):
-// the stage is rebuilt with its clamps from `fixed_source` (the previous stage's shape), the point is
-// recovered from vertices and directors, and energies, violation and verdict computed.
+// the stage is rebuilt with its clamps from `fixed_source` (the scene's for stage I, the stage I shape
+// after it), the point is recovered from vertices and directors, and energies, violation and verdict
+// computed, second order included (Verdict::second_order, kDenseSecondOrderLimit).
 struct StageAssessment {
   std::vector<RodEnergy> energies;  // per strand, parametrisation-free
   RodEnergy total;
   double max_violation = 0;
   Verdict verdict;
 };
+// Up to this many unknowns assess_stage checks second order with the dense reduced Hessian where the
+// KKT inertia does not certify a minimum (verdict.hpp, Verdict::second_order): a few seconds at most.
+constexpr int kDenseSecondOrderLimit = 1500;
+
 StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vector<std::vector<double>>& fixed_source,
                              const std::vector<StrandGeometry>& geometry, const std::vector<SceneOverlap>& overlaps,
                              OverlapForm form, const VerdictTolerances& tol);

@@ -51,7 +51,14 @@ struct Verdict {
   Stationarity stationarity;
   bool finite = true;
   bool feasible = false, stationary = false;
-  bool converged() const { return finite && feasible && stationary; }
+  // Second order (docs/verdict.md, "Second order"): Minimum when the KKT inertia of the stationarity
+  // measure says the reduced Hessian is positive definite; where it does not, assess_stage decides
+  // from the dense reduced Hessian's eigenvalues on stages small enough for them (Minimum or
+  // NotMinimum: a saddle or a degenerate point), and leaves larger ones Unchecked, judged at first
+  // order only (the inertia of a badly conditioned KKT matrix is not reliable in double precision).
+  enum class SecondOrder { Unchecked, Minimum, NotMinimum };
+  SecondOrder second_order = SecondOrder::Unchecked;
+  bool converged() const { return finite && feasible && stationary && second_order != SecondOrder::NotMinimum; }
 };
 
 // Evaluates the problem at x: feasibility and the KKT residual from `problem`, the stationarity
