@@ -31,7 +31,8 @@ REQUIRED = ["run", "scene", "solver", "label", "edges", "stage", "status", "iter
 NUMERIC = {"edges": int, "iterations": int, "wall_time_s": float, "energy": float, "max_violation": float,
            "kkt_residual": float, "perturbation": float, "seed": int}
 STATUSES = {"converged", "max_iterations", "time_limit", "infeasible", "diverged", "failed"}
-FEASIBILITY, OPTIMALITY = 1e-9, 1e-8  # the verdict's defaults (include/iss/verdict.hpp)
+FEASIBILITY, STATIONARITY = 1e-9, 1e-10  # the verdict's defaults (include/iss/verdict.hpp)
+OPTIMALITY = 1e-8  # a reference line in the KKT residual figure only: the residual does not decide
 
 
 def plot_points(ax, np, pts, colour, label, jitter=None, open_size=6):
@@ -166,9 +167,11 @@ def write_report(rows, inputs, out, include=()):
     w("# Stress report (issue 7)\n")
     w("Written by `scripts/stress/report.py` from %s. A run is one scene × back-end × edges × start "
       "perturbation × seed of a study; it **succeeds** when every one of its stages converged by the "
-      "workbench's verdict (violation ≤ %g, relative KKT residual ≤ %g, from the returned point), "
-      "never by the back-end's own claim. Budgets differ between studies (see `studies/stress/README.md`), "
-      "so rates are given per study too.\n" % (", ".join("`%s`" % p for p in inputs), FEASIBILITY, OPTIMALITY))
+      "workbench's verdict (violation ≤ %g, stationarity measure ≤ %g, and not known to be a saddle: "
+      "docs/verdict.md; from the returned point), never by the back-end's own claim. The relative KKT "
+      "residual is shown for comparison; it does not decide. Budgets differ between studies (see "
+      "`studies/stress/README.md`), so rates are given per study too.\n"
+      % (", ".join("`%s`" % p for p in inputs), FEASIBILITY, STATIONARITY))
     for path in include:
         with open(path) as f:
             title = f.readline().lstrip("# ").strip()
