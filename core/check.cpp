@@ -27,9 +27,10 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
   }
   if (r.scene != scene.name) bad("result is for scene '" + r.scene + "', not '" + scene.name + "'");
   const size_t ns = scene.strands.size();
+  const StrandModels models(scene);
   // Clamps from the scene for stage I, from stage I's shape after it; overlaps from the previous shape.
   std::vector<std::vector<double>> fixed_source(ns);
-  for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
+  for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], models.rods[s]);
   std::vector<std::vector<double>> previous = fixed_source;
   for (size_t k = 0; k < r.stages.size(); ++k) {
     const auto& st = r.stages[k];
@@ -41,7 +42,7 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
     bool shape_ok = st.geometry.size() == ns;
     for (size_t s = 0; shape_ok && s < ns; ++s) {
       const auto& spec = scene.strands[s];
-      const auto rod = make_rod(spec);
+      const BishopRod& rod = models.rods[s];
       const auto& g = st.geometry[s];
       const auto& kk = rod.parameters().stiffness;
       shape_ok = st.ids[s] == spec.id && static_cast<int>(g.directors.size()) == spec.edges &&
@@ -54,7 +55,7 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
     std::vector<SceneOverlap> overlaps;
     if (st.kind == StageKind::Interlaced) {
       try {
-        overlaps = select_overlaps(scene, previous);
+        overlaps = select_overlaps(scene, models, previous);
       } catch (const SceneError& e) {
         bad(where + ": " + e.what());
         return rep;
@@ -75,7 +76,7 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
       }
       if (!same) bad(where + ": overlaps differ from the crossings' selection on the stage II shape");
     }
-    const auto a = assess_stage(st.kind, scene, fixed_source, st.geometry, overlaps, r.overlap, tol);
+    const auto a = assess_stage(st.kind, scene, models, fixed_source, st.geometry, overlaps, r.overlap, tol);
     if (!close(a.total.bending, st.energy.bending, 1e-9, 1e-12))
       bad(where + ": bending energy " + fmt(st.energy.bending) + " J in the file, recomputed " + fmt(a.total.bending));
     if (!close(a.total.twisting, st.energy.twisting, 1e-9, 1e-12))
@@ -102,7 +103,7 @@ CheckReport check_result(const Scene& scene, const LoadedResult& r, const Verdic
          << a.verdict.kkt_residual;
     rep.lines.push_back(line.str());
     rep.stages.push_back(a);
-    previous = dofs_from_geometry(scene, st.geometry);
+    previous = dofs_from_geometry(models, st.geometry);
     if (st.kind == StageKind::Elastica) fixed_source = previous;
   }
   return rep;

@@ -41,14 +41,24 @@ bool PipelineResult::all_converged() const {
   return std::all_of(stages.begin(), stages.end(), [](const StageResult& s) { return s.status == StageStatus::Converged; });
 }
 
-std::vector<std::vector<double>> dofs_from_geometry(const Scene& scene, const std::vector<StrandGeometry>& geometry) {
+std::vector<std::vector<double>> dofs_from_geometry(const StrandModels& models,
+                                                    const std::vector<StrandGeometry>& geometry) {
   std::vector<std::vector<double>> q;
-  for (size_t s = 0; s < scene.strands.size(); ++s)
-    q.push_back(bishop_dofs_from_geometry(make_rod(scene.strands[s]), geometry[s].vertices, geometry[s].directors));
+  for (size_t s = 0; s < models.rods.size(); ++s)
+    q.push_back(bishop_dofs_from_geometry(models.rods[s], geometry[s].vertices, geometry[s].directors));
   return q;
 }
 
+std::vector<std::vector<double>> dofs_from_geometry(const Scene& scene, const std::vector<StrandGeometry>& geometry) {
+  return dofs_from_geometry(StrandModels(scene), geometry);
+}
+
 std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<std::vector<double>>& q) {
+  return select_overlaps(scene, StrandModels(scene), q);
+}
+
+std::vector<SceneOverlap> select_overlaps(const Scene& scene, const StrandModels& models,
+                                          const std::vector<std::vector<double>>& q) {
   std::vector<SceneOverlap> out;
   for (size_t c = 0; c < scene.crossings.size(); ++c) {
     const auto& cr = scene.crossings[c];
@@ -56,7 +66,7 @@ std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<
     std::vector<double> sigma;
     for (const auto& id : cr.order) {
       const int s = scene.strand_index(id);
-      const BishopRod rod = make_rod(scene.strands[s]);
+      const BishopRod& rod = models.rods[s];
       const int n = rod.edges();
       std::ostringstream m;
       if (cr.point == CrossingPoint::Interpolated) {
@@ -99,10 +109,17 @@ std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<
 StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vector<std::vector<double>>& fixed_source,
                              const std::vector<StrandGeometry>& geometry, const std::vector<SceneOverlap>& overlaps,
                              OverlapForm form, const VerdictTolerances& tol) {
+  return assess_stage(kind, scene, StrandModels(scene), fixed_source, geometry, overlaps, form, tol);
+}
+
+StageAssessment assess_stage(StageKind kind, const Scene& scene, const StrandModels& models,
+                             const std::vector<std::vector<double>>& fixed_source,
+                             const std::vector<StrandGeometry>& geometry, const std::vector<SceneOverlap>& overlaps,
+                             OverlapForm form, const VerdictTolerances& tol) {
   std::vector<int> all(scene.strands.size());
   std::iota(all.begin(), all.end(), 0);
-  const auto q = dofs_from_geometry(scene, geometry);
-  StageProblem p = make_stage(kind, scene, all, fixed_source, q, overlaps, form);
+  const auto q = dofs_from_geometry(models, geometry);
+  StageProblem p = make_stage(kind, scene, models, all, fixed_source, q, overlaps, form);
   std::vector<double> qfull;
   for (const auto& qs : q) qfull.insert(qfull.end(), qs.begin(), qs.end());
   StageAssessment a;
@@ -358,10 +375,11 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
   result.perturbation_seed = opt.perturbation_seed;
   result.planar_elastica = opt.planar_elastica;
   const size_t ns = scene.strands.size();
+  const StrandModels models(scene);
 
   // Stage I's clamps come from the scene; its fixed source is the start itself.
   std::vector<std::vector<double>> q_prev(ns), q_fixed(ns);
-  for (size_t s = 0; s < ns; ++s) q_prev[s] = q_fixed[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
+  for (size_t s = 0; s < ns; ++s) q_prev[s] = q_fixed[s] = elastica_start(scene.strands[s], models.rods[s]);
   // The warm start's shape of strand s in stage `kind`, resampled to this scene's edges; empty when the
   // warm start has no such stage.
   const auto warm = [&](StageKind kind, size_t s) -> std::vector<double> {
@@ -376,7 +394,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       g.rest_edge_length = st.strands[s].rest_edge_length;
       g.stiffness = st.strands[s].stiffness;
       const auto r = resample_strand(g, scene.strands[s].edges);
-      return bishop_dofs_from_geometry(make_rod(scene.strands[s]), r.vertices, r.directors);
+      return bishop_dofs_from_geometry(models.rods[s], r.vertices, r.directors);
     }
     return {};
   };
@@ -388,7 +406,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     std::vector<SceneOverlap> overlaps;
     std::vector<std::vector<int>> groups;
     if (kind == StageKind::Interlaced) {
-      overlaps = select_overlaps(scene, q_prev);
+      overlaps = select_overlaps(scene, models, q_prev);
       groups = overlap_components(ns, overlaps);
     } else {
       for (size_t s = 0; s < ns; ++s) groups.push_back({static_cast<int>(s)});
@@ -402,7 +420,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       bool warm_given = false;
       for (int s : grp) {
         in.fixed.push_back(fixed_src[s]);
-        const BishopRod rod = make_rod(scene.strands[s]);
+        const BishopRod& rod = models.rods[s];
         in.start.push_back(kind == StageKind::Twisted ? twisted_start(scene.strands[s], rod, q_prev[s]) : q_prev[s]);
         perturb_start(kind, rod, in.start.back(), opt.start_perturbation, opt.perturbation_seed, s);
         auto warm_q = warm(kind, static_cast<size_t>(s));
@@ -439,7 +457,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
         std::vector<StrandGeometry> geometry;
         for (const auto& st : reused.strands) geometry.push_back({st.vertices, st.directors, st.rest_edge_length, st.stiffness});
         result.stages.push_back(std::move(reused));
-        q_prev = dofs_from_geometry(scene, geometry);
+        q_prev = dofs_from_geometry(models, geometry);
         if (kind == StageKind::Elastica) q_fixed = q_prev;
         continue;
       }
@@ -460,12 +478,11 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       }
       cached.push_back(hit);
       const auto& st = in.warm.empty() ? in.start : in.warm;
-      problems.push_back(make_stage(kind, scene, grp, in.fixed, st, in.overlaps, opt.overlap));
+      problems.push_back(make_stage(kind, scene, models, grp, in.fixed, st, in.overlaps, opt.overlap));
       // The planar elastica has vertex unknowns: where edge-vector unknowns were asked for (long
       // strands, whose vertex form cannot be factorised in double precision) the full stage is solved.
       planar.push_back(!hit && uses_planar_elastica(kind, opt)
-                           ? std::make_unique<PlanarElasticaProblem>(scene.strands[grp[0]],
-                                                                     make_rod(scene.strands[grp[0]]), st[0])
+                           ? std::make_unique<PlanarElasticaProblem>(scene.strands[grp[0]], models.rods[grp[0]], st[0])
                            : nullptr);
       std::vector<double> x0(problems.back().num_variables());
       problems.back().start_point(x0);
@@ -475,7 +492,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     double carried_energy = 0.0;  // strands outside every group (stage III only)
     for (size_t s = 0; s < ns; ++s)
       if (!in_group[s]) {
-        const BishopRod rod = make_rod(scene.strands[s]);
+        const BishopRod& rod = models.rods[s];
         RodState st;
         evaluate_state(rod, q_prev[s], st);
         carried_energy += energy(rod, st).total();
@@ -547,12 +564,12 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     // The verdict, from the geometry alone (exactly what `iss check` recomputes).
     std::vector<StrandGeometry> geometry;
     for (size_t s = 0; s < ns; ++s) {
-      const BishopRod rod = make_rod(scene.strands[s]);
+      const BishopRod& rod = models.rods[s];
       RodState st;
       evaluate_state(rod, q_next[s], st);
       geometry.push_back(strand_geometry(rod, st));
     }
-    const auto a = assess_stage(kind, scene, fixed_src, geometry, overlaps, opt.overlap, opt.verdict);
+    const auto a = assess_stage(kind, scene, models, fixed_src, geometry, overlaps, opt.overlap, opt.verdict);
     stage.status = stage_status(worst, a.verdict);
     if (groups.empty() && a.verdict.converged()) stage.status = StageStatus::Converged;
     stage.energy = a.total;
@@ -579,7 +596,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     if (opt.cache && solved_all_from_usual_start) opt.cache->store_stage(stage_key, stage, opt.run_label);
     result.stages.push_back(std::move(stage));
     // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
-    q_prev = dofs_from_geometry(scene, geometry);
+    q_prev = dofs_from_geometry(models, geometry);
     if (kind == StageKind::Elastica) q_fixed = q_prev;
   }
   return result;

@@ -37,14 +37,16 @@ ReducedCurvature reduced_curvature(Problem& p, std::span<const double> x) {
   return c;
 }
 
-ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene,
+namespace {
+
+ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene, const StrandModels& models,
                                          const std::vector<std::vector<double>>& fixed_source,
                                          const std::vector<StrandGeometry>& geometry,
                                          const std::vector<SceneOverlap>& overlaps, OverlapForm form) {
   std::vector<int> all(scene.strands.size());
   std::iota(all.begin(), all.end(), 0);
-  const auto q = dofs_from_geometry(scene, geometry);
-  const StageProblem bishop = make_stage(kind, scene, all, fixed_source, q, overlaps, form);
+  const auto q = dofs_from_geometry(models, geometry);
+  const StageProblem bishop = make_stage(kind, scene, models, all, fixed_source, q, overlaps, form);
   ReferenceStageProblem ref(bishop);
   const auto scaled = ScaledProblem::from_suggestion(ref);
   Problem& p = scaled ? static_cast<Problem&>(*scaled) : static_cast<Problem&>(ref);
@@ -53,16 +55,26 @@ ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene,
   return reduced_curvature(p, x);
 }
 
+}  // namespace
+
+ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene,
+                                         const std::vector<std::vector<double>>& fixed_source,
+                                         const std::vector<StrandGeometry>& geometry,
+                                         const std::vector<SceneOverlap>& overlaps, OverlapForm form) {
+  return stage_reduced_curvature(kind, scene, StrandModels(scene), fixed_source, geometry, overlaps, form);
+}
+
 std::vector<ReducedCurvature> result_curvatures(const Scene& scene, const LoadedResult& r) {
   // Clamps from the scene for stage I, from stage I's shape after it; overlaps from the previous shape.
   std::vector<std::vector<double>> fixed_source, previous;
-  for (const auto& spec : scene.strands) fixed_source.push_back(elastica_start(spec, make_rod(spec)));
+  const StrandModels models(scene);
+  for (size_t s = 0; s < scene.strands.size(); ++s) fixed_source.push_back(elastica_start(scene.strands[s], models.rods[s]));
   previous = fixed_source;
   std::vector<ReducedCurvature> out;
   for (const auto& st : r.stages) {
-    const auto overlaps = st.kind == StageKind::Interlaced ? select_overlaps(scene, previous) : std::vector<SceneOverlap>{};
-    out.push_back(stage_reduced_curvature(st.kind, scene, fixed_source, st.geometry, overlaps, r.overlap));
-    previous = dofs_from_geometry(scene, st.geometry);
+    const auto overlaps = st.kind == StageKind::Interlaced ? select_overlaps(scene, models, previous) : std::vector<SceneOverlap>{};
+    out.push_back(stage_reduced_curvature(st.kind, scene, models, fixed_source, st.geometry, overlaps, r.overlap));
+    previous = dofs_from_geometry(models, st.geometry);
     if (st.kind == StageKind::Elastica) fixed_source = previous;
   }
   return out;

@@ -22,6 +22,11 @@ BishopRod make_rod(const StrandSpec& s) {
   return BishopRod(p);
 }
 
+StrandModels::StrandModels(const Scene& scene) {
+  rods.reserve(scene.strands.size());
+  for (const auto& s : scene.strands) rods.push_back(make_rod(s));
+}
+
 std::vector<double> elastica_start(const StrandSpec& s, const BishopRod& rod) {
   const int n = s.edges;
   const double eb = s.length / n, span = s.span();
@@ -194,10 +199,17 @@ StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<in
                         const std::vector<std::vector<double>>& fixed_source,
                         const std::vector<std::vector<double>>& start, const std::vector<SceneOverlap>& overlaps,
                         OverlapForm form) {
+  return make_stage(kind, scene, StrandModels(scene), strands, fixed_source, start, overlaps, form);
+}
+
+StageProblem make_stage(StageKind kind, const Scene& scene, const StrandModels& models, const std::vector<int>& strands,
+                        const std::vector<std::vector<double>>& fixed_source,
+                        const std::vector<std::vector<double>>& start, const std::vector<SceneOverlap>& overlaps,
+                        OverlapForm form) {
   RodSystem sys;
   for (size_t r = 0; r < strands.size(); ++r) {
     const StrandSpec& spec = scene.strands[strands[r]];
-    const BishopRod rod = make_rod(spec);
+    const BishopRod& rod = models.rods[strands[r]];
     if (kind == StageKind::Elastica || spec.clamp != ClampRule::Support) {
       sys.add(rod);
       continue;

@@ -181,6 +181,9 @@ PipelineResult run_nested_pipeline(const Scene& scene, const std::string& solver
 
 // Overlaps of stage III, chosen on the stage II shapes (nearest vertices, ties to the lower index).
 // Throws SceneError when a handle's nearest vertex is clamped (0, 1, n-1 or n).
+// `models` are the scene's (StrandModels(scene)); each overload without them builds them.
+std::vector<SceneOverlap> select_overlaps(const Scene& scene, const StrandModels& models,
+                                          const std::vector<std::vector<double>>& q_twisted);
 std::vector<SceneOverlap> select_overlaps(const Scene& scene, const std::vector<std::vector<double>>& q_twisted);
 
 // Re-evaluation of one stage from geometry alone (what `iss check` and the pipeline both use):
@@ -192,6 +195,10 @@ struct StageAssessment {
   double max_violation = 0;
   Verdict verdict;
 };
+StageAssessment assess_stage(StageKind kind, const Scene& scene, const StrandModels& models,
+                             const std::vector<std::vector<double>>& fixed_source,
+                             const std::vector<StrandGeometry>& geometry, const std::vector<SceneOverlap>& overlaps,
+                             OverlapForm form, const VerdictTolerances& tol);
 StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vector<std::vector<double>>& fixed_source,
                              const std::vector<StrandGeometry>& geometry, const std::vector<SceneOverlap>& overlaps,
                              OverlapForm form, const VerdictTolerances& tol);
@@ -202,6 +209,8 @@ StageAssessment assess_stage(StageKind kind, const Scene& scene, const std::vect
 Verdict assess_start(StageProblem& stage, int edges, const VerdictTolerances& tol = {});
 
 // Bishop DOFs of every strand from a stage's geometry.
+std::vector<std::vector<double>> dofs_from_geometry(const StrandModels& models,
+                                                    const std::vector<StrandGeometry>& geometry);
 std::vector<std::vector<double>> dofs_from_geometry(const Scene& scene, const std::vector<StrandGeometry>& geometry);
 
 }  // namespace iss

@@ -32,6 +32,15 @@ struct EnumWords<OverlapForm> {
 Vec3 strand_plane_normal(const StrandSpec& s);
 // The rod of a strand: its reference frame is (chord direction, n0), so the flat strand has theta = 0.
 BishopRod make_rod(const StrandSpec& s);
+// What follows from a scene's strand specs alone: each strand's rod (make_rod). Built once per solve
+// or check and handed to the stages, the overlap selection and the assessment, which would
+// otherwise each rebuild every rod. A stage's rods under the support clamp add their supports' frames
+// to these (make_stage), since those come from the stage I shape.
+struct StrandModels {
+  StrandModels() = default;
+  explicit StrandModels(const Scene& scene);
+  std::vector<BishopRod> rods;  // rods[s] = make_rod(scene.strands[s])
+};
 // Deterministic stage I start, the same for every back-end: the flat strand (m1 = n0) bent into a
 // regular polygon arch of n edges of length e-bar over the chord, bulging upwards (+z side of the
 // vertical plane). Feasible for every stage I constraint.
@@ -96,6 +105,11 @@ std::pair<SupportFrame, SupportFrame> support_frames(const StrandSpec& s, const 
 //     end-edge clamp keeps, and from which the support clamp takes its frames (support_frames));
 //   start: the start point.
 // overlaps (stage III only) must only involve listed strands.
+// `models` are the scene's (StrandModels(scene)); the overload without them builds them.
+StageProblem make_stage(StageKind kind, const Scene& scene, const StrandModels& models, const std::vector<int>& strands,
+                        const std::vector<std::vector<double>>& fixed_source,
+                        const std::vector<std::vector<double>>& start, const std::vector<SceneOverlap>& overlaps = {},
+                        OverlapForm form = OverlapForm::Vector);
 StageProblem make_stage(StageKind kind, const Scene& scene, const std::vector<int>& strands,
                         const std::vector<std::vector<double>>& fixed_source,
                         const std::vector<std::vector<double>>& start, const std::vector<SceneOverlap>& overlaps = {},

@@ -90,20 +90,21 @@ std::vector<double> bending_length_sensitivity(const StrandGeometry& g) {
 StageForces stage_forces(const Scene& scene, const LoadedResult& r, size_t stage) {
   if (stage >= r.stages.size()) throw std::out_of_range("stage_forces: no such stage");
   const size_t ns = scene.strands.size();
+  const StrandModels models(scene);
   std::vector<std::vector<double>> fixed_source(ns);
-  for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], make_rod(scene.strands[s]));
-  if (stage > 0) fixed_source = dofs_from_geometry(scene, r.stages[0].geometry);  // later stages: stage I's shape
+  for (size_t s = 0; s < ns; ++s) fixed_source[s] = elastica_start(scene.strands[s], models.rods[s]);
+  if (stage > 0) fixed_source = dofs_from_geometry(models, r.stages[0].geometry);  // later stages: stage I's shape
   const LoadedStage& st = r.stages[stage];
   if (st.geometry.size() != ns) throw std::invalid_argument("stage_forces: the result's strands are not the scene's");
   std::vector<SceneOverlap> overlaps;
   if (st.kind == StageKind::Interlaced) {
-    const auto q_twisted = stage > 0 ? dofs_from_geometry(scene, r.stages[stage - 1].geometry) : fixed_source;
-    overlaps = select_overlaps(scene, q_twisted);
+    const auto q_twisted = stage > 0 ? dofs_from_geometry(models, r.stages[stage - 1].geometry) : fixed_source;
+    overlaps = select_overlaps(scene, models, q_twisted);
   }
   std::vector<int> all(ns);
   std::iota(all.begin(), all.end(), 0);
-  const auto q = dofs_from_geometry(scene, st.geometry);
-  StageProblem p = make_stage(st.kind, scene, all, fixed_source, q, overlaps, r.overlap);
+  const auto q = dofs_from_geometry(models, st.geometry);
+  StageProblem p = make_stage(st.kind, scene, models, all, fixed_source, q, overlaps, r.overlap);
 
   const int n = p.num_variables(), m = p.num_constraints();
   std::vector<double> x(n);
