@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "iss/alignment_kernel.hpp"
 #include "iss/jets.hpp"
 #include "iss/overlap_kernels.hpp"
 
@@ -98,6 +99,8 @@ std::vector<int> frame_columns(const RodSystem& sys, int rod, int j) {
   return cols;
 }
 
+// Edge j's alignment, its value the shared kernel of alignment_kernel.hpp on t^j and m1^j; the
+// Jacobian differentiates that kernel with first-order jets and chains it through the Bishop frame.
 class EndFrameAlignment final : public ConstraintBlock {
  public:
   EndFrameAlignment(int rod, int edge, const Vec3& d) : rod_(rod), j_(edge), d_(d.normalized()) {}
@@ -112,16 +115,20 @@ class EndFrameAlignment final : public ConstraintBlock {
   }
   void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
     const auto& s = st.rods[rod_];
-    c[0] = 2.0 * s.t[j_].cross(d_).dot(s.m1[j_]) / (1.0 + d_.dot(s.m1[j_]));
+    c[0] = alignment_kernel::end_frame_alignment(refrod::v3(s.t[j_]), refrod::v3(s.m1[j_]), d_);
   }
   void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> v) const override {
+    using J = refrod::ad::Jet1<6>;
     const auto& rod = sys.rods[rod_];
     const auto& s = st.rods[rod_];
+    refrod::V3<J> t, m1;  // local numbers: t^j (0 .. 2), m1^j (3 .. 5)
+    for (int c = 0; c < 3; ++c) {
+      t[c] = refrod::ad::seed<refrod::ad::Jet1, 6>(s.t[j_][c], c);
+      m1[c] = refrod::ad::seed<refrod::ad::Jet1, 6>(s.m1[j_][c], 3 + c);
+    }
+    const auto d = alignment_kernel::end_frame_alignment(t, m1, d_).g;
     std::vector<double> g(rod.num_dofs(), 0.0);
-    const double sn = s.t[j_].cross(d_).dot(s.m1[j_]), den = 1.0 + d_.dot(s.m1[j_]);
-    const Vec3 dm1 = 2.0 * s.t[j_].cross(d_) / den - 2.0 * sn / (den * den) * d_;  // dc/dm1
-    const Vec3 dt = 2.0 * d_.cross(s.m1[j_]) / den;  // dc/dt, m1 held
-    add_frame_functional_gradient(rod, s, j_, dm1, Vec3::Zero(), dt, 1.0, g);
+    add_frame_functional_gradient(rod, s, j_, Vec3(d[3], d[4], d[5]), Vec3::Zero(), Vec3(d[0], d[1], d[2]), 1.0, g);
     int k = 0;
     for (int c : frame_columns(sys, rod_, j_)) v[k++] = g[c - sys.offset[rod_]];
   }
@@ -131,83 +138,86 @@ class EndFrameAlignment final : public ConstraintBlock {
   Vec3 d_;
 };
 
-class Overlap : public ConstraintBlock {
+// The overlap at the nearest vertices, its value the shared kernel of overlap_kernels.hpp on 9 local
+// numbers: the top's vertex, the top's panel normal m2 on the edge there, the bottom's vertex. The
+// Jacobian differentiates that kernel with first-order jets and chains the normal through the Bishop
+// frame (add_frame_functional_gradient), as InterpolatedOverlap does with its four.
+template <int R>
+class NearestVertexOverlap final : public ConstraintBlock {
  public:
-  explicit Overlap(const OverlapSpec& o) : o_(o) {
+  static constexpr int kLocal = 9;
+  explicit NearestVertexOverlap(const OverlapSpec& o) : o_(o) {
     if (o.top_rod == o.bottom_rod) throw std::invalid_argument("overlap: a strand cannot overlap itself");
+  }
+  int rows() const override { return R; }
+  std::string kind() const override { return R == 3 ? "overlap_vector" : "overlap_paper"; }
+  ConstraintDescriptor describe() const override {
+    return {R == 3 ? ConstraintKind::OverlapVector : ConstraintKind::OverlapPaper,
+            o_.top_rod, 0, 0.0, Vec3::Zero(), o_.bottom_rod, o_.top_vertex, o_.bottom_vertex, o_.offset};
   }
   std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
     std::vector<SparsityEntry> s;
     const auto cols = columns(sys);
-    for (int r = 0; r < rows(); ++r)
+    for (int r = 0; r < R; ++r)
       for (int c : cols) s.push_back({r, c});
     return s;
   }
+  void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
+    const auto rows = rows_of(local_values(sys, st));
+    for (int r = 0; r < R; ++r) c[r] = rows[r];
+  }
+  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> values) const override {
+    using J = refrod::ad::Jet1<kLocal>;
+    const auto v = local_values(sys, st);
+    std::array<J, kLocal> jv;
+    for (int k = 0; k < kLocal; ++k) jv[k] = refrod::ad::seed<refrod::ad::Jet1, kLocal>(v[k], k);
+    const auto rows = rows_of(jv);
+    const auto& rod = sys.rods[o_.top_rod];
+    const auto& s = st.rods[o_.top_rod];
+    const int j = edge(sys);
+    const auto cols = frame_columns(sys, o_.top_rod, j);
+    std::vector<double> g(rod.num_dofs());
+    for (int r = 0; r < R; ++r) {
+      const auto& d = rows[r].g;
+      std::fill(g.begin(), g.end(), 0.0);
+      add_frame_functional_gradient(rod, s, j, Vec3::Zero(), Vec3(d[3], d[4], d[5]), Vec3::Zero(), 1.0, g);
+      for (int c = 0; c < 3; ++c) g[3 * o_.top_vertex + c] += d[c];
+      std::span<double> row = values.subspan(static_cast<size_t>(r) * (cols.size() + 3), cols.size() + 3);
+      size_t k = 0;
+      for (int c : cols) row[k++] = g[c - sys.offset[o_.top_rod]];
+      for (int c = 0; c < 3; ++c) row[k++] = d[6 + c];
+    }
+  }
 
- protected:
+ private:
+  // The top's edge whose normal the overlap reads: the one starting at the vertex (the last at the end).
   int edge(const RodSystem& sys) const { return std::min(o_.top_vertex, sys.rods[o_.top_rod].edges() - 1); }
+  // Top: x_0 .. x_{j+1} and theta^j (edge j's frame, which holds the vertex); bottom: its vertex.
   std::vector<int> columns(const RodSystem& sys) const {
     auto cols = frame_columns(sys, o_.top_rod, edge(sys));
     for (int r = 0; r < 3; ++r) cols.push_back(xdof(sys, o_.bottom_rod, o_.bottom_vertex, r));
     return cols;
   }
-  Vec3 D(const SystemState& st) const {
-    return st.rods[o_.top_rod].x[o_.top_vertex] - st.rods[o_.bottom_rod].x[o_.bottom_vertex];
+  std::array<double, kLocal> local_values(const RodSystem& sys, const SystemState& st) const {
+    const auto& a = st.rods[o_.top_rod];
+    const auto& b = st.rods[o_.bottom_rod];
+    std::array<double, kLocal> v{};
+    for (int c = 0; c < 3; ++c) {
+      v[c] = a.x[o_.top_vertex][c];
+      v[3 + c] = a.m2[edge(sys)][c];
+      v[6 + c] = b.x[o_.bottom_vertex][c];
+    }
+    return v;
   }
-  // Writes one Jacobian row of f = w_D . D + (frame functional with df/dm2 = b) into v.
-  void row(const RodSystem& sys, const SystemState& st, const Vec3& wD, const Vec3& b, std::span<double> v) const {
-    const auto& rod = sys.rods[o_.top_rod];
-    const auto& s = st.rods[o_.top_rod];
-    const int j = edge(sys);
-    std::vector<double> g(rod.num_dofs(), 0.0);
-    add_frame_functional_gradient(rod, s, j, Vec3::Zero(), b, Vec3::Zero(), 1.0, g);
-    for (int r = 0; r < 3; ++r) g[3 * o_.top_vertex + r] += wD[r];
-    const auto cols = frame_columns(sys, o_.top_rod, j);
-    size_t k = 0;
-    for (int c : cols) v[k++] = g[c - sys.offset[o_.top_rod]];
-    for (int r = 0; r < 3; ++r) v[k++] = -wD[r];
+  template <class T>
+  std::array<T, R> rows_of(const std::array<T, kLocal>& v) const {
+    const refrod::V3<T> top{{v[0], v[1], v[2]}}, m2{{v[3], v[4], v[5]}}, bottom{{v[6], v[7], v[8]}};
+    const auto D = top - bottom;
+    if constexpr (R == 3) return overlap_kernel::vector_rows(D, m2, o_.offset);
+    else return overlap_kernel::paper_rows(D, m2, o_.offset);
   }
+
   OverlapSpec o_;
-};
-
-class OverlapPaper final : public Overlap {
- public:
-  using Overlap::Overlap;
-  int rows() const override { return 2; }
-  std::string kind() const override { return "overlap_paper"; }
-  ConstraintDescriptor describe() const override {
-    return {ConstraintKind::OverlapPaper, o_.top_rod, 0, 0.0, Vec3::Zero(), o_.bottom_rod, o_.top_vertex, o_.bottom_vertex, o_.offset};
-  }
-  void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
-    const Vec3 d = D(st);
-    c[0] = (d.squaredNorm() - o_.offset * o_.offset) / (2.0 * o_.offset);
-    c[1] = d.dot(st.rods[o_.top_rod].m2[edge(sys)]) - o_.offset;
-  }
-  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> v) const override {
-    const Vec3 d = D(st);
-    const size_t w = columns(sys).size();
-    row(sys, st, d / o_.offset, Vec3::Zero(), v.subspan(0, w));
-    row(sys, st, st.rods[o_.top_rod].m2[edge(sys)], d, v.subspan(w, w));
-  }
-};
-
-class OverlapVector final : public Overlap {
- public:
-  using Overlap::Overlap;
-  int rows() const override { return 3; }
-  std::string kind() const override { return "overlap_vector"; }
-  ConstraintDescriptor describe() const override {
-    return {ConstraintKind::OverlapVector, o_.top_rod, 0, 0.0, Vec3::Zero(), o_.bottom_rod, o_.top_vertex, o_.bottom_vertex, o_.offset};
-  }
-  void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
-    const Vec3 r = D(st) - o_.offset * st.rods[o_.top_rod].m2[edge(sys)];
-    for (int k = 0; k < 3; ++k) c[k] = r[k];
-  }
-  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> v) const override {
-    const size_t w = columns(sys).size();
-    for (int k = 0; k < 3; ++k)
-      row(sys, st, Vec3::Unit(k), -o_.offset * Vec3::Unit(k), v.subspan(k * w, w));
-  }
 };
 
 // The overlap at material points, its value the shared kernel of overlap_kernels.hpp on 36 local
@@ -369,10 +379,10 @@ std::unique_ptr<ConstraintBlock> end_frame_alignment_constraint(int rod, int edg
   return std::make_unique<EndFrameAlignment>(rod, edge, target);
 }
 std::unique_ptr<ConstraintBlock> overlap_paper_constraint(const OverlapSpec& o) {
-  return std::make_unique<OverlapPaper>(o);
+  return std::make_unique<NearestVertexOverlap<2>>(o);
 }
 std::unique_ptr<ConstraintBlock> overlap_vector_constraint(const OverlapSpec& o) {
-  return std::make_unique<OverlapVector>(o);
+  return std::make_unique<NearestVertexOverlap<3>>(o);
 }
 
 void ConstraintSet::add(std::unique_ptr<ConstraintBlock> b) { blocks_.push_back(std::move(b)); }

@@ -34,6 +34,7 @@
 #include <span>
 #include <vector>
 
+#include "iss/alignment_kernel.hpp"
 #include "iss/free_energy.hpp"
 #include "iss/geometry.hpp"
 #include "iss/problem.hpp"
@@ -322,13 +323,12 @@ void vertex_energy(const V3<T>& e0, const V3<T>& e1, const T& th0, const T& th1,
                                 rest_length, k, bending, twisting);
 }
 
-// (t x d) . m1 of an edge x0 -> x1 with angle theta.
+// The end-frame alignment (alignment_kernel.hpp) of an edge x0 -> x1 with angle theta.
 template <class T>
 T alignment_value(const V3<T>& x0, const V3<T>& x1, const T& theta, const Vec3& t_ref, const Vec3& a_ref,
                   const Vec3& d) {
   const EdgeFrame<T> f = edge_frame(x1 - x0, theta, t_ref, a_ref);
-  // 2 tan(phi / 2) of the angle phi from d to m1: zero only at phi = 0, not at phi = pi.
-  return dot(cross(f.t, v3(d)), f.m1) * 2.0 / (1.0 + dot(v3(d), f.m1));
+  return alignment_kernel::end_frame_alignment(f.t, f.m1, d);
 }
 
 }  // namespace refrod

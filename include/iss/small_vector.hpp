@@ -1,7 +1,7 @@
 #pragma once
 // A 3-vector of any scalar type (double, or the jets of jets.hpp), with the few operations the
-// templated kernels need (reference_rod.hpp, constraint_kernels.hpp): the same code evaluates a
-// quantity in double and differentiates it exactly.
+// templated kernels need (reference_rod.hpp, overlap_kernels.hpp, alignment_kernel.hpp): the same
+// code evaluates a quantity in double and differentiates it exactly.
 #include "iss/geometry.hpp"
 
 namespace iss::refrod {
