@@ -20,28 +20,39 @@ namespace {
 
 int xdof(const RodSystem& sys, int rod, int vertex, int coord) { return sys.offset[rod] + 3 * vertex + coord; }
 
-class EdgeLength final : public ConstraintBlock {
+// A scalar of edge j's vector e^j = x_{j+1} - x_j: structure x_j, x_{j+1}, Jacobian (-w, w) with w
+// its gradient in e^j.
+class EdgeVectorConstraint : public ConstraintBlock {
  public:
-  EdgeLength(int rod, int edge, double len) : rod_(rod), j_(edge), len_(len) {}
+  EdgeVectorConstraint(int rod, int edge) : rod_(rod), j_(edge) {}
   int rows() const override { return 1; }
-  std::string kind() const override { return "edge_length"; }
-  ConstraintDescriptor describe() const override { return {ConstraintKind::EdgeLength, rod_, j_, len_}; }
   std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
     std::vector<SparsityEntry> s;
     for (int v : {j_, j_ + 1})
       for (int r = 0; r < 3; ++r) s.push_back({0, xdof(sys, rod_, v, r)});
     return s;
   }
+  void jacobian(const RodSystem&, const SystemState& st, std::span<double> v) const override {
+    const Vec3 w = gradient(st.rods[rod_]);
+    for (int r = 0; r < 3; ++r) v[r] = -w[r], v[3 + r] = w[r];
+  }
+
+ protected:
+  virtual Vec3 gradient(const RodState& s) const = 0;
+  int rod_, j_;
+};
+
+class EdgeLength final : public EdgeVectorConstraint {
+ public:
+  EdgeLength(int rod, int edge, double len) : EdgeVectorConstraint(rod, edge), len_(len) {}
+  std::string kind() const override { return "edge_length"; }
+  ConstraintDescriptor describe() const override { return {ConstraintKind::EdgeLength, rod_, j_, len_}; }
   void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
     c[0] = st.rods[rod_].length[j_] - len_;
   }
-  void jacobian(const RodSystem&, const SystemState& st, std::span<double> v) const override {
-    const Vec3& t = st.rods[rod_].t[j_];
-    for (int r = 0; r < 3; ++r) v[r] = -t[r], v[3 + r] = t[r];
-  }
 
  private:
-  int rod_, j_;
+  Vec3 gradient(const RodState& s) const override { return s.t[j_]; }
   double len_;
 };
 
@@ -66,27 +77,17 @@ class FixedVertex final : public ConstraintBlock {
   Vec3 target_;
 };
 
-class Plane final : public ConstraintBlock {
+class Plane final : public EdgeVectorConstraint {
  public:
-  Plane(int rod, int edge, const Vec3& n) : rod_(rod), j_(edge), n_(n) {}
-  int rows() const override { return 1; }
+  Plane(int rod, int edge, const Vec3& n) : EdgeVectorConstraint(rod, edge), n_(n) {}
   std::string kind() const override { return "plane"; }
   ConstraintDescriptor describe() const override { return {ConstraintKind::Plane, rod_, j_, 0.0, n_}; }
-  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
-    std::vector<SparsityEntry> s;
-    for (int v : {j_, j_ + 1})
-      for (int r = 0; r < 3; ++r) s.push_back({0, xdof(sys, rod_, v, r)});
-    return s;
-  }
   void evaluate(const RodSystem&, const SystemState& st, std::span<double> c) const override {
     c[0] = n_.dot(st.rods[rod_].e[j_]);
   }
-  void jacobian(const RodSystem&, const SystemState&, std::span<double> v) const override {
-    for (int r = 0; r < 3; ++r) v[r] = -n_[r], v[3 + r] = n_[r];
-  }
 
  private:
-  int rod_, j_;
+  Vec3 gradient(const RodState&) const override { return n_; }
   Vec3 n_;
 };
 
@@ -138,60 +139,63 @@ class EndFrameAlignment final : public ConstraintBlock {
   Vec3 d_;
 };
 
-// The overlap at the nearest vertices, its value the shared kernel of overlap_kernels.hpp on 9 local
-// numbers: the top's vertex, the top's panel normal m2 on the edge there, the bottom's vertex. The
-// Jacobian differentiates that kernel with first-order jets and chains the normal through the Bishop
-// frame (add_frame_functional_gradient), as InterpolatedOverlap does with its four.
-template <int R>
-class NearestVertexOverlap final : public ConstraintBlock {
+// An overlap block of R rows: a kernel of overlap_kernels.hpp on K local numbers of the two strands
+// (Derived::local_values, and Derived::rows_of templated on the scalar) over Derived::columns. The
+// Jacobian differentiates the kernel with first-order jets; Derived::chain maps a row's local gradient
+// d onto the columns, the top's normals through the Bishop frames (add_frame_functional_gradient),
+// which move with every vertex before them. g: a zeroed work vector of the top strand's DOFs.
+template <class Derived, int R, int K>
+class LocalOverlap : public ConstraintBlock {
  public:
-  static constexpr int kLocal = 9;
-  explicit NearestVertexOverlap(const OverlapSpec& o) : o_(o) {
-    if (o.top_rod == o.bottom_rod) throw std::invalid_argument("overlap: a strand cannot overlap itself");
+  LocalOverlap(int top_rod, int bottom_rod) {
+    if (top_rod == bottom_rod) throw std::invalid_argument("overlap: a strand cannot overlap itself");
   }
   int rows() const override { return R; }
-  std::string kind() const override { return R == 3 ? "overlap_vector" : "overlap_paper"; }
-  ConstraintDescriptor describe() const override {
-    return {R == 3 ? ConstraintKind::OverlapVector : ConstraintKind::OverlapPaper,
-            o_.top_rod, 0, 0.0, Vec3::Zero(), o_.bottom_rod, o_.top_vertex, o_.bottom_vertex, o_.offset};
-  }
   std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
     std::vector<SparsityEntry> s;
-    const auto cols = columns(sys);
+    const auto cols = self().columns(sys);
     for (int r = 0; r < R; ++r)
       for (int c : cols) s.push_back({r, c});
     return s;
   }
   void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
-    const auto rows = rows_of(local_values(sys, st));
+    const auto rows = self().rows_of(sys, self().local_values(sys, st));
     for (int r = 0; r < R; ++r) c[r] = rows[r];
   }
   void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> values) const override {
-    using J = refrod::ad::Jet1<kLocal>;
-    const auto v = local_values(sys, st);
-    std::array<J, kLocal> jv;
-    for (int k = 0; k < kLocal; ++k) jv[k] = refrod::ad::seed<refrod::ad::Jet1, kLocal>(v[k], k);
-    const auto rows = rows_of(jv);
-    const auto& rod = sys.rods[o_.top_rod];
-    const auto& s = st.rods[o_.top_rod];
-    const int j = edge(sys);
-    const auto cols = frame_columns(sys, o_.top_rod, j);
-    std::vector<double> g(rod.num_dofs());
+    using J = refrod::ad::Jet1<K>;
+    const auto v = self().local_values(sys, st);
+    std::array<J, K> jv;
+    for (int k = 0; k < K; ++k) jv[k] = refrod::ad::seed<refrod::ad::Jet1, K>(v[k], k);
+    const auto rows = self().rows_of(sys, jv);
+    const auto cols = self().columns(sys);
+    std::vector<double> g(sys.rods[self().top_rod()].num_dofs());
     for (int r = 0; r < R; ++r) {
-      const auto& d = rows[r].g;
       std::fill(g.begin(), g.end(), 0.0);
-      add_frame_functional_gradient(rod, s, j, Vec3::Zero(), Vec3(d[3], d[4], d[5]), Vec3::Zero(), 1.0, g);
-      for (int c = 0; c < 3; ++c) g[3 * o_.top_vertex + c] += d[c];
-      std::span<double> row = values.subspan(static_cast<size_t>(r) * (cols.size() + 3), cols.size() + 3);
-      size_t k = 0;
-      for (int c : cols) row[k++] = g[c - sys.offset[o_.top_rod]];
-      for (int c = 0; c < 3; ++c) row[k++] = d[6 + c];
+      self().chain(sys, st, rows[r].g, g, cols, values.subspan(static_cast<size_t>(r) * cols.size(), cols.size()));
     }
   }
 
  private:
-  // The top's edge whose normal the overlap reads: the one starting at the vertex (the last at the end).
-  int edge(const RodSystem& sys) const { return std::min(o_.top_vertex, sys.rods[o_.top_rod].edges() - 1); }
+  const Derived& self() const { return static_cast<const Derived&>(*this); }
+};
+
+// The overlap at the nearest vertices, on 9 local numbers: the top's vertex, the top's panel normal
+// m2 on the edge there, the bottom's vertex.
+template <int R>
+class NearestVertexOverlap final : public LocalOverlap<NearestVertexOverlap<R>, R, 9> {
+ public:
+  static constexpr int kLocal = 9;
+  explicit NearestVertexOverlap(const OverlapSpec& o)
+      : LocalOverlap<NearestVertexOverlap<R>, R, kLocal>(o.top_rod, o.bottom_rod), o_(o) {}
+  std::string kind() const override { return R == 3 ? "overlap_vector" : "overlap_paper"; }
+  ConstraintDescriptor describe() const override {
+    return {R == 3 ? ConstraintKind::OverlapVector : ConstraintKind::OverlapPaper,
+            o_.top_rod, 0, 0.0, Vec3::Zero(), o_.bottom_rod, o_.top_vertex, o_.bottom_vertex, o_.offset};
+  }
+
+  // What LocalOverlap asks of it.
+  int top_rod() const { return o_.top_rod; }
   // Top: x_0 .. x_{j+1} and theta^j (edge j's frame, which holds the vertex); bottom: its vertex.
   std::vector<int> columns(const RodSystem& sys) const {
     auto cols = frame_columns(sys, o_.top_rod, edge(sys));
@@ -210,28 +214,37 @@ class NearestVertexOverlap final : public ConstraintBlock {
     return v;
   }
   template <class T>
-  std::array<T, R> rows_of(const std::array<T, kLocal>& v) const {
+  std::array<T, R> rows_of(const RodSystem&, const std::array<T, kLocal>& v) const {
     const refrod::V3<T> top{{v[0], v[1], v[2]}}, m2{{v[3], v[4], v[5]}}, bottom{{v[6], v[7], v[8]}};
     const auto D = top - bottom;
-    if constexpr (R == 3) return overlap_kernel::vector_rows(D, m2, o_.offset);
-    else return overlap_kernel::paper_rows(D, m2, o_.offset);
+    return overlap_kernel::rows<R>(D, m2, o_.offset);
   }
+  template <class Gradient>
+  void chain(const RodSystem& sys, const SystemState& st, const Gradient& d, std::vector<double>& g,
+             const std::vector<int>& cols, std::span<double> row) const {
+    add_frame_functional_gradient(sys.rods[o_.top_rod], st.rods[o_.top_rod], edge(sys), Vec3::Zero(),
+                                  Vec3(d[3], d[4], d[5]), Vec3::Zero(), 1.0, g);
+    for (int c = 0; c < 3; ++c) g[3 * o_.top_vertex + c] += d[c];
+    const size_t top_cols = cols.size() - 3;
+    for (size_t k = 0; k < top_cols; ++k) row[k] = g[cols[k] - sys.offset[o_.top_rod]];
+    for (int c = 0; c < 3; ++c) row[top_cols + c] = d[6 + c];
+  }
+
+ private:
+  // The top's edge whose normal the overlap reads: the one starting at the vertex (the last at the end).
+  int edge(const RodSystem& sys) const { return std::min(o_.top_vertex, sys.rods[o_.top_rod].edges() - 1); }
 
   OverlapSpec o_;
 };
 
-// The overlap at material points, its value the shared kernel of overlap_kernels.hpp on 36 local
-// numbers: the top's four interpolation vertices and four edge normals m2, the bottom's four
-// vertices. The Jacobian differentiates that kernel with first-order jets and chains the normals
-// through the Bishop frames (add_frame_functional_gradient), which move with every vertex before them.
+// The overlap at material points, on 36 local numbers: the top's four interpolation vertices and
+// four edge normals m2, the bottom's four vertices.
 template <int R>
-class InterpolatedOverlap final : public ConstraintBlock {
+class InterpolatedOverlap final : public LocalOverlap<InterpolatedOverlap<R>, R, 36> {
  public:
   static constexpr int kLocal = 36;
-  InterpolatedOverlap(const InterpolatedOverlapSpec& o, ConstraintKind kind) : o_(o), kind_(kind) {
-    if (o.top_rod == o.bottom_rod) throw std::invalid_argument("overlap: a strand cannot overlap itself");
-  }
-  int rows() const override { return R; }
+  InterpolatedOverlap(const InterpolatedOverlapSpec& o, ConstraintKind kind)
+      : LocalOverlap<InterpolatedOverlap<R>, R, kLocal>(o.top_rod, o.bottom_rod), o_(o), kind_(kind) {}
   std::string kind() const override { return R == 3 ? "interpolated_overlap_vector" : "interpolated_overlap_paper"; }
   ConstraintDescriptor describe() const override {
     ConstraintDescriptor d{kind_, o_.top_rod};
@@ -240,49 +253,9 @@ class InterpolatedOverlap final : public ConstraintBlock {
     d.top_sigma = o_.top_sigma, d.bottom_sigma = o_.bottom_sigma;
     return d;
   }
-  std::vector<SparsityEntry> structure(const RodSystem& sys) const override {
-    std::vector<SparsityEntry> s;
-    const auto cols = columns(sys);
-    for (int r = 0; r < R; ++r)
-      for (int c : cols) s.push_back({r, c});
-    return s;
-  }
-  void evaluate(const RodSystem& sys, const SystemState& st, std::span<double> c) const override {
-    const auto v = local_values(sys, st);
-    const auto rows = rows_of(sys, v);
-    for (int r = 0; r < R; ++r) c[r] = rows[r];
-  }
-  void jacobian(const RodSystem& sys, const SystemState& st, std::span<double> values) const override {
-    using J = refrod::ad::Jet1<kLocal>;
-    const auto v = local_values(sys, st);
-    std::array<J, kLocal> jv;
-    for (int k = 0; k < kLocal; ++k) jv[k] = refrod::ad::seed<refrod::ad::Jet1, kLocal>(v[k], k);
-    const auto rows = rows_of(sys, jv);
-    const auto& rod = sys.rods[o_.top_rod];
-    const auto& s = st.rods[o_.top_rod];
-    const MaterialPoint pt = top_point(sys);
-    const auto cols = columns(sys);
-    const int top_cols = static_cast<int>(cols.size()) - 12;
-    std::vector<double> g(rod.num_dofs());
-    for (int r = 0; r < R; ++r) {
-      const auto& d = rows[r].g;
-      std::fill(g.begin(), g.end(), 0.0);
-      for (int a = 0; a < 4; ++a) {
-        for (int c = 0; c < 3; ++c) g[3 * (pt.first_vertex + a) + c] += d[3 * a + c];
-        add_frame_functional_gradient(rod, s, pt.first_director + a, Vec3::Zero(),
-                                      Vec3(d[12 + 3 * a], d[13 + 3 * a], d[14 + 3 * a]), Vec3::Zero(), 1.0, g);
-      }
-      std::span<double> row = values.subspan(static_cast<size_t>(r) * cols.size(), cols.size());
-      for (int k = 0; k < top_cols; ++k) row[k] = g[cols[k] - sys.offset[o_.top_rod]];
-      for (int k = 0; k < 12; ++k) row[top_cols + k] = d[24 + k];
-    }
-  }
 
- private:
-  MaterialPoint top_point(const RodSystem& sys) const { return material_point(o_.top_sigma, sys.rods[o_.top_rod].edges()); }
-  MaterialPoint bottom_point(const RodSystem& sys) const {
-    return material_point(o_.bottom_sigma, sys.rods[o_.bottom_rod].edges());
-  }
+  // What LocalOverlap asks of it.
+  int top_rod() const { return o_.top_rod; }
   // Top: x_0 .. x_{k+4} and theta^k .. theta^{k+3} (the frames of edges k .. k+3, k the first
   // director; they contain the interpolation vertices); bottom: its four interpolation vertices.
   std::vector<int> columns(const RodSystem& sys) const {
@@ -317,8 +290,26 @@ class InterpolatedOverlap final : public ConstraintBlock {
     };
     const auto D = overlap_kernel::combine(four(0), pt.vertex_weights) - overlap_kernel::combine(four(24), pb.vertex_weights);
     const auto m2 = overlap_kernel::interpolated_normal(four(12), pt.director_weights);
-    if constexpr (R == 3) return overlap_kernel::vector_rows(D, m2, o_.offset);
-    else return overlap_kernel::paper_rows(D, m2, o_.offset);
+    return overlap_kernel::rows<R>(D, m2, o_.offset);
+  }
+  template <class Gradient>
+  void chain(const RodSystem& sys, const SystemState& st, const Gradient& d, std::vector<double>& g,
+             const std::vector<int>& cols, std::span<double> row) const {
+    const MaterialPoint pt = top_point(sys);
+    for (int a = 0; a < 4; ++a) {
+      for (int c = 0; c < 3; ++c) g[3 * (pt.first_vertex + a) + c] += d[3 * a + c];
+      add_frame_functional_gradient(sys.rods[o_.top_rod], st.rods[o_.top_rod], pt.first_director + a, Vec3::Zero(),
+                                    Vec3(d[12 + 3 * a], d[13 + 3 * a], d[14 + 3 * a]), Vec3::Zero(), 1.0, g);
+    }
+    const int top_cols = static_cast<int>(cols.size()) - 12;
+    for (int k = 0; k < top_cols; ++k) row[k] = g[cols[k] - sys.offset[o_.top_rod]];
+    for (int k = 0; k < 12; ++k) row[top_cols + k] = d[24 + k];
+  }
+
+ private:
+  MaterialPoint top_point(const RodSystem& sys) const { return material_point(o_.top_sigma, sys.rods[o_.top_rod].edges()); }
+  MaterialPoint bottom_point(const RodSystem& sys) const {
+    return material_point(o_.bottom_sigma, sys.rods[o_.bottom_rod].edges());
   }
 
   InterpolatedOverlapSpec o_;

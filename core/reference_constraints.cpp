@@ -8,6 +8,7 @@
 #include <string>
 #include <type_traits>
 
+#include "iss/alignment_kernel.hpp"
 #include "iss/jets.hpp"
 #include "iss/overlap_kernels.hpp"
 
@@ -137,60 +138,68 @@ LocalConstraint<1, 7> end_frame_alignment(const ReferenceRod& rod, std::span<con
   });
 }
 
-LocalConstraint<1, 4> end_frame_alignment_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
-                                                  const Vec3& target, ConstraintOrder order) {
-  check_edge(rod, j, "end_frame_alignment_of_edge");
+namespace {
+
+// A function f of edge j's frame, from the edge's vector e and angle theta (local numbers 0 .. 3).
+template <int R, class F>
+LocalConstraint<R, 4> of_edge_frame(const ReferenceRod& rod, const Vec3& e, double theta, int j, ConstraintOrder order,
+                                    const char* what, F&& f) {
+  check_edge(rod, j, what);
   std::array<LocalDof, 4> d{};
   for (int r = 0; r < 4; ++r) d[r] = {0, r};
   const std::array<double, 4> x{e[0], e[1], e[2], theta};
   const Vec3 tr = rod.frames().tangent[j], ar = rod.frames().director[j];
-  return local_constraint<1, 4>(d, x, order, [&](const auto& v) {
+  return local_constraint<R, 4>(d, x, order, [&](const auto& v) {
     using T = std::decay_t<decltype(v[0])>;
-    const V3<T> zero{}, e1{{v[0], v[1], v[2]}};  // alignment_value takes the edge as x1 - x0
-    return std::array<T, 1>{refrod::alignment_value(zero, e1, v[3], tr, ar, target)};
+    return f(refrod::edge_frame(V3<T>{{v[0], v[1], v[2]}}, v[3], tr, ar));
+  });
+}
+
+}  // namespace
+
+LocalConstraint<1, 4> end_frame_alignment_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
+                                                  const Vec3& target, ConstraintOrder order) {
+  return of_edge_frame<1>(rod, e, theta, j, order, "end_frame_alignment_of_edge", [&](const auto& f) {
+    return std::array{alignment_kernel::end_frame_alignment(f.t, f.m1, target)};
   });
 }
 
 LocalConstraint<3, 4> panel_normal_of_edge(const ReferenceRod& rod, const Vec3& e, double theta, int j,
                                            ConstraintOrder order) {
-  check_edge(rod, j, "panel_normal_of_edge");
-  std::array<LocalDof, 4> d{};
-  for (int r = 0; r < 4; ++r) d[r] = {0, r};
-  const std::array<double, 4> x{e[0], e[1], e[2], theta};
-  const Vec3 tr = rod.frames().tangent[j], ar = rod.frames().director[j];
-  return local_constraint<3, 4>(d, x, order, [&](const auto& v) {
-    using T = std::decay_t<decltype(v[0])>;
-    const auto f = refrod::edge_frame(V3<T>{{v[0], v[1], v[2]}}, v[3], tr, ar);
-    return std::array<T, 3>{f.m2[0], f.m2[1], f.m2[2]};
-  });
+  return of_edge_frame<3>(rod, e, theta, j, order, "panel_normal_of_edge",
+                          [](const auto& f) { return std::array{f.m2[0], f.m2[1], f.m2[2]}; });
 }
 
-LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const double> q_top, int p,
-                                     std::span<const double> q_bottom, int l, double d, ConstraintOrder order) {
-  if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_paper: top vertex out of range");
+namespace {
+
+// The nearest-vertex overlap's R rows (overlap_kernels.hpp) on its 10 local variables; `what` names
+// the public function in messages.
+template <int R>
+LocalConstraint<R, 10> nearest_vertex_overlap(const ReferenceRod& top, std::span<const double> q_top, int p,
+                                              std::span<const double> q_bottom, int l, double d, ConstraintOrder order,
+                                              const char* what) {
+  if (p < 0 || p > top.edges()) throw std::out_of_range(std::string(what) + ": top vertex out of range");
   const int e = std::min(p, top.edges() - 1);
   std::array<double, 10> x{};
   const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
-  return local_constraint<2, 10>(dofs, x, order, [&](const auto& v) {
+  return local_constraint<R, 10>(dofs, x, order, [&](const auto& v) {
     using T = std::decay_t<decltype(v[0])>;
     V3<T> D, m2;
     overlap_geometry(top, p, e, v, D, m2);
-    return overlap_kernel::paper_rows(D, m2, d);
+    return overlap_kernel::rows<R>(D, m2, d);
   });
+}
+
+}  // namespace
+
+LocalConstraint<2, 10> overlap_paper(const ReferenceRod& top, std::span<const double> q_top, int p,
+                                     std::span<const double> q_bottom, int l, double d, ConstraintOrder order) {
+  return nearest_vertex_overlap<2>(top, q_top, p, q_bottom, l, d, order, "overlap_paper");
 }
 
 LocalConstraint<3, 10> overlap_vector(const ReferenceRod& top, std::span<const double> q_top, int p,
                                       std::span<const double> q_bottom, int l, double d, ConstraintOrder order) {
-  if (p < 0 || p > top.edges()) throw std::out_of_range("overlap_vector: top vertex out of range");
-  const int e = std::min(p, top.edges() - 1);
-  std::array<double, 10> x{};
-  const auto dofs = overlap_dofs(top, e, l, x, q_top, q_bottom);
-  return local_constraint<3, 10>(dofs, x, order, [&](const auto& v) {
-    using T = std::decay_t<decltype(v[0])>;
-    V3<T> D, m2;
-    overlap_geometry(top, p, e, v, D, m2);
-    return overlap_kernel::vector_rows(D, m2, d);
-  });
+  return nearest_vertex_overlap<3>(top, q_top, p, q_bottom, l, d, order, "overlap_vector");
 }
 
 namespace {
@@ -243,8 +252,7 @@ LocalConstraint<R, kInterpolatedLocal> interpolated_overlap(const ReferenceRod& 
     using T = std::decay_t<decltype(v[0])>;
     V3<T> D, m2;
     interpolated_overlap_geometry(top, pt, pb, v, D, m2);
-    if constexpr (R == 3) return overlap_kernel::vector_rows(D, m2, d);
-    else return overlap_kernel::paper_rows(D, m2, d);
+    return overlap_kernel::rows<R>(D, m2, d);
   });
 }
 

@@ -255,20 +255,68 @@ void for_each_stencil8(const ReferenceRod& rod, Edge&& edge, Theta&& theta, F&& 
   });
 }
 
-template <class F>
-void for_each_stencil8(const ReferenceRod& rod, std::span<const double> q, F&& visit) {
-  for_each_stencil8(
-      rod, [&](int j) { return Vec3(vertex(q, j + 1) - vertex(q, j)); }, [&](int j) { return q[rod.theta_dof(j)]; },
-      visit);
+// Edge j's vector and angle in the vertex form q and in edge-vector unknowns qe (reference_rod.hpp,
+// "Edge-vector unknowns"): what the stencil loops below read, whichever unknowns hold them.
+auto vertex_form_edge(std::span<const double> q) {
+  return [q](int j) { return Vec3(vertex(q, j + 1) - vertex(q, j)); };
+}
+auto vertex_form_theta(const ReferenceRod& rod, std::span<const double> q) {
+  return [&rod, q](int j) { return q[rod.theta_dof(j)]; };
+}
+auto edge_form_edge(std::span<const double> qe) {
+  return [qe](int j) { return edge_of(qe, j); };
+}
+auto edge_form_theta(const ReferenceRod& rod, std::span<const double> qe) {
+  return [qe, n = rod.edges()](int j) { return qe[3 * n + j]; };
 }
 
-// The same in edge-vector unknowns (reference_rod.hpp, "Edge-vector unknowns").
+template <class F>
+void for_each_stencil8(const ReferenceRod& rod, std::span<const double> q, F&& visit) {
+  for_each_stencil8(rod, vertex_form_edge(q), vertex_form_theta(rod, q), visit);
+}
+
 template <class F>
 void for_each_edge_form_stencil8(const ReferenceRod& rod, std::span<const double> qe, F&& visit) {
-  const int n = rod.edges();
-  for_each_stencil8(
-      rod, [&](int j) { return Vec3(qe[3 * j], qe[3 * j + 1], qe[3 * j + 2]); }, [&](int j) { return qe[3 * n + j]; },
-      visit);
+  for_each_stencil8(rod, edge_form_edge(qe), edge_form_theta(rod, qe), visit);
+}
+
+// The energy of every stencil (interior and supports) from its values alone.
+template <class Edge, class Theta>
+RodEnergy stencil_energy(const ReferenceRod& rod, Edge&& edge, Theta&& theta) {
+  const auto& p = rod.parameters();
+  RodEnergy E;
+  for (int i = 1; i < rod.edges(); ++i) {
+    double b = 0, t = 0;
+    refrod::vertex_energy(refrod::v3(edge(i - 1)), refrod::v3(edge(i)), theta(i - 1), theta(i), rod.vertex_reference(i),
+                          p.rest_edge_length, p.stiffness, b, t);
+    E.bending += b;
+    E.twisting += t;
+  }
+  for_each_support(rod, edge, theta, [&](const SupportJets& sj) { E.bending += sj.bending.v, E.twisting += sj.twisting.v; });
+  return E;
+}
+
+// The energy and every stencil's gradient in its 8 local numbers (edges i-1, i and their angles),
+// with the magnitudes of its terms; add(i, g8, a8) maps them onto the unknowns.
+template <class Edge, class Theta, class Add>
+RodEnergy stencil_energy_gradient(const ReferenceRod& rod, Edge&& edge, Theta&& theta, Add&& add) {
+  RodEnergy E;
+  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, edge(0), 0), {}};
+  for (int i = 1; i < rod.edges(); ++i) {
+    layer[i & 1] = edge_layer<Jet1>(rod, edge(i), i);
+    Jet1<8> b, t;
+    vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], theta(i - 1), theta(i), b, t);
+    E.bending += b.v;
+    E.twisting += t.v;
+    add(i, b.g + t.g, b.g.cwiseAbs() + t.g.cwiseAbs());
+  }
+  for_each_support(rod, edge, theta, [&](const SupportJets& sj) {
+    E.bending += sj.bending.v, E.twisting += sj.twisting.v;
+    Vector8 g8, a8;
+    support_gradient8(sj, g8, a8);
+    add(sj.stencil, g8, a8);
+  });
+  return E;
 }
 }  // namespace
 
@@ -282,20 +330,7 @@ std::array<int, 11> ReferenceRod::stencil_dofs(int i) const {
 
 // ---------------------------------------------------------------------------------------------
 RodEnergy energy(const ReferenceRod& rod, std::span<const double> q) {
-  const auto& p = rod.parameters();
-  RodEnergy E;
-  for (int i = 1; i < rod.edges(); ++i) {
-    const Vec3 e0 = vertex(q, i) - vertex(q, i - 1), e1 = vertex(q, i + 1) - vertex(q, i);
-    double b = 0, t = 0;
-    refrod::vertex_energy(refrod::v3(e0), refrod::v3(e1), q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)],
-                          rod.vertex_reference(i), p.rest_edge_length, p.stiffness, b, t);
-    E.bending += b;
-    E.twisting += t;
-  }
-  for_each_support(
-      rod, [&](int j) { return Vec3(vertex(q, j + 1) - vertex(q, j)); }, [&](int j) { return q[rod.theta_dof(j)]; },
-      [&](const SupportJets& sj) { E.bending += sj.bending.v, E.twisting += sj.twisting.v; });
-  return E;
+  return stencil_energy(rod, vertex_form_edge(q), vertex_form_theta(rod, q));
 }
 
 RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q, std::span<double> grad,
@@ -304,7 +339,6 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
     throw std::invalid_argument("energy_and_gradient: magnitudes must match grad");
   std::fill(grad.begin(), grad.end(), 0.0);
   std::fill(magnitudes.begin(), magnitudes.end(), 0.0);
-  RodEnergy E;
   // g = A^T g8 as map_to_stencil has it: A's entries are 0 and +-1, so no product rounds.
   const auto add = [&](int i, const Vector8& g8, const Vector8& a8) {
     const int v0 = 3 * (i - 1);
@@ -325,24 +359,7 @@ RodEnergy energy_and_gradient(const ReferenceRod& rod, std::span<const double> q
       magnitudes[rod.theta_dof(i)] += a8[7];
     }
   };
-  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, vertex(q, 1) - vertex(q, 0), 0), {}};
-  for (int i = 1; i < rod.edges(); ++i) {
-    layer[i & 1] = edge_layer<Jet1>(rod, vertex(q, i + 1) - vertex(q, i), i);
-    Jet1<8> b, t;
-    vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], q[rod.theta_dof(i - 1)], q[rod.theta_dof(i)], b, t);
-    E.bending += b.v;
-    E.twisting += t.v;
-    add(i, b.g + t.g, b.g.cwiseAbs() + t.g.cwiseAbs());
-  }
-  for_each_support(
-      rod, [&](int j) { return Vec3(vertex(q, j + 1) - vertex(q, j)); }, [&](int j) { return q[rod.theta_dof(j)]; },
-      [&](const SupportJets& sj) {
-        E.bending += sj.bending.v, E.twisting += sj.twisting.v;
-        Vector8 g8, a8;
-        support_gradient8(sj, g8, a8);
-        add(sj.stencil, g8, a8);
-      });
-  return E;
+  return stencil_energy_gradient(rod, vertex_form_edge(q), vertex_form_theta(rod, q), add);
 }
 
 namespace {
@@ -442,20 +459,7 @@ RodEnergy add_energy_hessian(const ReferenceRod& rod, std::span<const double> q,
 
 RodEnergy energy_in_edges(const ReferenceRod& rod, std::span<const double> qe) {
   check_edge_form(rod, qe, "energy_in_edges");
-  const auto& p = rod.parameters();
-  const int n = rod.edges();
-  RodEnergy E;
-  for (int i = 1; i < n; ++i) {
-    double b = 0, t = 0;
-    refrod::vertex_energy(refrod::v3(edge_of(qe, i - 1)), refrod::v3(edge_of(qe, i)), qe[3 * n + i - 1], qe[3 * n + i],
-                          rod.vertex_reference(i), p.rest_edge_length, p.stiffness, b, t);
-    E.bending += b;
-    E.twisting += t;
-  }
-  for_each_support(
-      rod, [&](int j) { return edge_of(qe, j); }, [&](int j) { return qe[3 * n + j]; },
-      [&](const SupportJets& sj) { E.bending += sj.bending.v, E.twisting += sj.twisting.v; });
-  return E;
+  return stencil_energy(rod, edge_form_edge(qe), edge_form_theta(rod, qe));
 }
 
 RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const double> qe, std::span<double> grad,
@@ -466,7 +470,6 @@ RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const doub
   std::fill(grad.begin(), grad.end(), 0.0);
   std::fill(magnitudes.begin(), magnitudes.end(), 0.0);
   const int n = rod.edges();
-  RodEnergy E;
   const auto add = [&](int i, const Vector8& g8, const Vector8& a8) {
     for (int r = 0; r < 6; ++r) grad[3 * (i - 1) + r] += g8[r];
     grad[3 * n + i - 1] += g8[6];
@@ -477,24 +480,7 @@ RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const doub
       magnitudes[3 * n + i] += a8[7];
     }
   };
-  EdgeLayer<Jet1> layer[2] = {edge_layer<Jet1>(rod, edge_of(qe, 0), 0), {}};
-  for (int i = 1; i < n; ++i) {
-    layer[i & 1] = edge_layer<Jet1>(rod, edge_of(qe, i), i);
-    Jet1<8> b, t;
-    vertex_energy_jet(rod, i, layer[(i - 1) & 1], layer[i & 1], qe[3 * n + i - 1], qe[3 * n + i], b, t);
-    E.bending += b.v;
-    E.twisting += t.v;
-    add(i, b.g + t.g, b.g.cwiseAbs() + t.g.cwiseAbs());
-  }
-  for_each_support(
-      rod, [&](int j) { return edge_of(qe, j); }, [&](int j) { return qe[3 * n + j]; },
-      [&](const SupportJets& sj) {
-        E.bending += sj.bending.v, E.twisting += sj.twisting.v;
-        Vector8 g8, a8;
-        support_gradient8(sj, g8, a8);
-        add(sj.stencil, g8, a8);
-      });
-  return E;
+  return stencil_energy_gradient(rod, edge_form_edge(qe), edge_form_theta(rod, qe), add);
 }
 
 RodEnergy for_each_edge_stencil(const ReferenceRod& rod, std::span<const double> qe,

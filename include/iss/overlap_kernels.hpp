@@ -62,6 +62,13 @@ template <class T>
 std::array<T, 2> paper_rows(const refrod::V3<T>& D, const refrod::V3<T>& m2, double d) {
   return {(dot(D, D) - d * d) * (1.0 / (2.0 * d)), dot(D, m2) - d};
 }
+// The form with R rows: vector (3) or paper (2).
+template <int R, class T>
+std::array<T, R> rows(const refrod::V3<T>& D, const refrod::V3<T>& m2, double d) {
+  static_assert(R == 2 || R == 3);
+  if constexpr (R == 3) return vector_rows(D, m2, d);
+  else return paper_rows(D, m2, d);
+}
 
 }  // namespace overlap_kernel
 }  // namespace iss
