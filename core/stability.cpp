@@ -37,8 +37,6 @@ ReducedCurvature reduced_curvature(Problem& p, std::span<const double> x) {
   return c;
 }
 
-namespace {
-
 ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene, const StrandModels& models,
                                          const std::vector<std::vector<double>>& fixed_source,
                                          const std::vector<StrandGeometry>& geometry,
@@ -54,8 +52,6 @@ ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene, con
   p.start_point(x);  // the reference stage starts at the geometry it was built from
   return reduced_curvature(p, x);
 }
-
-}  // namespace
 
 ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene,
                                          const std::vector<std::vector<double>>& fixed_source,
