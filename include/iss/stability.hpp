@@ -25,7 +25,12 @@ struct ReducedCurvature {
 // At the point x of `problem` (dense: meant for stages of up to a few thousand unknowns).
 ReducedCurvature reduced_curvature(Problem& problem, std::span<const double> x);
 
-// At a stage's geometry, the stage rebuilt as assess_stage (pipeline.hpp) rebuilds it.
+// At a stage's geometry, the stage rebuilt as assess_stage (pipeline.hpp) rebuilds it. `models` are
+// the scene's (StrandModels(scene)); the overload without them builds them.
+ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene, const StrandModels& models,
+                                         const std::vector<std::vector<double>>& fixed_source,
+                                         const std::vector<StrandGeometry>& geometry,
+                                         const std::vector<SceneOverlap>& overlaps, OverlapForm form);
 ReducedCurvature stage_reduced_curvature(StageKind kind, const Scene& scene,
                                          const std::vector<std::vector<double>>& fixed_source,
                                          const std::vector<StrandGeometry>& geometry,
