@@ -38,15 +38,21 @@ RodEnergy geometry_energy(const StrandGeometry& g) {
     E.twisting += k.beta * tau * tau / lbar;
   }
   for (StrandEnd end : {StrandEnd::Start, StrandEnd::End}) {
-    const auto& f = end == StrandEnd::Start ? g.start_support : g.end_support;
-    if (!f) continue;
     const int j = end == StrandEnd::Start ? 0 : n - 1;
-    const auto w = refrod::support_strains(refrod::v3(e[j]), refrod::v3(t[j]), refrod::v3(m1[j]), refrod::v3(m2[j]), *f,
-                                           end, eb);
-    double b = 0, tw = 0;
-    refrod::support_energy(w, eb, k, b, tw);
-    E.bending += b, E.twisting += tw;
+    const RodEnergy Es = support_stencil_energy(g, end, e[j], t[j], m1[j], m2[j]);
+    E.bending += Es.bending, E.twisting += Es.twisting;
   }
+  return E;
+}
+
+RodEnergy support_stencil_energy(const StrandGeometry& g, StrandEnd end, const Vec3& e, const Vec3& t, const Vec3& m1,
+                                 const Vec3& m2) {
+  RodEnergy E;
+  const auto& f = g.support(end);
+  if (!f) return E;
+  const auto w = refrod::support_strains(refrod::v3(e), refrod::v3(t), refrod::v3(m1), refrod::v3(m2), *f, end,
+                                         g.rest_edge_length);
+  refrod::support_energy(w, g.rest_edge_length, g.stiffness, E.bending, E.twisting);
   return E;
 }
 

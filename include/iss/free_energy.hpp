@@ -15,6 +15,9 @@ struct StrandGeometry {
   // The support frames of a strand clamped at its supports (ClampRule::Support): their boundary
   // stencils are part of its energy. Not stored in result files: the scene and stage I give them.
   std::optional<SupportFrame> start_support = std::nullopt, end_support = std::nullopt;
+  const std::optional<SupportFrame>& support(StrandEnd end) const {
+    return end == StrandEnd::Start ? start_support : end_support;
+  }
 };
 
 // Discrete twist at vertex i: signed angle about t^i from the space-parallel transport of m1^{i-1}
@@ -22,6 +25,11 @@ struct StrandGeometry {
 double discrete_twist(const Vec3& t_prev, const Vec3& t_next, const Vec3& m1_prev, const Vec3& m1_next);
 
 RodEnergy geometry_energy(const StrandGeometry& g);
+
+// The support stencil at `end` of the strand (support_stencil.hpp; zero without a support there),
+// from its end edge's vector e, unit tangent t and directors m1, m2 = t x m1.
+RodEnergy support_stencil_energy(const StrandGeometry& g, StrandEnd end, const Vec3& e, const Vec3& t, const Vec3& m1,
+                                 const Vec3& m2);
 
 // Geometry of a Bishop-parametrised strand at q.
 StrandGeometry strand_geometry(const BishopRod& rod, const RodState& s);

@@ -10,7 +10,6 @@
 #include "iss/dense_multipliers.hpp"
 #include "iss/pipeline.hpp"
 #include "iss/stages.hpp"
-#include "iss/support_stencil.hpp"
 
 namespace iss::python {
 
@@ -75,14 +74,10 @@ std::vector<double> bending_length_sensitivity(const StrandGeometry& g) {
   }
   // A support stencil (support_stencil.hpp) is the same with a virtual edge e-bar T of fixed length.
   for (StrandEnd end : {StrandEnd::Start, StrandEnd::End}) {
-    const auto& f = end == StrandEnd::Start ? g.start_support : g.end_support;
-    if (!f) continue;
+    if (!g.support(end)) continue;
     const int j = end == StrandEnd::Start ? 0 : n - 1;
-    const auto w = refrod::support_strains(refrod::v3(e[j]), refrod::v3(t[j]), refrod::v3(m1[j]), refrod::v3(m2[j]), *f,
-                                           end, eb);
-    double Eb = 0, Et = 0;
-    refrod::support_energy(w, eb, k, Eb, Et);
-    d[j] += 2.0 * Eb * eb / (len[j] * (eb + e[j].dot(f->tangent)));
+    const double Eb = support_stencil_energy(g, end, e[j], t[j], m1[j], m2[j]).bending;
+    d[j] += 2.0 * Eb * eb / (len[j] * (eb + e[j].dot(g.support(end)->tangent)));
   }
   return d;
 }
