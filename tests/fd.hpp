@@ -11,7 +11,9 @@
 #include <span>
 #include <vector>
 
+#include "iss/free_energy.hpp"
 #include "iss/problem.hpp"
+#include "iss/reference_rod.hpp"
 #include "iss/rod.hpp"
 
 namespace iss::test {
@@ -143,6 +145,33 @@ inline RandomRod random_rod(int edges, unsigned seed, SectionStiffness k = {3.0,
     t = (t + 0.6 * Vec3(U(rng), U(rng), U(rng))).normalized();
   }
   return {rod, q};
+}
+
+// The Bishop rod's vertices moved by up to `amount` e-bar per coordinate (angles kept).
+inline std::vector<double> perturbed(const RandomRod& rr, unsigned seed, double amount) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::vector<double> q = rr.q;
+  const double h = amount * rr.rod.parameters().rest_edge_length;
+  for (int k = 0; k < 3 * rr.rod.num_vertices(); ++k) q[k] += h * U(rng);
+  return q;
+}
+
+// A reference-frame rod for the Bishop strand rr, its frames from a Bishop state near (not at) rr.q
+// (vertices perturbed by up to 0.15 e-bar, seeded), and its DOFs for rr's geometry at rr.q.
+struct ReferenceCase {
+  RandomRod rr;
+  ReferenceRod rod;
+  std::vector<double> q;
+};
+inline ReferenceCase reference_case(RandomRod rr, unsigned frame_seed) {
+  RodState near, at;
+  evaluate_state(rr.rod, perturbed(rr, frame_seed, 0.15), near);
+  evaluate_state(rr.rod, rr.q, at);
+  ReferenceRod rod(rr.rod.parameters(), reference_frames_from_bishop(near));
+  const StrandGeometry g = strand_geometry(rr.rod, at);
+  std::vector<double> q = dofs_from_geometry(rod, g.vertices, g.directors);
+  return {std::move(rr), std::move(rod), std::move(q)};
 }
 
 }  // namespace iss::test

@@ -18,16 +18,6 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-// The Bishop rod's vertices moved by up to `amount` e-bar per coordinate (angles kept).
-std::vector<double> perturbed(const RandomRod& rr, unsigned seed, double amount) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(-1.0, 1.0);
-  std::vector<double> q = rr.q;
-  const double h = amount * rr.rod.parameters().rest_edge_length;
-  for (int k = 0; k < 3 * rr.rod.num_vertices(); ++k) q[k] += h * U(rng);
-  return q;
-}
-
 RodState bishop_state(const BishopRod& rod, const std::vector<double>& q) {
   RodState s;
   evaluate_state(rod, q, s);
@@ -36,18 +26,9 @@ RodState bishop_state(const BishopRod& rod, const std::vector<double>& q) {
 
 // A reference rod whose frames come from a Bishop state near (not at) the evaluation point, and its
 // DOFs for the same geometry as the Bishop rod at rr.q.
-struct Case {
-  RandomRod rr;
-  ReferenceRod rod;
-  std::vector<double> q;
-};
+using Case = ReferenceCase;
 Case make_case(int n, unsigned seed, SectionStiffness k = {3.0, 1.0, 2.0}) {
-  RandomRod rr = random_rod(n, seed, k);
-  const RodState sref = bishop_state(rr.rod, perturbed(rr, seed + 1000, 0.15));
-  ReferenceRod rod(rr.rod.parameters(), reference_frames_from_bishop(sref));
-  const StrandGeometry g = strand_geometry(rr.rod, bishop_state(rr.rod, rr.q));
-  std::vector<double> q = dofs_from_geometry(rod, g.vertices, g.directors);
-  return {rr, rod, q};
+  return reference_case(random_rod(n, seed, k), seed + 1000);
 }
 
 // Central-difference step: fd.hpp's 1e-6, smaller for short edges, where the truncation error

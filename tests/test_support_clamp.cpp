@@ -130,26 +130,9 @@ TEST_CASE("support clamp: a straight strand twisted uniformly has the continuum 
 
 namespace {
 
-// The reference-frame rod of a clamped random strand, frames from a Bishop state near (not at) the
-// evaluation point, and its DOFs for the Bishop rod's geometry.
-struct ReferenceCase {
-  RandomRod rr;
-  ReferenceRod rod;
-  std::vector<double> q;
-};
-ReferenceCase reference_case(int n, unsigned seed, SectionStiffness k = {3.0, 1.0, 2.0}) {
-  RandomRod rr = random_clamped_rod(n, seed, k);
-  std::vector<double> qn = rr.q;
-  std::mt19937 rng(seed + 77);
-  std::uniform_real_distribution<double> U(-1.0, 1.0);
-  for (int c = 0; c < 3 * rr.rod.num_vertices(); ++c) qn[c] += 0.15 * rr.rod.parameters().rest_edge_length * U(rng);
-  RodState near, at;
-  evaluate_state(rr.rod, qn, near);
-  evaluate_state(rr.rod, rr.q, at);
-  ReferenceRod rod(rr.rod.parameters(), reference_frames_from_bishop(near));
-  const StrandGeometry g = strand_geometry(rr.rod, at);
-  std::vector<double> q = dofs_from_geometry(rod, g.vertices, g.directors);
-  return {rr, rod, q};
+// The reference-frame rod of a clamped random strand (fd.hpp's reference_case).
+ReferenceCase clamped_reference_case(int n, unsigned seed, SectionStiffness k = {3.0, 1.0, 2.0}) {
+  return reference_case(random_clamped_rod(n, seed, k), seed + 77);
 }
 
 double step(int edges) { return std::min(1e-6, 2e-5 / edges); }
@@ -161,7 +144,7 @@ TEST_CASE("support stencils: the reference-frame energy, gradient and Hessian", 
                              SectionStiffness{0, 0, 1}, SectionStiffness{13500.0, 21.6, 33.2308}}) {
     for (int n : {2, 3, 21}) {
       INFO("B1 " << k.B1 << " B2 " << k.B2 << " beta " << k.beta << " edges " << n);
-      const ReferenceCase c = reference_case(n, 41 + n, k);
+      const ReferenceCase c = clamped_reference_case(n, 41 + n, k);
       // The same geometry has the Bishop rod's energy.
       CHECK(energy(c.rod, c.q).total() == Approx(bishop_energy(c.rr.rod, c.rr.q)).epsilon(1e-12));
       const int nd = c.rod.num_dofs();
@@ -194,7 +177,7 @@ TEST_CASE("support stencils: the reference-frame energy, gradient and Hessian", 
 TEST_CASE("support stencils: the edge-vector energy, gradient and Hessian", "[derivatives][clamp]") {
   for (int n : {2, 3, 21}) {
     INFO("edges " << n);
-    const ReferenceCase c = reference_case(n, 61 + n, {13500.0, 21.6, 33.2308});
+    const ReferenceCase c = clamped_reference_case(n, 61 + n, {13500.0, 21.6, 33.2308});
     const auto qe = edge_form(c.rod, c.q);
     const int m = edge_form_size(c.rod);
     CHECK(energy_in_edges(c.rod, qe).total() == Approx(energy(c.rod, c.q).total()).epsilon(1e-13));
