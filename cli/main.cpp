@@ -288,7 +288,12 @@ struct SolveCommand {
     for (const auto* s : chosen) {
       std::cout << scene.name << " with " << s->name << (po.overlap == iss::OverlapForm::Paper ? " (paper overlaps)" : "")
                 << ":\n";
-      po.frame = frame_auto ? iss::auto_frame(s->needs_hessian, scene) : frame_given;
+      if (frame_auto) {
+        iss::set_auto_frame(po, s->needs_hessian, scene);
+      } else {
+        po.frame = frame_given;
+        po.hessian_frame_by_edges = false;
+      }
       if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
         std::cerr << "iss solve: --frame bishop: " << s->name
                   << " needs exact Hessians, which only the reference frame provides\n";
@@ -529,7 +534,7 @@ struct ReferenceEnergiesCommand {
         const auto scene = iss::read_scene_file(path);
         iss::PipelineOptions po;
         po.solver.tolerance = po.solver.constraint_tolerance = tolerance;
-        po.frame = iss::auto_frame(s->needs_hessian, scene);
+        iss::set_auto_frame(po, s->needs_hessian, scene);
         const auto r = iss::run_pipeline(scene, s->name, s->solve, po);
         nlohmann::json stages = nlohmann::json::object();
         for (const auto& st : r.stages) {

@@ -372,7 +372,9 @@ StageDigest stage_digest(StageKind kind, const Scene& scene, const std::vector<G
 }  // namespace
 
 PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
-                            const PipelineOptions& opt) {
+                            const PipelineOptions& options) {
+  PipelineOptions opt = options;
+  if (opt.hessian_frame_by_edges) opt.frame = hessian_frame(scene);
   PipelineResult result;
   result.scene = scene.name;
   result.solver = solver_name;

@@ -182,3 +182,39 @@ TEST_CASE("the support clamp gives stages II and III their formal second order, 
   CHECK(est["case-study-v1-interpolated"][0].order == Approx(2.0).margin(0.25));
   CHECK(est["case-study-v1-interpolated"][1].order < 1.75);
 }
+
+TEST_CASE("the automatic frame is the Hessian frame of each level's edges, as for a single solve of that level",
+          "[accuracy][pipeline]") {
+  // Before, --accuracy kept the frame of the scene's own edge count at every level, so a level past
+  // kEdgeUnknownsAbove ran in vertex unknowns, whose soft modes are left to rounding there
+  // (docs/accuracy.md, "Beyond 2688 edges").
+  Scene sc = case_study_scene();
+  sc.strands = {sc.strands[0]};
+  sc.crossings.clear();
+  sc.strands[0].edges = 300;
+  PipelineOptions po;
+  po.last_stage = StageKind::Twisted;
+  set_auto_frame(po, true, sc);
+  REQUIRE(po.frame == Frame::Reference);
+  REQUIRE(po.hessian_frame_by_edges);
+  const auto solve = find_solver("newton")->solve;
+
+  Scene fine = sc;
+  fine.strands[0].edges = kEdgeUnknownsAbove + 1;
+  PipelineOptions stage_one = po;
+  stage_one.last_stage = StageKind::Elastica;
+  CHECK(run_pipeline(sc, "newton", solve, stage_one).frame == Frame::Reference);
+  CHECK(run_pipeline(fine, "newton", solve, stage_one).frame == Frame::Edges);
+  stage_one.hessian_frame_by_edges = false;  // a frame given by name stays as given
+  CHECK(run_pipeline(fine, "newton", solve, stage_one).frame == Frame::Reference);
+
+  AccuracyOptions ao;
+  ao.target = 1e-12;  // beyond reach: every level runs
+  ao.max_levels = 4;  // 300 ... 2400 edges
+  const auto run = run_accuracy_pipeline(sc, "newton", solve, po, ao);
+  INFO(run.message);
+  REQUIRE(run.result.accuracy);
+  CHECK(run.result.accuracy->levels.size() == 4);  // a level that does not converge ends the run
+  CHECK(run.result.frame == Frame::Edges);
+  CHECK(run.result.all_converged());
+}

@@ -30,7 +30,7 @@ PipelineResult solve(const Scene& sc, const std::string& name, StageKind last) {
   PipelineOptions po;
   po.solver = budget(name);
   po.last_stage = last;
-  po.frame = auto_frame(s->needs_hessian, sc);
+  set_auto_frame(po, s->needs_hessian, sc);
   return run_pipeline(sc, name, s->solve, po);
 }
 

@@ -36,7 +36,7 @@ PipelineResult run(const Scene& sc, const std::string& solver, int max_iter, dou
   PipelineOptions po;
   po.solver.max_iterations = max_iter;
   po.solver.time_limit_s = time_limit_s;
-  po.frame = auto_frame(s->needs_hessian, sc);  // what `iss solve --frame auto` does
+  set_auto_frame(po, s->needs_hessian, sc);  // what `iss solve --frame auto` does
   return run_pipeline(sc, solver, s->solve, po);
 }
 

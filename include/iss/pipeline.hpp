@@ -47,6 +47,10 @@ class StageCache;  // stage_cache.hpp
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
   Frame frame = Frame::Bishop;
+  // `frame` is a Hessian frame picked by the edge count (set_auto_frame): run_pipeline re-picks it
+  // with hessian_frame for the scene it solves, so the finer levels of --accuracy and --nested pass
+  // to edge-vector unknowns where a single solve of that level would.
+  bool hessian_frame_by_edges = false;
   OverlapForm overlap = OverlapForm::Vector;
   VerdictTolerances verdict;
   SolverOptions solver;  // time_limit_s is the budget of one stage
@@ -154,6 +158,13 @@ struct AccuracyReport {
   std::vector<AccuracyLevel> levels;
   std::vector<AccuracyEstimate> estimate;
 };
+
+// What `--frame auto` (and a study's default) sets: auto_frame for the scene and, for a Hessian
+// frame, the re-pick per solved scene (PipelineOptions::hessian_frame_by_edges).
+inline void set_auto_frame(PipelineOptions& options, bool needs_hessian, const Scene& scene) {
+  options.frame = auto_frame(needs_hessian, scene);
+  options.hessian_frame_by_edges = needs_hessian;
+}
 
 struct PipelineResult {
   std::string scene;

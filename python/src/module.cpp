@@ -174,7 +174,10 @@ iss::PipelineResult solve(const iss::Scene& scene, const std::string& solver, co
   if (!last) throw nb::value_error(("iss.solve: stages: unknown stage '" + last_stage + "'").c_str());
   SolveRequest rq = read_options(options);
   rq.po.last_stage = *last;
-  rq.po.frame = rq.frame == "auto" ? iss::auto_frame(s->needs_hessian, scene) : iss::parse_word<iss::Frame>(rq.frame);
+  if (rq.frame == "auto")
+    iss::set_auto_frame(rq.po, s->needs_hessian, scene);
+  else
+    rq.po.frame = iss::parse_word<iss::Frame>(rq.frame);
   if (s->needs_hessian && rq.po.frame == iss::Frame::Bishop)
     throw nb::value_error(("iss.solve: frame bishop: " + s->name + " needs exact Hessians, which only the reference "
                            "frame provides").c_str());

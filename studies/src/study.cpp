@@ -400,7 +400,10 @@ PendingRun prepare_run(const StudySpec& spec, const std::vector<Scene>& scenes, 
   if (key.solver->elastica != "default") p.po.planar_elastica = key.solver->elastica == "planar";
   p.po.start_perturbation = key.perturbation;
   p.po.perturbation_seed = key.seed;
-  p.po.frame = key.solver->frame.value_or(auto_frame(p.info->needs_hessian, p.scene));
+  if (key.solver->frame)
+    p.po.frame = *key.solver->frame;
+  else
+    set_auto_frame(p.po, p.info->needs_hessian, p.scene);
   return p;
 }
 
