@@ -25,6 +25,7 @@ add_library(iss_core STATIC
   reference_stage_problem.cpp
   kkt_system.cpp
   edge_stage_problem.cpp
+  sparsity_slots.cpp
   refinement.cpp
   planar_elastica_problem.cpp
   generators.cpp

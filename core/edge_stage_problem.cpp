@@ -1,42 +1,29 @@
 #include "iss/edge_stage_problem.hpp"
 
 #include "iss/overlap_kernels.hpp"
+#include "sparsity_slots.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
-#include <unordered_map>
 
 namespace iss {
 
 namespace {
 
 Vec3 edge_of(const std::vector<double>& qe, int j) { return Vec3(qe[3 * j], qe[3 * j + 1], qe[3 * j + 2]); }
-long long key(int r, int c) { return (static_cast<long long>(r) << 32) | static_cast<unsigned>(c); }
 
-// Records the structure: every (row, variable) of the Jacobian and every (variable, variable) of the
-// Hessian, in the order the passes produce them, with the slot each call writes to.
+// Records every call's entry: (row, variable) of the Jacobian, (variable, variable) of the Hessian's
+// lower triangle, a negative column where a fixed variable is involved. assign_first_call_slots
+// turns them into the structures and each call's slot.
 struct StructureSink {
-  std::vector<SparsityEntry>& jac;
-  std::vector<int>& jac_calls;
-  std::vector<SparsityEntry>& hess;
-  std::vector<int>& hess_calls;
-  std::unordered_map<long long, int> jac_index{}, hess_index{};
+  std::vector<SparsityEntry> jac_calls, hess_calls;
   void value(int, double) {}
-  void jacobian(int row, int var, double) {
-    if (var < 0) return jac_calls.push_back(-1);
-    auto [it, fresh] = jac_index.try_emplace(key(row, var), static_cast<int>(jac.size()));
-    if (fresh) jac.push_back({row, var});
-    jac_calls.push_back(it->second);
-  }
+  void jacobian(int row, int var, double) { jac_calls.push_back({row, var}); }
   void hessian(int, int a, int b, double) {
-    if (a < 0 || b < 0) return hess_calls.push_back(-1);
-    const SparsityEntry e{std::max(a, b), std::min(a, b)};
-    auto [it, fresh] = hess_index.try_emplace(key(e.row, e.col), static_cast<int>(hess.size()));
-    if (fresh) hess.push_back(e);
-    hess_calls.push_back(it->second);
+    hess_calls.push_back(a < 0 || b < 0 ? SparsityEntry{0, -1} : SparsityEntry{std::max(a, b), std::min(a, b)});
   }
 };
 
@@ -151,7 +138,7 @@ EdgeStageProblem::EdgeStageProblem(const StageProblem& bishop) {
   }
 
   // Structures: the energy Hessian's entries first, then the constraints'.
-  StructureSink sink{jac_structure_, jac_call_slot_, hess_structure_, hess_call_slot_};
+  StructureSink sink;
   std::vector<std::vector<double>> qe;
   for (const auto& s : strands_) qe.push_back(s.fixed);
   energy_hessian_pass(qe, sink);
@@ -165,6 +152,8 @@ EdgeStageProblem::EdgeStageProblem(const StageProblem& bishop) {
   } counter{sink, rows_seen};
   constraint_pass(qe, ConstraintOrder::Hessian, counter);
   if (rows_seen != rows_) throw std::logic_error("EdgeStageProblem: constraint rows differ from the Bishop stage");
+  assign_first_call_slots(sink.jac_calls, rows_, num_vars_, jac_structure_, jac_call_slot_);
+  assign_first_call_slots(sink.hess_calls, num_vars_, num_vars_, hess_structure_, hess_call_slot_);
 }
 
 const std::vector<std::vector<double>>& EdgeStageProblem::edge_forms(std::span<const double> x) const {
