@@ -292,7 +292,7 @@ struct SolveCommand {
         iss::set_auto_frame(po, s->needs_hessian, scene);
       } else {
         po.frame = frame_given;
-        po.hessian_frame_by_edges = false;
+        po.edge_unknowns_for_long_strands = false;
       }
       if (s->needs_hessian && po.frame == iss::Frame::Bishop) {
         std::cerr << "iss solve: --frame bishop: " << s->name

@@ -374,7 +374,8 @@ StageDigest stage_digest(StageKind kind, const Scene& scene, const std::vector<G
 PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
                             const PipelineOptions& options) {
   PipelineOptions opt = options;
-  if (opt.hessian_frame_by_edges) opt.frame = hessian_frame(scene);
+  if (opt.edge_unknowns_for_long_strands && opt.frame == Frame::Reference && hessian_frame(scene) == Frame::Edges)
+    opt.frame = Frame::Edges;
   PipelineResult result;
   result.scene = scene.name;
   result.solver = solver_name;

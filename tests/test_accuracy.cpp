@@ -183,11 +183,11 @@ TEST_CASE("the support clamp gives stages II and III their formal second order, 
   CHECK(est["case-study-v1-interpolated"][1].order < 1.75);
 }
 
-TEST_CASE("the automatic frame is the Hessian frame of each level's edges, as for a single solve of that level",
+TEST_CASE("the automatic frame passes to edge-vector unknowns at a level that needs them, as a single solve would",
           "[accuracy][pipeline]") {
   // Before, --accuracy kept the frame of the scene's own edge count at every level, so a level past
   // kEdgeUnknownsAbove ran in vertex unknowns, whose soft modes are left to rounding there
-  // (docs/accuracy.md, "Beyond 2688 edges").
+  // (docs/accuracy.md, "`iss solve SCENE --accuracy TOL`").
   Scene sc = case_study_scene();
   sc.strands = {sc.strands[0]};
   sc.crossings.clear();
@@ -196,7 +196,7 @@ TEST_CASE("the automatic frame is the Hessian frame of each level's edges, as fo
   po.last_stage = StageKind::Twisted;
   set_auto_frame(po, true, sc);
   REQUIRE(po.frame == Frame::Reference);
-  REQUIRE(po.hessian_frame_by_edges);
+  REQUIRE(po.edge_unknowns_for_long_strands);
   const auto solve = find_solver("newton")->solve;
 
   Scene fine = sc;
@@ -205,8 +205,13 @@ TEST_CASE("the automatic frame is the Hessian frame of each level's edges, as fo
   stage_one.last_stage = StageKind::Elastica;
   CHECK(run_pipeline(sc, "newton", solve, stage_one).frame == Frame::Reference);
   CHECK(run_pipeline(fine, "newton", solve, stage_one).frame == Frame::Edges);
-  stage_one.hessian_frame_by_edges = false;  // a frame given by name stays as given
+  stage_one.edge_unknowns_for_long_strands = false;  // a frame given by name stays as given
   CHECK(run_pipeline(fine, "newton", solve, stage_one).frame == Frame::Reference);
+  // The coarse levels of --nested from a long scene keep its edge vectors.
+  PipelineOptions from_fine = stage_one;
+  set_auto_frame(from_fine, true, fine);
+  REQUIRE(from_fine.frame == Frame::Edges);
+  CHECK(run_pipeline(sc, "newton", solve, from_fine).frame == Frame::Edges);
 
   AccuracyOptions ao;
   ao.target = 1e-12;  // beyond reach: every level runs

@@ -47,10 +47,11 @@ class StageCache;  // stage_cache.hpp
 struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
   Frame frame = Frame::Bishop;
-  // `frame` is a Hessian frame picked by the edge count (set_auto_frame): run_pipeline re-picks it
-  // with hessian_frame for the scene it solves, so the finer levels of --accuracy and --nested pass
-  // to edge-vector unknowns where a single solve of that level would.
-  bool hessian_frame_by_edges = false;
+  // Set by set_auto_frame for a Hessian frame: with `frame` Reference, a solved scene with a strand
+  // above kEdgeUnknownsAbove edges gets edge-vector unknowns instead, so the finer levels of --accuracy pass to
+  // them as a single solve of that level would; coarser levels keep `frame` (--nested from a long
+  // scene stays in edge vectors throughout, which takes fewer iterations there, docs/accuracy.md).
+  bool edge_unknowns_for_long_strands = false;
   OverlapForm overlap = OverlapForm::Vector;
   VerdictTolerances verdict;
   SolverOptions solver;  // time_limit_s is the budget of one stage
@@ -160,10 +161,11 @@ struct AccuracyReport {
 };
 
 // What `--frame auto` (and a study's default) sets: auto_frame for the scene and, for a Hessian
-// frame, the re-pick per solved scene (PipelineOptions::hessian_frame_by_edges).
+// frame, edge-vector unknowns at any solved level that needs them
+// (PipelineOptions::edge_unknowns_for_long_strands).
 inline void set_auto_frame(PipelineOptions& options, bool needs_hessian, const Scene& scene) {
   options.frame = auto_frame(needs_hessian, scene);
-  options.hessian_frame_by_edges = needs_hessian;
+  options.edge_unknowns_for_long_strands = needs_hessian;
 }
 
 struct PipelineResult {
