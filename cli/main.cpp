@@ -85,7 +85,7 @@ void print_stage_line(const iss::StageResult& s) {
 void print_accuracy(const iss::AccuracyReport& a) {
   std::cout << fmt("  accuracy target %.3g (relative, every stage)\n", a.target);
   for (const auto& l : a.levels) {
-    std::cout << fmt("  level %6d edges  %.3f s  E", l.edges, l.wall_time_s);
+    std::cout << fmt("  level %6d edges  %.3f s solving, %.3f s in all  E", l.edges, l.wall_time_s, l.elapsed_s);
     for (double e : l.energies) std::cout << fmt(" %.12g", e);
     std::cout << "\n";
   }

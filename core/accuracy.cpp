@@ -62,8 +62,10 @@ AccuracyRun run_accuracy_pipeline(const Scene& scene, const std::string& solver_
     for (auto& s : level.strands) s.edges <<= l;
     PipelineOptions o = options;
     if (l > 0) o.start = &previous;
+    const Stopwatch clock;
     PipelineResult r = run_pipeline(level, solver_name, solve, o);
     AccuracyLevel lv;
+    lv.elapsed_s = clock.seconds();
     lv.edges = level.strands.empty() ? 0 : level.strands[0].edges;
     for (const auto& st : r.stages) {
       lv.energies.push_back(st.energy.total());

@@ -26,7 +26,8 @@ json accuracy_json(const AccuracyReport& a) {
       e[stage] = num(l.energies[k]);
       st[stage] = num(l.stationarity[k]);
     }
-    levels.push_back({{"edges", l.edges}, {"energies", e}, {"stationarity", st}, {"wall_time_s", l.wall_time_s}});
+    levels.push_back({{"edges", l.edges}, {"energies", e}, {"stationarity", st}, {"wall_time_s", l.wall_time_s},
+                      {"elapsed_s", l.elapsed_s}});
   }
   json estimate = json::object();
   for (const auto& e : a.estimate)

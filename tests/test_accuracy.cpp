@@ -222,4 +222,6 @@ TEST_CASE("the automatic frame passes to edge-vector unknowns at a level that ne
   CHECK(run.result.accuracy->levels.size() == 4);  // a level that does not converge ends the run
   CHECK(run.result.frame == Frame::Edges);
   CHECK(run.result.all_converged());
+  for (const auto& lv : run.result.accuracy->levels)  // a level's whole time holds its solves
+    CHECK((lv.wall_time_s > 0 && lv.elapsed_s >= lv.wall_time_s));
 }

@@ -141,7 +141,8 @@ struct AccuracyLevel {
   int edges = 0;                        // the scene's first strand's edges at this level
   std::vector<double> energies;         // per stage, in stage order
   std::vector<double> stationarity;     // per stage: the verdict's measure (the solver's relative error)
-  double wall_time_s = 0;
+  double wall_time_s = 0;                // the stages' solves (StageResult::wall_time_s), as a study counts
+  double elapsed_s = 0;                  // the whole level: set-up, solves and verdicts, what a user waits
 };
 struct AccuracyEstimate {
   StageKind kind = StageKind::Elastica;
