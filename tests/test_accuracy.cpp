@@ -191,7 +191,7 @@ TEST_CASE("the automatic frame passes to edge-vector unknowns at a level that ne
   Scene sc = case_study_scene();
   sc.strands = {sc.strands[0]};
   sc.crossings.clear();
-  sc.strands[0].edges = 300;
+  sc.strands[0].edges = 130;
   PipelineOptions po;
   po.last_stage = StageKind::Twisted;
   set_auto_frame(po, true, sc);
@@ -201,8 +201,9 @@ TEST_CASE("the automatic frame passes to edge-vector unknowns at a level that ne
 
   Scene fine = sc;
   fine.strands[0].edges = kEdgeUnknownsAbove + 1;
-  PipelineOptions stage_one = po;
+  PipelineOptions stage_one = po;  // only the frame is looked at: one iteration will do
   stage_one.last_stage = StageKind::Elastica;
+  stage_one.solver.max_iterations = 1;
   CHECK(run_pipeline(sc, "newton", solve, stage_one).frame == Frame::Reference);
   CHECK(run_pipeline(fine, "newton", solve, stage_one).frame == Frame::Edges);
   stage_one.edge_unknowns_for_long_strands = false;  // a frame given by name stays as given
@@ -215,7 +216,7 @@ TEST_CASE("the automatic frame passes to edge-vector unknowns at a level that ne
 
   AccuracyOptions ao;
   ao.target = 1e-12;  // beyond reach: every level runs
-  ao.max_levels = 4;  // 300 ... 2400 edges
+  ao.max_levels = 4;  // 130 ... 1040 edges
   const auto run = run_accuracy_pipeline(sc, "newton", solve, po, ao);
   INFO(run.message);
   REQUIRE(run.result.accuracy);
