@@ -141,7 +141,7 @@ EdgeStageProblem::EdgeStageProblem(const StageProblem& bishop) {
   StructureSink sink;
   std::vector<std::vector<double>> qe;
   for (const auto& s : strands_) qe.push_back(s.fixed);
-  energy_hessian_pass(qe, sink);
+  energy_structure_pass(sink);
   int rows_seen = 0;
   struct RowCounter {
     StructureSink& inner;
@@ -172,18 +172,31 @@ const std::vector<std::vector<double>>& EdgeStageProblem::edge_forms(std::span<c
   return qe;
 }
 
+std::array<int, 8> EdgeStageProblem::stencil_variables(const Strand& s, int i) {
+  const auto ev = [&](int j, int c) { return s.edge_var[j] < 0 ? -1 : s.edge_var[j] + c; };
+  return {ev(i - 1, 0), ev(i - 1, 1), ev(i - 1, 2), ev(i, 0), ev(i, 1), ev(i, 2), s.theta_var[i - 1], s.theta_var[i]};
+}
+
 template <class Sink>
 void EdgeStageProblem::energy_hessian_pass(const std::vector<std::vector<double>>& qe, Sink& sink) const {
   for (size_t r = 0; r < strands_.size(); ++r) {
     const Strand& s = strands_[r];
     for_each_edge_stencil(s.rod, qe[r], [&](int i, const EdgeStencil& st) {
-      const auto ev = [&](int j, int c) { return s.edge_var[j] < 0 ? -1 : s.edge_var[j] + c; };
-      const std::array<int, 8> v{ev(i - 1, 0), ev(i - 1, 1), ev(i - 1, 2), ev(i, 0), ev(i, 1), ev(i, 2),
-                                 s.theta_var[i - 1], s.theta_var[i]};
+      const std::array<int, 8> v = stencil_variables(s, i);
       for (int a = 0; a < 8; ++a)
         for (int b = 0; b <= a; ++b) sink.hessian(-1, v[a], v[b], st.hessian(a, b));
     });
   }
+}
+
+template <class Sink>
+void EdgeStageProblem::energy_structure_pass(Sink& sink) const {
+  for (const Strand& s : strands_)
+    for_each_edge_stencil_vertex(s.rod, [&](int i) {
+      const std::array<int, 8> v = stencil_variables(s, i);
+      for (int a = 0; a < 8; ++a)
+        for (int b = 0; b <= a; ++b) sink.hessian(-1, v[a], v[b], 0.0);
+    });
 }
 
 template <class Sink>

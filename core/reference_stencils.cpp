@@ -196,6 +196,11 @@ struct SupportJets {
   Jet2<4> bending, twisting;
 };
 
+// The interior stencil a support's stencil joins: vertex 1 for the start, n-1 for the end.
+int support_stencil_vertex(const ReferenceRod& rod, StrandEnd end) {
+  return end == StrandEnd::Start ? 1 : rod.edges() - 1;
+}
+
 // Calls visit(SupportJets) for each support of the rod; edge(j), theta(j) as for_each_stencil8's.
 template <class Edge, class Theta, class F>
 void for_each_support(const ReferenceRod& rod, Edge&& edge, Theta&& theta, F&& visit) {
@@ -210,7 +215,8 @@ void for_each_support(const ReferenceRod& rod, Edge&& edge, Theta&& theta, F&& v
     const Vec3 e = edge(j);
     const V3<Jet2<4>> x{{seed<Jet2, 4>(e[0], 0), seed<Jet2, 4>(e[1], 1), seed<Jet2, 4>(e[2], 2)}};
     const auto f = refrod::edge_frame(x, seed<Jet2, 4>(theta(j), 3), rod.frames().tangent[j], rod.frames().director[j]);
-    SupportJets s{start ? 1 : n - 1, start ? std::array<int, 4>{0, 1, 2, 6} : std::array<int, 4>{3, 4, 5, 7}, {}, {}};
+    SupportJets s{support_stencil_vertex(rod, end),
+                  start ? std::array<int, 4>{0, 1, 2, 6} : std::array<int, 4>{3, 4, 5, 7}, {}, {}};
     refrod::support_energy(refrod::support_strains(x, f.t, f.m1, f.m2, *frame, end, p.rest_edge_length),
                            p.rest_edge_length, p.stiffness, s.bending, s.twisting);
     visit(s);
@@ -497,5 +503,11 @@ RodEnergy for_each_edge_stencil(const ReferenceRod& rod, std::span<const double>
     visit(i, es);
   });
   return E;
+}
+
+void for_each_edge_stencil_vertex(const ReferenceRod& rod, const std::function<void(int)>& visit) {
+  for (int i = 1; i < rod.edges(); ++i) visit(i);  // for_each_stencil8's interior loop
+  for (StrandEnd end : {StrandEnd::Start, StrandEnd::End})  // and for_each_support's
+    if (rod.parameters().support(end)) visit(support_stencil_vertex(rod, end));
 }
 }  // namespace iss

@@ -199,5 +199,15 @@ TEST_CASE("support stencils: the edge-vector energy, gradient and Hessian", "[de
     for (int a = 0; a < m; ++a) CHECK(gs[a] == Approx(g[a]).margin(1e-12 * (1 + std::abs(g[a]))));
     auto grad = [&](std::span<const double> x, std::span<double> out) { energy_gradient_in_edges(c.rod, x, out); };
     CHECK(fd_relative_error(grad, qe, m, H, step(n)) <= 1e-6);
+    // A structure pass visits the same stencils in the same order, with and without the supports.
+    RodParameters bare = c.rod.parameters();
+    bare.start_support.reset(), bare.end_support.reset();
+    for (const ReferenceRod& rod : {c.rod, ReferenceRod(bare, c.rod.frames())}) {
+      std::vector<int> evaluated, listed;
+      for_each_edge_stencil(rod, qe, [&](int i, const EdgeStencil&) { evaluated.push_back(i); });
+      for_each_edge_stencil_vertex(rod, [&](int i) { listed.push_back(i); });
+      CHECK(listed == evaluated);
+      CHECK(listed.size() == static_cast<size_t>(n - 1 + (rod.parameters().start_support ? 2 : 0)));
+    }
   }
 }

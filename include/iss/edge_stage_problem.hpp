@@ -13,6 +13,7 @@
 // consecutive clamped vertices a < b that are not neighbours: sum_{a<=j<b} e^j = x_b - x_a (the
 // clamps between them are eliminated along with the edges they fix). Closure and overlap rows sum
 // edges along a strand, so they have many entries; KktSystem eliminates such rows last.
+#include <array>
 #include <vector>
 
 #include "iss/reference_rod.hpp"
@@ -74,6 +75,11 @@ class EdgeStageProblem final : public Problem {
   void constraint_pass(const std::vector<std::vector<double>>& qe, ConstraintOrder order, Sink& sink) const;
   template <class Sink>
   void energy_hessian_pass(const std::vector<std::vector<double>>& qe, Sink& sink) const;
+  // energy_hessian_pass's calls with their entries only, no stencil evaluated.
+  template <class Sink>
+  void energy_structure_pass(Sink& sink) const;
+  // The variables of vertex i's stencil (e^{i-1}, e^i, theta^{i-1}, theta^i), -1 where fixed.
+  static std::array<int, 8> stencil_variables(const Strand& s, int i);
 
   std::vector<Strand> strands_;
   std::vector<ConstraintDescriptor> desc_;

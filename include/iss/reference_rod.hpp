@@ -145,6 +145,9 @@ RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const doub
 // mapped onto the vertices.
 RodEnergy for_each_edge_stencil(const ReferenceRod& rod, std::span<const double> qe,
                                 const std::function<void(int, const EdgeStencil&)>& visit);
+// The vertex of each stencil for_each_edge_stencil visits, in its order, none evaluated: what a
+// pass that records only the Hessian's structure needs.
+void for_each_edge_stencil_vertex(const ReferenceRod& rod, const std::function<void(int)>& visit);
 // q (vertex form) <-> q_e; vertex_form needs the position of vertex 0.
 std::vector<double> edge_form(const ReferenceRod& rod, std::span<const double> q);
 std::vector<double> vertex_form(const ReferenceRod& rod, std::span<const double> qe, const Vec3& base);
