@@ -48,9 +48,10 @@ struct PipelineOptions {
   StageKind last_stage = StageKind::Interlaced;
   Frame frame = Frame::Bishop;
   // Set by set_auto_frame for a Hessian frame: with `frame` Reference, a solved scene with a strand
-  // above kEdgeUnknownsAbove edges gets edge-vector unknowns instead, so the finer levels of --accuracy pass to
-  // them as a single solve of that level would; coarser levels keep `frame` (--nested from a long
-  // scene stays in edge vectors throughout, which takes fewer iterations there, docs/accuracy.md).
+  // above kEdgeUnknownsAbove edges gets edge-vector unknowns instead, so the finer levels of
+  // --accuracy pass to them as a single solve of that level would; coarser levels keep `frame`
+  // (--nested from a long scene stays in edge vectors throughout, which takes fewer iterations
+  // there, docs/accuracy.md).
   bool edge_unknowns_for_long_strands = false;
   OverlapForm overlap = OverlapForm::Vector;
   VerdictTolerances verdict;
@@ -141,8 +142,8 @@ struct AccuracyLevel {
   int edges = 0;                        // the scene's first strand's edges at this level
   std::vector<double> energies;         // per stage, in stage order
   std::vector<double> stationarity;     // per stage: the verdict's measure (the solver's relative error)
-  double wall_time_s = 0;                // the stages' solves (StageResult::wall_time_s), as a study counts
-  double elapsed_s = 0;                  // the whole level: set-up, solves and verdicts, what a user waits
+  double wall_time_s = 0;               // the stages' solves (StageResult::wall_time_s), as a study counts
+  double elapsed_s = 0;                 // the whole level: set-up, solves and verdicts, what a user waits
 };
 struct AccuracyEstimate {
   StageKind kind = StageKind::Elastica;
