@@ -140,9 +140,9 @@ RodEnergy energy_in_edges(const ReferenceRod& rod, std::span<const double> qe);
 RodEnergy energy_gradient_in_edges(const ReferenceRod& rod, std::span<const double> qe, std::span<double> grad,
                                    std::span<double> magnitudes = {});
 // Calls visit(i, stencil) for every interior vertex i (1 .. n-1), then, for each end with a support
-// frame (RodParameters::support, the support clamp), once more with that support's stencil as a term of the vertex it joins (1 or n-1);
-// returns the summed energy. The same numbers as energy_gradient_hessian's stencils before they are
-// mapped onto the vertices.
+// frame (RodParameters::support, the support clamp), once more with that support's stencil as a
+// term of the vertex it joins (1 or n-1); returns the summed energy. The same numbers as
+// energy_gradient_hessian's stencils before they are mapped onto the vertices.
 RodEnergy for_each_edge_stencil(const ReferenceRod& rod, std::span<const double> qe,
                                 const std::function<void(int, const EdgeStencil&)>& visit);
 // The vertex of each stencil for_each_edge_stencil visits, in its order, none evaluated: what a
