@@ -40,8 +40,13 @@ if(ISS_SANITIZE)
   # core/reference_stencils.cpp and core/reference_constraints.cpp (measured on this code: >300 s,
   # 28 s without them). Both are covered anyway: Eigen's fixed-size types are aligned by
   # construction, and a null dereference still stops the run through ASan's SEGV report. -g1 keeps
-  # line tables for the stack traces.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null -fno-omit-frame-pointer
+  # line tables for the stack traces. The pointer-overflow and object-size checks are left out too:
+  # they instrument every pointer step of Eigen's loops, about a third of this build's compile time.
+  # An access outside its object is ASan's finding (redzones around every heap, stack and global
+  # object), and pointer-overflow's own case, address arithmetic wrapping around the address space,
+  # is one no index of this code comes near.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null,pointer-overflow,object-size
+                      -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined -g1)
   add_link_options(-fsanitize=address,undefined)
   # Eigen picks its allocator by a macro: under ASan it assumes malloc is not 16-byte aligned and
