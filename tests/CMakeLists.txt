@@ -20,6 +20,10 @@ if(ISS_SANITIZE)
                                     ${CMAKE_CURRENT_SOURCE_DIR}/test_regression.cpp)
 endif()
 add_executable(iss_tests main.cpp ${ISS_TEST_SOURCES})
+# The test cases' own code (set-up, assertions) at -O1 in the optimised builds: the code under test
+# keeps its libraries' flags, and this directory, half the build's compile time, compiles in about
+# three quarters of the time it takes at -O3.
+target_compile_options(iss_tests PRIVATE $<$<CONFIG:Release,RelWithDebInfo,MinSizeRel>:-O1>)
 # main.cpp is Catch2's test runner, none of this project's code: compiled with -O1 (it is the largest
 # file of the build and its speed does not matter), and without the sanitizers' instrumentation.
 set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS "-O1;$<$<BOOL:${ISS_SANITIZE}>:-fno-sanitize=all>")
@@ -31,9 +35,6 @@ if(ISS_PRECOMPILE_HEADERS)
   target_precompile_headers(iss_tests PRIVATE <catch2/catch.hpp> <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp>
                                               <vector> <string>)
   set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
-  # With the precompiled headers g++ 12 inlines differently here and warns (-Warray-bounds) about
-  # std::string concatenations of megabyte strings, a known false positive of g++ 12 on operator+.
-  set_source_files_properties(test_scene.cpp test_newton.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
 catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
