@@ -403,7 +403,9 @@ struct StudyCommand {
 
   int run() const {
     try {
-      iss::StudyRunOptions ro{out_root, !no_resume};
+      iss::StudyRunOptions ro;
+      ro.output_root = out_root;
+      ro.resume = !no_resume;
       if (!shard.empty()) {
         try {
           ro.shard = iss::parse_shard(shard);

@@ -76,7 +76,13 @@ EdgeStageProblem::EdgeStageProblem(const StageProblem& bishop) {
   evaluate_state(sys, q_start, st);
   for (size_t r = 0; r < sys.rods.size(); ++r) {
     const int off = sys.offset[r], n = sys.rods[r].edges();
-    Strand s{ReferenceRod(sys.rods[r].parameters(), reference_frames_from_bishop(st.rods[r])), sys.rods[r], off};
+    Strand s{.rod = ReferenceRod(sys.rods[r].parameters(), reference_frames_from_bishop(st.rods[r])),
+             .bishop = sys.rods[r],
+             .system_offset = off,
+             .base = Vec3::Zero(),
+             .edge_var = {},
+             .theta_var = {},
+             .fixed = {}};
     std::vector<bool> clamped(n + 1);
     for (int i = 0; i <= n; ++i) {
       const int d = off + BishopRod::vertex_dof(i);
