@@ -2,7 +2,8 @@
 # Builds the test suite with AddressSanitizer + UndefinedBehaviorSanitizer (g++, -DISS_SANITIZE=ON)
 # into build-asan/ and runs it; any sanitizer report fails the run.
 #   scripts/run-sanitizers.sh            the sanitizer suite: every test but the hidden ones and the
-#                                        two solver-bound groups it is built without (tests/CMakeLists.txt)
+#                                        two solver-bound groups it is built without (tests/CMakeLists.txt);
+#                                        the stationarity tests stop at 2000 edges here, not 20 000
 #   scripts/run-sanitizers.sh "[scene]"  only the tests matching a Catch2 test spec
 # The tests run in ISS_JOBS processes at once (default 2), each a share of the test cases, round robin.
 # -O1, as the sanitizers' documentation advises: it finds the same errors as -O2 (sometimes more) and

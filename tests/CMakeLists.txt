@@ -29,7 +29,8 @@ target_compile_options(iss_tests PRIVATE $<$<CONFIG:Release,RelWithDebInfo,MinSi
 set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS "-O1;$<$<BOOL:${ISS_SANITIZE}>:-fno-sanitize=all>")
 # GSL for the exact elastica's elliptic integrals (case_study.hpp), whatever ISS_WITH_GSL says.
 target_link_libraries(iss_tests PRIVATE iss_solvers iss_studies Catch2::Catch2 GSL::gsl)
-target_compile_definitions(iss_tests PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(iss_tests PRIVATE ISS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             $<$<BOOL:${ISS_SANITIZE}>:ISS_UNDER_SANITIZERS>)
 if(ISS_PRECOMPILE_HEADERS)
   # main.cpp defines CATCH_CONFIG_MAIN before its include, so it must not see a precompiled Catch.
   target_precompile_headers(iss_tests PRIVATE <catch2/catch.hpp> <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp>

@@ -18,6 +18,14 @@ using namespace iss::test;
 
 namespace {
 
+// The largest strand solved here. The sanitizer suite stops at 2000 edges: a 20 000-edge strand runs
+// the same code as a 2000-edge one, and under the sanitizers its solves take most of the suite's time.
+#ifdef ISS_UNDER_SANITIZERS
+constexpr int kLargestStrand = 2000;
+#else
+constexpr int kLargestStrand = 20000;
+#endif
+
 // Strand 1 of the case study (6 m over a 3.9 m span, 45 degrees of end twist) alone.
 Scene single_strand(int edges) {
   Scene sc = case_study_scene("1>2>3", Vec3(0.10, 0.05, 2.00), edges);
@@ -95,7 +103,7 @@ TEST_CASE("stationarity: the measure of a point moved off a minimum is the energ
 // stage that runs there. Long strands are where the relative KKT residual could not tell the two.
 TEST_CASE("stationarity: solutions are certified and offset points refused at 21 ... 20 000 edges",
           "[verdict][stationarity][scale]") {
-  const int edges = GENERATE(21, 168, 2000, 20000);
+  const int edges = GENERATE(filter([](int e) { return e <= kLargestStrand; }, values({21, 168, 2000, 20000})));
   const Scene sc = single_strand(edges);
   const auto r = solve_strand(edges);
   const VerdictTolerances tol;
@@ -136,6 +144,7 @@ TEST_CASE("newton converges on one strand at 200, 2000 and 20 000 edges, at the 
   REQUIRE(r200.stages[0].status == StageStatus::Converged);
   const double C = (r200.stages[0].energy.total() - E_inf) * 200.0 * 200.0;
   for (int edges : {2000, 20000}) {
+    if (edges > kLargestStrand) continue;
     const auto r = solve_strand(edges);
     for (const auto& st : r.stages) {
       INFO(edges << " edges, " << to_string(st.kind) << ": " << st.solver_message.substr(0, 400));
