@@ -27,6 +27,10 @@ Eigen::Vector2d unit(double deg) {
   return {std::cos(a), std::sin(a)};
 }
 
+// A strand's name: its family's letter and its index. (Appended rather than concatenated with
+// operator+, where g++ 12 warns falsely of a memcpy beyond the maximum object size.)
+std::string strand_name(char family, int index) { return std::string(1, family).append(std::to_string(index)); }
+
 // Centred offsets of n parallel strands, `spacing` apart.
 double centred(int m, int n, double spacing) { return (m - 0.5 * (n - 1)) * spacing; }
 
@@ -35,11 +39,11 @@ std::vector<PlanLine> plain_lines(const WeaveOptions& o) {
   const double half_x = 0.5 * (o.cols + 1) * o.spacing, half_y = 0.5 * (o.rows + 1) * o.spacing;
   for (int i = 0; i < o.rows; ++i) {
     const double y = centred(i, o.rows, o.spacing);
-    lines.push_back({"r" + std::to_string(i), {-half_x, y}, {half_x, y}});
+    lines.push_back({strand_name('r', i), {-half_x, y}, {half_x, y}});
   }
   for (int j = 0; j < o.cols; ++j) {
     const double x = centred(j, o.cols, o.spacing);
-    lines.push_back({"c" + std::to_string(j), {x, -half_y}, {x, half_y}});
+    lines.push_back({strand_name('c', j), {x, -half_y}, {x, half_y}});
   }
   return lines;
 }

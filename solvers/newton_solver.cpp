@@ -354,7 +354,7 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
     msg += std::string("; ") + what;
     if (from > 0) msg += " (last " + std::to_string(shown) + " of " + std::to_string(v.size()) + ")";
     msg += ":";
-    for (size_t i = from; i < v.size(); ++i) msg += " " + sci(v[i]);
+    for (size_t i = from; i < v.size(); ++i) msg.append(" ").append(sci(v[i]));
   };
   tail("stationarity", d.stationarity);
   tail("KKT residuals", residuals_);
