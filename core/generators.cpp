@@ -57,7 +57,7 @@ std::vector<PlanLine> triaxial_lines(const WeaveOptions& o) {
   const int n = o.rows;
   const double shift = n % 2 == 1 ? 0.5 * o.spacing : 0.0;
   const double outer = centred(n - 1, n, o.spacing) + shift + o.spacing;  // the hexagon's apothem
-  const char* names[3] = {"a", "b", "c"};
+  const char families[3] = {'a', 'b', 'c'};
   std::vector<PlanLine> lines;
   for (int f = 0; f < 3; ++f) {
     const Eigen::Vector2d d = unit(60.0 * f), nf(-d.y(), d.x());
@@ -73,7 +73,7 @@ std::vector<PlanLine> triaxial_lines(const WeaveOptions& o) {
         if (u1 > u2) std::swap(u1, u2);
         lo = std::max(lo, u1), hi = std::min(hi, u2);
       }
-      lines.push_back({names[f] + std::to_string(m), c + lo * d, c + hi * d});
+      lines.push_back({strand_name(families[f], m), c + lo * d, c + hi * d});
     }
   }
   return lines;
