@@ -430,4 +430,11 @@ inline double constraint_violation(Problem& p, const std::vector<double>& x) {
   return max_violation(c, cl, cu);
 }
 
+// Largest entry of |a - b| (a and b of one size).
+inline double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
+  double d = 0;
+  for (size_t i = 0; i < a.size(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+
 }  // namespace iss::test

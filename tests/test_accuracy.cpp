@@ -12,6 +12,7 @@
 #include "iss/check.hpp"
 #include "iss/result_io.hpp"
 #include "iss/solvers/registry.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
 using namespace iss::test;
@@ -126,7 +127,7 @@ TEST_CASE("interpolated crossings sit at material points that converge under ref
 
 TEST_CASE("iss solve --accuracy: exit 1 with the reason when no regime shows, 2 for what it cannot do", "[accuracy][cli]") {
   const std::string iss = quoted(iss_binary());
-  const std::string scene = quoted(std::string(ISS_SOURCE_DIR) + "/studies/scenes/single-strand.json");
+  const std::string scene = quoted(scene_path("single-strand"));
   const auto dir = std::filesystem::temp_directory_path() / "iss-test-accuracy-cli";
   std::filesystem::create_directories(dir);
   const std::string err = (dir / "err.txt").string(), out = (dir / "r.json").string();
@@ -159,7 +160,7 @@ TEST_CASE("the support clamp gives stages II and III their formal second order, 
   // (docs/accuracy.md, "Clamps"), which the support clamp removes.
   std::map<std::string, std::array<RichardsonEstimate, 3>> est;
   for (const char* name : {"case-study-v1-interpolated", "case-study-v1-consistent"}) {
-    const Scene base = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + name + ".json");
+    const Scene base = read_scene_file(scene_path(name));
     std::array<std::vector<double>, 3> energies;
     for (int n : {84, 168, 336, 672}) {
       Scene sc = base;

@@ -24,12 +24,6 @@ using iss::SolverReport;
 using iss::SparsityEntry;
 using namespace iss::test;
 
-double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
-  double d = 0;
-  for (size_t i = 0; i < a.size(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
-  return d;
-}
-
 double violation(Problem& p, const std::vector<double>& x) { return constraint_violation(p, x); }
 
 // The relative Lagrangian-gradient tolerance is the workbench's optimality_tol (1e-8): both inner
@@ -45,19 +39,19 @@ SolverOptions tight_options(int max_iterations = 60) {
   return o;
 }
 
-struct Backend {
+struct AugLagBackend {
   const char* name;
   SolverReport (*solve)(Problem&, const SolverOptions&, const iss::IterationObserver&);
 };
 #if ISS_WITH_CERES
-const Backend kCeresAl{"ceres-al", iss::solve_with_ceres_al};
-const Backend kCeresPenalty{"ceres-penalty", iss::solve_with_ceres_penalty};
+const AugLagBackend kCeresAl{"ceres-al", iss::solve_with_ceres_al};
+const AugLagBackend kCeresPenalty{"ceres-penalty", iss::solve_with_ceres_penalty};
 #endif
 #if ISS_WITH_GSL
-const Backend kGslAl{"gsl-al", iss::solve_with_gsl_al};
+const AugLagBackend kGslAl{"gsl-al", iss::solve_with_gsl_al};
 #endif
 // The back-ends of this build.
-const std::vector<Backend> kAll = {
+const std::vector<AugLagBackend> kAll = {
 #if ISS_WITH_CERES
     kCeresAl, kCeresPenalty,
 #endif
@@ -90,7 +84,7 @@ bool success_or_stall(const SolverReport& r) {
 //    rho has grown;
 // both then end "stalled" (Failure) with the point still within the accuracy required here.
 template <class P>
-void expect_optimum(P& problem, const Backend& b) {
+void expect_optimum(P& problem, const AugLagBackend& b) {
   int calls = 0;
   const SolverReport r = b.solve(problem, tight_options(), [&](const iss::IterationRecord&) { ++calls; });
   INFO(b.name << ": " << r.message);
@@ -109,7 +103,7 @@ const std::vector<double> kX5{0.5, 0.5, 0.5, 0.5, 0.5};
 }  // namespace
 
 TEST_CASE("augmented Lagrangian back-ends project onto a sphere", "[auglag]") {
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SECTION(b.name) {
       SphereProjection p(kA5, kX5, {});
       expect_optimum(p, b);
@@ -121,7 +115,7 @@ TEST_CASE("augmented Lagrangian back-ends honour a non-zero equality level and s
   SphereProjection::Variant v;
   v.radius = 1.5;
   v.split_entry = true;
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SECTION(b.name) {
       SphereProjection p(kA5, kX5, v);
       expect_optimum(p, b);
@@ -132,7 +126,7 @@ TEST_CASE("augmented Lagrangian back-ends honour a non-zero equality level and s
 TEST_CASE("augmented Lagrangian back-ends solve sparse rows: points on circles", "[auglag]") {
   const std::vector<double> a{1.3, 0.4, -0.2, 0.9, 0.05, -0.8, -1.1, -0.6};
   const std::vector<double> x0{1, 0, 0, 1, 0.5, -0.5, -1.2, 0.1};
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SECTION(b.name) {
       CirclePairs p(a, x0);
       expect_optimum(p, b);
@@ -143,7 +137,7 @@ TEST_CASE("augmented Lagrangian back-ends solve sparse rows: points on circles",
 TEST_CASE("augmented Lagrangian back-ends solve two coupled constraints", "[auglag]") {
   const std::vector<double> a{0.8, -0.3, 0.6, 0.1};
   const std::vector<double> x0{0.2, 0.2, 0.2, 0.2};
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SECTION(b.name) {
       SpherePlane p(a, x0, 0.5);
       // The closed form is feasible and stationary (checked here, so the expected point is right).
@@ -170,7 +164,7 @@ TEST_CASE("gsl-al minimises a non-least-squares energy", "[auglag]") {
 #if ISS_WITH_CERES
 TEST_CASE("the Ceres back-ends refuse an energy without a least-squares form", "[auglag]") {
   LinearOnCircle p;
-  for (const Backend& b : {kCeresAl, kCeresPenalty}) {
+  for (const AugLagBackend& b : {kCeresAl, kCeresPenalty}) {
     const SolverReport rc = b.solve(p, tight_options(), nullptr);
     INFO(b.name << ": " << rc.message);
     CHECK(rc.exit == SolverExit::Refused);
@@ -186,7 +180,7 @@ TEST_CASE("augmented Lagrangian back-ends refuse inequality rows and variable bo
   ineq.inequality = true;
   SphereProjection::Variant bounded;
   bounded.bounded = true;
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SphereProjection pi(kA5, kX5, ineq), pb(kA5, kX5, bounded);
     const SolverReport ri = b.solve(pi, tight_options(), nullptr);
     const SolverReport rb = b.solve(pb, tight_options(), nullptr);
@@ -200,7 +194,7 @@ TEST_CASE("augmented Lagrangian back-ends refuse inequality rows and variable bo
 }
 
 TEST_CASE("a one-iteration budget stops with IterationLimit", "[auglag]") {
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SphereProjection p(kA5, kX5, {});
     const SolverReport r = b.solve(p, tight_options(1), nullptr);
     INFO(b.name << ": " << r.message);
@@ -215,7 +209,7 @@ TEST_CASE("a one-iteration budget stops with IterationLimit", "[auglag]") {
 }
 
 TEST_CASE("a zero time limit stops with TimeLimit at the start point", "[auglag]") {
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SphereProjection p(kA5, kX5, {});
     SolverOptions o = tight_options();
     o.time_limit_s = 0;
@@ -260,7 +254,7 @@ TEST_CASE("the Ceres back-ends evaluate each point once for all residual rows", 
   // 8 energy rows and 4 constraint rows: a row-wise evaluation would repeat every point 12 times.
   const std::vector<double> a{1.3, 0.4, -0.2, 0.9, 0.05, -0.8, -1.1, -0.6};
   const std::vector<double> x0{1, 0, 0, 1, 0.5, -0.5, -1.2, 0.1};
-  for (const Backend& b : {kCeresAl, kCeresPenalty}) {
+  for (const AugLagBackend& b : {kCeresAl, kCeresPenalty}) {
     CirclePairs p(a, x0);
     const SolverReport r = b.solve(p, tight_options(), nullptr);
     INFO(b.name << ": " << r.message << "; residual calls " << p.residual_calls << ", jacobian calls "
@@ -277,14 +271,14 @@ TEST_CASE("the Ceres back-ends evaluate each point once for all residual rows", 
 
 TEST_CASE("a feasible start takes the curvature-balanced initial penalty and still converges", "[auglag]") {
   const std::vector<double> feasible{0.0, 0.6, 0.0, 0.8, 0.0};  // on the unit sphere
-  std::vector<Backend> al;  // the augmented Lagrangians (not the penalty method)
+  std::vector<AugLagBackend> al;  // the augmented Lagrangians (not the penalty method)
 #if ISS_WITH_CERES
   al.push_back(kCeresAl);
 #endif
 #if ISS_WITH_GSL
   al.push_back(kGslAl);
 #endif
-  for (const Backend& b : al) {
+  for (const AugLagBackend& b : al) {
     SphereProjection p(kA5, feasible, {});
     SolverOptions o = tight_options();
     o.extra["rho0"] = "0";  // the start rule (gsl-al's tuned default starts at a given rho0)
@@ -300,7 +294,7 @@ TEST_CASE("a feasible start takes the curvature-balanced initial penalty and sti
 // The shared Hock-Schittkowski problems (problems.hpp) that fit these back-ends: equality rows only,
 // and for the Ceres ones a least-squares energy (HS6 offers one).
 template <class P>
-void expect_hock_schittkowski(P& p, const Backend& b) {
+void expect_hock_schittkowski(P& p, const AugLagBackend& b) {
   // The driver's own start rule: the tuned start penalties (gsl-al's rho0 = 1) were chosen on rod
   // stages in their unit-free numbers, not on these problems (on HS39 rho0 = 1 stalls at 1.2e-9).
   SolverOptions o = tight_options();
@@ -315,7 +309,7 @@ void expect_hock_schittkowski(P& p, const Backend& b) {
 }
 
 TEST_CASE("augmented Lagrangian back-ends solve Hock-Schittkowski 6", "[auglag]") {
-  for (const Backend& b : kAll) {
+  for (const AugLagBackend& b : kAll) {
     SECTION(b.name) {
       HS6 p;
       expect_hock_schittkowski(p, b);

@@ -20,15 +20,13 @@
 #include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 #include "iss/scene.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
 using nlohmann::json;
+using iss::test::stress_scene_path;
 
 namespace {
-
-std::string stress_scene(const std::string& stem) {
-  return std::string(ISS_SOURCE_DIR) + "/studies/stress/scenes/" + stem + ".json";
-}
 
 PipelineResult run(const Scene& sc, const std::string& solver, int max_iter, double time_limit_s) {
   const auto* s = find_solver(solver);
@@ -118,16 +116,16 @@ void require_complete(const Scene& sc, const json& j) {
 // a crossing, stage III).
 const std::vector<std::string> kScenes = {"compression-0p9", "twist-m135", "edges-8", "aspect-0p1", "units-m"};
 
-struct Backend {
+struct BudgetedBackend {
   std::string name;
   int max_iter;
   double time_limit_s;
 };
 // The two exact-Hessian back-ends with their normal budget, and one cheap budgeted one.
 // (Those of them this build has.)
-const std::vector<Backend> kBackends = [] {
-  std::vector<Backend> out;
-  for (const Backend& b : {Backend{"newton", 200, 30}, Backend{"ipopt-exact", 500, 30}, Backend{"ipopt-lbfgs", 60, 30}})
+const std::vector<BudgetedBackend> kBackends = [] {
+  std::vector<BudgetedBackend> out;
+  for (const BudgetedBackend& b : {BudgetedBackend{"newton", 200, 30}, BudgetedBackend{"ipopt-exact", 500, 30}, BudgetedBackend{"ipopt-lbfgs", 60, 30}})
     if (find_solver(b.name) != nullptr) out.push_back(b);
   return out;
 }();
@@ -136,7 +134,7 @@ const std::vector<Backend> kBackends = [] {
 
 TEST_CASE("every run of the stress subset: finite, honest, repeatable", "[stress]") {
   for (const auto& stem : kScenes) {
-    const Scene sc = read_scene_file(stress_scene(stem));
+    const Scene sc = read_scene_file(stress_scene_path(stem));
     for (const auto& b : kBackends) {
       DYNAMIC_SECTION(stem << " with " << b.name) {
         const auto r = run(sc, b.name, b.max_iter, b.time_limit_s);
@@ -170,7 +168,7 @@ TEST_CASE("every run of the stress subset: finite, honest, repeatable", "[stress
 }
 
 TEST_CASE("a run stopped after 2 iterations still gives a complete, honest result", "[stress]") {
-  const Scene sc = read_scene_file(stress_scene("units-m"));
+  const Scene sc = read_scene_file(stress_scene_path("units-m"));
   for (const auto& b : kBackends) {
     DYNAMIC_SECTION(b.name) {
       const auto r = run(sc, b.name, 2, 30);
@@ -193,7 +191,7 @@ TEST_CASE("a run stopped after 2 iterations still gives a complete, honest resul
 }
 
 TEST_CASE("a run with a tiny time limit stops on it (or is already converged)", "[stress]") {
-  const Scene sc = read_scene_file(stress_scene("units-m"));
+  const Scene sc = read_scene_file(stress_scene_path("units-m"));
   for (const auto& b : kBackends) {
     DYNAMIC_SECTION(b.name) {
       const auto r = run(sc, b.name, 3000, 1e-6);
@@ -214,8 +212,8 @@ TEST_CASE("a run with a tiny time limit stops on it (or is already converged)", 
 TEST_CASE("unit scaling of the model: the same shape in millimetres and MPa has exactly 1e3 times the energy", "[stress]") {
   // The model itself: the metre solution scaled by 1000, with the millimetre scene's stiffness and
   // rest lengths, has 1e3 times every energy (N mm = 1e-3 J).
-  const Scene m = read_scene_file(stress_scene("units-m"));
-  const Scene mm = read_scene_file(stress_scene("units-mm"));
+  const Scene m = read_scene_file(stress_scene_path("units-m"));
+  const Scene mm = read_scene_file(stress_scene_path("units-mm"));
   const auto rm = run(m, "newton", 200, 30);
   for (const auto& st : rm.stages) {
     REQUIRE(st.status == StageStatus::Converged);
@@ -238,7 +236,7 @@ TEST_CASE("stage II ends on the director the scene asks for, not on its opposite
   // The end-frame constraint (t x d) . m1 = 0 is also satisfied by m1 = -d, so a twist of a + 180
   // degrees could be "converged" on the director of a: the end director is checked as a vector.
   for (const char* stem : {"twist-180", "twist-135", "twist-m90", "twist-270"}) {
-    const Scene sc = read_scene_file(stress_scene(stem));
+    const Scene sc = read_scene_file(stress_scene_path(stem));
     const auto& spec = sc.strands[0];
     for (const std::string& solver : iss::test::built({"newton", "ipopt-exact"})) {
       DYNAMIC_SECTION(stem << " with " << solver) {

@@ -21,8 +21,10 @@
 #include "iss/solvers/registry.hpp"
 #include "iss/stages.hpp"
 #include "iss/verdict.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
+using iss::test::scene_path;
 
 namespace {
 
@@ -633,7 +635,7 @@ TEST_CASE("newton converges on the seven case-study scenes without crawling", "[
   const SolverInfo* newton = find_solver("newton");
   REQUIRE(newton != nullptr);
   for (const char* file : files) {
-    const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + file + ".json");
+    const Scene sc = read_scene_file(scene_path(file));
     PipelineOptions po;
     po.frame = Frame::Reference;
     const auto r = run_pipeline(sc, newton->name, newton->solve, po);

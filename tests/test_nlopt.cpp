@@ -139,7 +139,7 @@ class HookedHS39 : public HS39 {
   long calls_ = 0;
 };
 
-double violation_at(Problem& p, const std::vector<double>& x) {
+double violation_with_bounds(Problem& p, const std::vector<double>& x) {
   const int m = p.num_constraints();
   std::vector<double> c(m), cl(m), cu(m);
   p.constraints(x, c);
@@ -156,11 +156,11 @@ double violation_at(Problem& p, const std::vector<double>& x) {
 // search runs into roundoff) and AUGLAG passes that on, although the point it returns is fine.
 SolverOptions defaults() { return SolverOptions{}; }
 
-struct Backend {
+struct NloptBackend {
   const char* name;
   SolveFunction solve;
 };
-const Backend kBackends[] = {{"nlopt-slsqp", solve_with_nlopt_slsqp}, {"nlopt-auglag", solve_with_nlopt_auglag}};
+const NloptBackend kNloptBackends[] = {{"nlopt-slsqp", solve_with_nlopt_slsqp}, {"nlopt-auglag", solve_with_nlopt_auglag}};
 
 // With inequality rows or bounds the adapters cannot test optimality themselves (nlopt_solvers.hpp):
 // NLopt's own relative tests end the solve, and the tuned defaults (0, for the stage problems,
@@ -175,7 +175,7 @@ SolverOptions options_for(const char* backend, bool nlopt_stopping_tests) {
 }
 
 void check_optimum(Problem& p, const std::vector<double>& xstar, double fstar, bool nlopt_stopping_tests = false) {
-  for (const auto& b : kBackends) {
+  for (const auto& b : kNloptBackends) {
     INFO(b.name);
     std::vector<IterationRecord> seen;
     const SolverOptions options = options_for(b.name, nlopt_stopping_tests);
@@ -185,7 +185,7 @@ void check_optimum(Problem& p, const std::vector<double>& xstar, double fstar, b
     REQUIRE(r.x.size() == xstar.size());
     for (size_t i = 0; i < xstar.size(); ++i) CHECK(std::abs(r.x[i] - xstar[i]) <= 1e-6);
     CHECK(std::abs(p.energy(r.x) - fstar) <= 1e-6 * std::max(1.0, std::abs(fstar)));
-    CHECK(violation_at(p, r.x) <= 1e-8);
+    CHECK(violation_with_bounds(p, r.x) <= 1e-8);
 
     // One history record per objective evaluation, handed to the observer as well.
     REQUIRE(!r.history.empty());
@@ -201,7 +201,7 @@ void check_optimum(Problem& p, const std::vector<double>& xstar, double fstar, b
     std::vector<double> x0(p.num_variables());
     p.start_point(x0);
     CHECK(r.history.front().energy == p.energy(x0));
-    CHECK(r.history.front().max_violation == Approx(violation_at(p, x0)).epsilon(1e-14));
+    CHECK(r.history.front().max_violation == Approx(violation_with_bounds(p, x0)).epsilon(1e-14));
     CHECK(r.evaluations.total() == 0);  // the caller's job
   }
 }
@@ -250,13 +250,13 @@ TEST_CASE("NLopt AUGLAG solves a sparse problem whose constraint gradient it tak
   const double xs[3] = {-1.0 / 3, 2.0 / 3, -2.0 / 3};
   for (int i = 0; i < 3 * k; ++i) worst = std::max(worst, std::abs(r.x[i] - xs[i % 3]));
   CHECK(worst <= 1e-6);
-  CHECK(violation_at(p, r.x) <= 1e-8);
+  CHECK(violation_with_bounds(p, r.x) <= 1e-8);
   CHECK(std::abs(p.energy(r.x) + 3.0 * k) <= 1e-6 * 3.0 * k);
 }
 
 TEST_CASE("NLopt back-ends count evaluations through a CountingProblem", "[nlopt]") {
   HS39 inner;
-  for (const auto& b : kBackends) {
+  for (const auto& b : kNloptBackends) {
     INFO(b.name);
     CountingProblem p(inner);
     const SolverReport r = b.solve(p, defaults(), nullptr);
@@ -282,7 +282,7 @@ TEST_CASE("NLopt SLSQP refuses more than kSlsqpMaxVariables variables without ev
 
 TEST_CASE("NLopt back-ends stop on a tiny evaluation budget with IterationLimit", "[nlopt]") {
   HS39 p;
-  for (const auto& b : kBackends) {
+  for (const auto& b : kNloptBackends) {
     INFO(b.name);
     SolverOptions o = defaults();
     o.max_iterations = 2;
@@ -299,7 +299,7 @@ TEST_CASE("NLopt back-ends stop on a tiny evaluation budget with IterationLimit"
 }
 
 TEST_CASE("NLopt back-ends stop on the time limit with TimeLimit", "[nlopt]") {
-  for (const auto& b : kBackends) {
+  for (const auto& b : kNloptBackends) {
     INFO(b.name);
     HookedHS39 p;
     p.hook = [](long) { std::this_thread::sleep_for(std::chrono::milliseconds(20)); };
@@ -317,13 +317,13 @@ TEST_CASE("NLopt back-ends stop on the time limit with TimeLimit", "[nlopt]") {
 
 TEST_CASE("NLopt back-ends do not return an infeasible pair of equalities as feasible", "[nlopt]") {
   InconsistentPair p({0.0, 0.0});
-  for (const auto& b : kBackends) {
+  for (const auto& b : kNloptBackends) {
     INFO(b.name);
     const SolverReport r = b.solve(p, defaults(), nullptr);
     INFO(r.message << ", exit " << to_string(r.exit) << ", x0 = " << r.x[0]);
     REQUIRE(r.x.size() == 2);
     REQUIRE(std::isfinite(r.x[0]));
-    const double v = violation_at(p, r.x);
+    const double v = violation_with_bounds(p, r.x);
     CHECK(v >= 0.5 - 1e-12);  // no point does better than x1 = 1.5
     CHECK(r.history.back().max_violation >= 0.5 - 1e-12);
     if (r.exit == SolverExit::Success) WARN(b.name << " claims success on an infeasible problem: " << r.message);
@@ -331,7 +331,7 @@ TEST_CASE("NLopt back-ends do not return an infeasible pair of equalities as fea
 }
 
 TEST_CASE("NLopt back-ends report a NaN energy as Diverged", "[nlopt]") {
-  for (const auto& b : kBackends) {
+  for (const auto& b : kNloptBackends) {
     INFO(b.name);
     HookedHS39 p;
     p.nan_after_ = 3;
@@ -349,7 +349,7 @@ TEST_CASE("NLopt back-ends report a NaN energy as Diverged", "[nlopt]") {
 }
 
 TEST_CASE("NLopt back-ends turn an exception from the problem into Failure with its text", "[nlopt]") {
-  for (const auto& b : kBackends) {
+  for (const auto& b : kNloptBackends) {
     INFO(b.name);
     HookedHS39 p;
     p.hook = [](long k) {

@@ -23,9 +23,11 @@
 
 #include "cli.hpp"
 #include "iss/output_file.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
 using iss::test::iss_binary, iss::test::quoted, iss::test::slurp;
+using iss::test::scene_path;
 namespace fs = std::filesystem;
 
 namespace {
@@ -272,7 +274,7 @@ int run(const std::string& cmd) {
   return WEXITSTATUS(rc);
 }
 
-const std::string kScene = std::string(ISS_SOURCE_DIR) + "/studies/scenes/single-strand.json";
+const std::string kScene = scene_path("single-strand");
 
 }  // namespace
 

@@ -17,6 +17,7 @@
 #include "iss/solvers/registry.hpp"
 #include "iss/result_io.hpp"
 #include "study.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
 using namespace iss::test;
@@ -167,7 +168,7 @@ TEST_CASE("start perturbation 0 is bit-identical to no perturbation, whatever th
 // starts is the next test's (it once failed there).
 TEST_CASE("newton (stages I, II) and ipopt-exact (all stages) converge on case-study v1 from starts perturbed by 0.02",
           "[perturbation]") {
-  const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v1.json");
+  const Scene sc = read_scene_file(scene_path("case-study-v1"));
   for (const std::string& solver : built({"newton", "ipopt-exact"})) {
     const auto* s = find_solver(solver);
     REQUIRE(s != nullptr);
@@ -205,7 +206,7 @@ TEST_CASE("newton (stages I, II) and ipopt-exact (all stages) converge on case-s
 // of the newton-fast branch it converges from every seed of the stress study at 0.02.
 TEST_CASE("newton converges on stage III of case-study v1 from starts perturbed by 0.02, seeds 1 to 3",
           "[perturbation]") {
-  const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v1.json");
+  const Scene sc = read_scene_file(scene_path("case-study-v1"));
   PipelineOptions po = newton_options();
   po.start_perturbation = 0.02;
   for (std::uint64_t seed : {1, 2, 3}) {
@@ -285,7 +286,7 @@ TEST_CASE("newton converges from the kinked starts it used to fail on, starting 
   };
   for (const Case c : {Case{"case-study-v1", 0.1, 2}, Case{"case-study-v2", 0.3, 5},
                        Case{"case-study-order-2-1-3", 0.3, 1}, Case{"case-study-order-2-1-3", 0.3, 5}}) {
-    const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + c.scene + ".json");
+    const Scene sc = read_scene_file(scene_path(c.scene));
     PipelineOptions po = newton_options();
     po.start_perturbation = c.amplitude;
     po.perturbation_seed = c.seed;

@@ -10,6 +10,7 @@
 #include "fd.hpp"
 #include "iss/free_energy.hpp"
 #include "iss/reference_rod.hpp"
+#include "problems.hpp"
 
 using namespace iss;
 using namespace iss::test;
@@ -465,12 +466,6 @@ std::vector<double> dense_hessian_from_stencils(const ReferenceRod& rod, const s
 double max_abs(const std::vector<double>& v) {
   double m = 0;
   for (double x : v) m = std::max(m, std::abs(x));
-  return m;
-}
-
-double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
-  double m = 0;
-  for (size_t k = 0; k < a.size(); ++k) m = std::max(m, std::abs(a[k] - b[k]));
   return m;
 }
 

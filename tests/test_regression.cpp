@@ -13,11 +13,13 @@
 #include "iss/output_file.hpp"
 #include "iss/result_io.hpp"
 #include "iss/solvers/registry.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
+using iss::test::source_path;
 
 TEST_CASE("case-study energies match the committed reference to 1e-7, and iss check accepts every result", "[regression][check]") {
-  std::ifstream in(std::string(ISS_SOURCE_DIR) + "/tests/data/reference-energies.json");
+  std::ifstream in(source_path("tests/data/reference-energies.json"));
   REQUIRE(in.good());
   const auto ref = nlohmann::json::parse(in);
   REQUIRE(ref["format"] == "iss-reference-energies/1");
@@ -25,7 +27,7 @@ TEST_CASE("case-study energies match the committed reference to 1e-7, and iss ch
   REQUIRE(solver != nullptr);
   REQUIRE(ref["scenes"].size() == 7);
   for (const auto& [name, entry] : ref["scenes"].items()) {
-    const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/" + entry["file"].get<std::string>());
+    const Scene sc = read_scene_file(source_path(entry["file"].get<std::string>()));
     REQUIRE(sc.name == name);
     PipelineOptions po;
     po.solver.tolerance = po.solver.constraint_tolerance = ref["tolerance"].get<double>();

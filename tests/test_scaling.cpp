@@ -8,6 +8,7 @@
 #include "iss/pipeline.hpp"
 #include "iss/reference_stage_problem.hpp"
 #include "iss/solvers/registry.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
 using namespace iss::test;
@@ -146,8 +147,8 @@ TEST_CASE("ScaledProblem refuses non-positive or missized scales", "[scaling]") 
 // iterates are the same numbers; only where the caller's-unit stopping tests meet the rounding floor
 // may the two stop an iteration apart (and later stages then start a rounding error apart).
 TEST_CASE("newton takes the same iterates on the case study in metres and in millimetres", "[scaling][units]") {
-  const Scene m = read_scene_file(ISS_SOURCE_DIR "/studies/stress/scenes/units-m.json");
-  const Scene mm = read_scene_file(ISS_SOURCE_DIR "/studies/stress/scenes/units-mm.json");
+  const Scene m = read_scene_file(stress_scene_path("units-m"));
+  const Scene mm = read_scene_file(stress_scene_path("units-mm"));
   const auto* newton = find_solver("newton");
   SECTION("stage I of every strand, from the same flat start: the same path") {
     for (size_t s = 0; s < m.strands.size(); ++s) {
@@ -192,8 +193,8 @@ TEST_CASE("newton takes the same iterates on the case study in metres and in mil
 }
 
 TEST_CASE("ipopt-exact, given the same scales, takes as many iterations in metres as in millimetres", "[scaling][units]" ISS_NEEDS_IPOPT) {
-  const Scene m = read_scene_file(ISS_SOURCE_DIR "/studies/stress/scenes/units-m.json");
-  const Scene mm = read_scene_file(ISS_SOURCE_DIR "/studies/stress/scenes/units-mm.json");
+  const Scene m = read_scene_file(stress_scene_path("units-m"));
+  const Scene mm = read_scene_file(stress_scene_path("units-mm"));
   PipelineOptions po;
   po.frame = Frame::Reference;
   const auto* ipopt = find_solver("ipopt-exact");

@@ -13,6 +13,9 @@
 #include <nlohmann/json.hpp>
 
 #include "iss/scene.hpp"
+#include "source_tree.hpp"
+
+using iss::test::source_path;
 
 namespace {
 
@@ -20,8 +23,6 @@ using iss::Scene;
 using iss::SceneError;
 using nlohmann::json;
 using Catch::Matchers::Contains;
-
-std::string source_path(const std::string& relative) { return std::string(ISS_SOURCE_DIR) + "/" + relative; }
 
 // The SceneError that parsing `text` must raise.
 SceneError error_of(const std::string& text, const std::string& file = "inline.json") {

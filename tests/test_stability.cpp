@@ -27,8 +27,11 @@
 #include "iss/solvers/registry.hpp"
 #include "iss/stability.hpp"
 #include "iss/stages.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
+using iss::test::scene_path;
+using iss::test::source_path;
 
 namespace {
 
@@ -56,7 +59,7 @@ ReducedCurvature stage_iii_reduced_curvature(const Scene& sc, const PipelineResu
 TEST_CASE("the stage III equilibria of newton and ipopt-exact on the case study are strict local minima",
           "[stability][newton]") {
   for (const char* name : {"case-study-v1", "case-study-v2", "case-study-order-1-3-2"}) {
-    const Scene sc = read_scene_file(std::string(ISS_SOURCE_DIR) + "/studies/scenes/" + name + ".json");
+    const Scene sc = read_scene_file(scene_path(name));
     for (const std::string& solver : iss::test::built({"newton", "ipopt-exact"})) {
       PipelineOptions po;
       po.frame = Frame::Reference;
@@ -76,7 +79,7 @@ TEST_CASE("iss check --curvature prints each stage's second-order class", "[stab
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("iss-curvature-" + std::to_string(::getpid()));
   fs::create_directories(dir);
-  const std::string scene = std::string(ISS_SOURCE_DIR) + "/studies/scenes/case-study-v1.json";
+  const std::string scene = scene_path("case-study-v1");
   const std::string result = (dir / "r.json").string(), out = (dir / "out.txt").string();
   using iss::test::quoted;
   const std::string iss = quoted(iss::test::iss_binary());
@@ -100,7 +103,7 @@ TEST_CASE("the verdict refuses a saddle: a stage II point ipopt-exact called con
   // and ipopt-exact's result on it, written when the verdict was first order only: its stage II is
   // feasible and stationary (measure 6e-13) but a saddle, 37 J above the minimum newton finds. The
   // verdict must not call it converged; stages I and III are strict minima and stay converged.
-  const std::string dir = std::string(ISS_SOURCE_DIR) + "/tests/data/saddle/";
+  const std::string dir = source_path("tests/data/saddle/");
   const Scene sc = read_scene_file(dir + "scene.json");
   const LoadedResult r = read_result_file(dir + "ipopt-exact-result.json");
   REQUIRE(r.stages.size() == 3);

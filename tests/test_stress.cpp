@@ -19,14 +19,15 @@
 #include "cli.hpp"
 #include "iss/result_io.hpp"
 #include "iss/scene.hpp"
+#include "source_tree.hpp"
 
 using namespace iss;
 using iss::test::iss_binary, iss::test::quoted, iss::test::slurp;
+using iss::test::source_path;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string src(const std::string& rel) { return std::string(ISS_SOURCE_DIR) + "/" + rel; }
 
 // The error of a file; FAILs when it was accepted or when anything but a SceneError escaped.
 void require_scene_error(const std::string& path) {
@@ -74,7 +75,7 @@ void require_cli_refuses(const std::string& scene_path) {
 
 std::vector<std::string> hostile_files() {
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(src("tests/data/hostile")))
+  for (const auto& e : fs::directory_iterator(source_path("tests/data/hostile")))
     if (e.is_regular_file()) files.push_back(e.path().string());  // results/ holds hostile result files
   std::sort(files.begin(), files.end());
   return files;
@@ -129,7 +130,7 @@ TEST_CASE("iss solve refuses every hostile file with exit code 2 and writes noth
 TEST_CASE("the generated stress scenes are all valid", "[stress]") {
   std::set<std::string> names;
   int count = 0;
-  for (const auto& e : fs::directory_iterator(src("studies/stress/scenes"))) {
+  for (const auto& e : fs::directory_iterator(source_path("studies/stress/scenes"))) {
     INFO(e.path().string());
     Scene sc;
     REQUIRE_NOTHROW(sc = read_scene_file(e.path().string()));
@@ -144,7 +145,7 @@ TEST_CASE("an absurd but valid scene (E = 1e308) ends within its budgets, honest
   // the energies ~1e299. Five iterations and 2 s per stage must end the run in a few seconds with
   // exit code 0 or 1; `timeout` turns a hang into 124.
   const fs::path dir = scratch_dir();
-  std::string text = slurp(src("studies/stress/scenes/units-m.json"));
+  std::string text = slurp(source_path("studies/stress/scenes/units-m.json"));
   const std::string e = "\"E\": 8000000000.0";
   REQUIRE(text.find(e) != std::string::npos);
   text.replace(text.find(e), e.size(), "\"E\": 1e308");
@@ -169,7 +170,7 @@ namespace {
 
 std::vector<std::string> files_in(const std::string& rel) {
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(src(rel)))
+  for (const auto& e : fs::directory_iterator(source_path(rel)))
     if (e.is_regular_file()) files.push_back(e.path().string());
   std::sort(files.begin(), files.end());
   return files;
@@ -181,7 +182,7 @@ TEST_CASE("every hostile result file is refused with an error naming file and pa
           "[stress]") {
   const auto files = files_in("tests/data/hostile/results");
   REQUIRE(files.size() >= 20);  // scripts/stress/make-hostile.py, and what the fuzzer found (results/fuzz/)
-  const std::string scene = src("studies/scenes/case-study-v1.json");
+  const std::string scene = source_path("studies/scenes/case-study-v1.json");
   for (const auto& f : files)
     DYNAMIC_SECTION(fs::path(f).filename().string()) {
       bool refused = false;
@@ -224,7 +225,7 @@ TEST_CASE("a handle on a support is refused before solving, with the default bac
     return WEXITSTATUS(rc);
   };
   // Within one edge length in plan: refused by the scene reader, before stage I (no stage line).
-  const std::string on_support = src("tests/data/invalid-scenes/handle-on-support.json");
+  const std::string on_support = source_path("tests/data/invalid-scenes/handle-on-support.json");
   CHECK(solve(on_support, "") == 2);  // the default back-end
   CHECK(slurp(err).find(on_support + ": crossings[0].handle: ") != std::string::npos);
   CHECK(slurp(out).find("elastica") == std::string::npos);
