@@ -50,13 +50,13 @@ constexpr double kVerticalTol = 1e-9;   // horizontal part of the chord below th
 constexpr double kSamePointTol = 1e-12;  // handles closer than this (relative) are the same point
 
 // Shortest decimal text that reads back as the same double.
-std::string num(double v) {
+std::string number_text(double v) {
   char buf[64];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, r.ptr);
 }
 
-std::string vec_text(const Vec3& v) { return "(" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + ")"; }
+std::string vec_text(const Vec3& v) { return "(" + number_text(v.x()) + ", " + number_text(v.y()) + ", " + number_text(v.z()) + ")"; }
 
 bool is_identifier(const std::string& k) {
   if (k.empty() || std::isdigit(static_cast<unsigned char>(k[0]))) return false;
@@ -272,16 +272,16 @@ class Validator {
   double number(const json& j, const std::string& path) const {
     if (!j.is_number()) fail(path, "expected a number, got " + type_name(j));
     const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(path, "expected a finite number, got " + num(v));
+    if (!std::isfinite(v)) fail(path, "expected a finite number, got " + number_text(v));
     return v;
   }
 
   // A strictly positive, finite, normal (not subnormal) number; `unit` is appended in messages.
   double positive(const json& j, const std::string& path, const std::string& unit) const {
     const double v = number(j, path);
-    if (!(v > 0)) fail(path, "must be positive, got " + num(v) + unit);
+    if (!(v > 0)) fail(path, "must be positive, got " + number_text(v) + unit);
     if (v < kSmallestNormal)
-      fail(path, num(v) + unit + " is below the smallest normal double (" + num(kSmallestNormal) + "); too small to compute with");
+      fail(path, number_text(v) + unit + " is below the smallest normal double (" + number_text(kSmallestNormal) + "); too small to compute with");
     return v;
   }
 
@@ -300,8 +300,8 @@ class Validator {
   int edges(const json& j, const std::string& path) const {
     if (!j.is_number()) fail(path, "expected an integer number of edges, got " + type_name(j));
     const double v = j.get<double>();
-    if (!std::isfinite(v) || std::floor(v) != v) fail(path, "expected an integer number of edges, got " + num(v));
-    const std::string text = std::abs(v) < 1e15 ? std::to_string(static_cast<long long>(v)) : num(v);
+    if (!std::isfinite(v) || std::floor(v) != v) fail(path, "expected an integer number of edges, got " + number_text(v));
+    const std::string text = std::abs(v) < 1e15 ? std::to_string(static_cast<long long>(v)) : number_text(v);
     if (v < kMinEdges) fail(path, "a strand needs at least " + std::to_string(kMinEdges) + " edges, got " + text);
     if (v > kMaxEdges) fail(path, text + " edges is absurd; at most " + std::to_string(kMaxEdges) + " are allowed");
     return static_cast<int>(v);
@@ -322,7 +322,7 @@ class Validator {
     if (j.contains("E")) m.youngs_modulus = positive(j["E"], child(path, "E"), " Pa");
     if (j.contains("nu")) {
       const double nu = number(j["nu"], child(path, "nu"));
-      if (!(nu > -1.0 && nu < 0.5)) fail(child(path, "nu"), "Poisson ratio must lie strictly between -1 and 0.5, got " + num(nu));
+      if (!(nu > -1.0 && nu < 0.5)) fail(child(path, "nu"), "Poisson ratio must lie strictly between -1 and 0.5, got " + number_text(nu));
       m.poisson_ratio = nu;
     }
     if (j.contains("width")) m.width = positive(j["width"], child(path, "width"), " m");
@@ -374,8 +374,8 @@ void check_stiffness(const Validator& v, const Material& m, const std::string& p
   const SectionStiffness s = rectangular_section(m);
   auto usable = [](double x) { return std::isfinite(x) && x >= kSmallestNormal; };
   if (!usable(s.B1) || !usable(s.B2) || !usable(s.beta))
-    v.fail(path, "strand " + json_quote(strand_id) + " gets section stiffnesses B1 = " + num(s.B1) + ", B2 = " + num(s.B2) +
-                     ", GJ = " + num(s.beta) + " N m^2, which are not all finite positive numbers; E, width or thickness is out of range");
+    v.fail(path, "strand " + json_quote(strand_id) + " gets section stiffnesses B1 = " + number_text(s.B1) + ", B2 = " + number_text(s.B2) +
+                     ", GJ = " + number_text(s.beta) + " N m^2, which are not all finite positive numbers; E, width or thickness is out of range");
 }
 
 StrandSpec read_strand(const Validator& v, const json& j, const std::string& path, const Defaults& d) {
@@ -412,7 +412,7 @@ StrandSpec read_strand(const Validator& v, const json& j, const std::string& pat
                      " is vertical, so the plan normal n0 = z x chord is undefined");
   const std::string length_path = child(path, "length");
   if (s.length < span && span - s.length > kStraightTol * span)
-    v.fail(length_path, num(s.length) + " m is shorter than the span " + num(span) +
+    v.fail(length_path, number_text(s.length) + " m is shorter than the span " + number_text(span) +
                             " m between its supports, so the strand cannot buckle (length must exceed the span)");
   return s;
 }
@@ -540,9 +540,9 @@ void check_handles(const Validator& v, const Scene& scene) {
         const double plan = std::hypot(c.handle.x() - support->x(), c.handle.y() - support->y());
         if (plan <= edge)
           v.fail(child(child("crossings", k), "handle"),
-                 "the handle " + vec_text(c.handle) + " lies, in plan, " + num(plan) + " m from the " + which +
+                 "the handle " + vec_text(c.handle) + " lies, in plan, " + number_text(plan) + " m from the " + which +
                      " support " + vec_text(*support) + " of strand " + json_quote(id) + ", within one rest edge length (" +
-                     num(edge) + " m = length / edges): the strand's vertex nearest to it would be a clamped one (0, 1, " +
+                     number_text(edge) + " m = length / edges): the strand's vertex nearest to it would be a clamped one (0, 1, " +
                      "n-1 or n); move the handle towards the middle of the strand");
       }
     }
@@ -587,7 +587,7 @@ Scene validate(const json& root, const std::string& file) {
       const int s = scene.strand_index(id);
       if (is_straight(scene.strands[static_cast<size_t>(s)]))
         v.fail(child(child("strands", static_cast<size_t>(s)), "length"),
-               num(scene.strands[static_cast<size_t>(s)].length) + " m equals the span between its supports, so strand " + json_quote(id) +
+               number_text(scene.strands[static_cast<size_t>(s)].length) + " m equals the span between its supports, so strand " + json_quote(id) +
                    " stays straight and cannot take part in a crossing (crossings[" + std::to_string(k) + "] lists it)");
     }
 
