@@ -27,6 +27,11 @@ option(ISS_BUILD_PYTHON "Build the Python module iss._iss (python/; nanobind, fo
        ${ISS_PYTHON_DEFAULT})
 option(ISS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ISS_PRECOMPILE_HEADERS "Precompile the heavy third-party headers (Eigen, Catch2)" ON)
+# A fresh build's time goes mostly to instantiating the same templates in every file of core and
+# the tests; unity files do that once per batch (cmake/IssUnityBuild.cmake). OFF for incremental
+# work on one file, where a unity build recompiles the whole batch.
+option(ISS_UNITY_BUILD "Compile core and the tests as a few unity files each" ON)
+set(ISS_UNITY_FILES 2 CACHE STRING "Unity files per target with ISS_UNITY_BUILD (at least the build's parallel jobs)")
 option(ISS_INSTALL "Install rules and the CMake package (find_package(iss))" ${ISS_OWN_PARTS})
 # Optional back-ends: each OFF removes its sources, its dependency and its registry entries; the
 # model, newton, the CLI and the tests of everything else build and pass without it.
@@ -60,6 +65,7 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(IssDependencies)
+include(IssUnityBuild)
 include(GNUInstallDirs)
 
 # All three layers write their executables to the top of the build tree (build/iss).

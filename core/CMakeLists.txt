@@ -32,6 +32,7 @@ add_library(iss_core STATIC
 )
 add_library(iss::core ALIAS iss_core)
 set_target_properties(iss_core PROPERTIES EXPORT_NAME core)
+iss_unity_build(iss_core)
 # The public headers (include/iss/, #include "iss/problem.hpp") use C++20 (std::span, concepts).
 target_compile_features(iss_core PUBLIC cxx_std_20)
 target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

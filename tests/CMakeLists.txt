@@ -21,8 +21,7 @@ if(ISS_SANITIZE)
 endif()
 add_executable(iss_tests main.cpp ${ISS_TEST_SOURCES})
 # The test cases' own code (set-up, assertions) at -O1 in the optimised builds: the code under test
-# keeps its libraries' flags, and this directory, half the build's compile time, compiles in about
-# three quarters of the time it takes at -O3.
+# keeps its libraries' flags, and the tests compile much faster than at -O3 (docs/ci.md).
 target_compile_options(iss_tests PRIVATE $<$<CONFIG:Release,RelWithDebInfo,MinSizeRel>:-O1>)
 # main.cpp is Catch2's test runner, none of this project's code: compiled with -O1 (it is the largest
 # file of the build and its speed does not matter), and without the sanitizers' instrumentation.
@@ -37,6 +36,9 @@ if(ISS_PRECOMPILE_HEADERS)
                                               <vector> <string>)
   set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
+# The test files in unity batches; main.cpp, Catch's runner with CATCH_CONFIG_MAIN, on its own.
+set_source_files_properties(main.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+iss_unity_build(iss_tests)
 catch_discover_tests(iss_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The study scripts' own numerics (Richardson extrapolation, elliptic integrals) and their reader of
