@@ -3,7 +3,9 @@
 #include <Eigen/OrderingMethods>
 #include <algorithm>
 #include <cmath>
+#include <list>
 #include <limits>
+#include <mutex>
 #include <utility>
 
 namespace iss {
@@ -92,15 +94,100 @@ SpMat symmetric_pattern(int n, int m, const std::vector<SparsityEntry>& hs, cons
   return pattern_matrix(n, outer, inner, 1.0);
 }
 
+bool same_structure(const std::vector<SparsityEntry>& a, const std::vector<SparsityEntry>& b) {
+  return std::equal(a.begin(), a.end(), b.begin(), b.end(),
+                    [](const SparsityEntry& x, const SparsityEntry& y) { return x.row == y.row && x.col == y.col; });
+}
+
+}  // namespace
+
+// Everything of a KktSystem that depends on the structures alone; immutable once built.
+struct KktSystem::Analysis {
+  Analysis(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
+           int dense_row_entries);
+  bool matches(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
+               int dense_row_entries) const {
+    return n == n_ && m == m_ && dense_row_entries == dense_row_entries_ && same_structure(hs, hs_) &&
+           same_structure(js, js_);
+  }
+  std::pair<int, int> upper(int i, int j) const {
+    const int a = pos[i], b = pos[j];
+    return {std::min(a, b), std::max(a, b)};
+  }
+  void analyse();  // elimination tree, row patterns and slots of L from the pattern of K
+
+  int n_, m_, dense_row_entries_;
+  std::vector<SparsityEntry> hs_, js_;  // the key
+  int dense_rows = 0;
+  std::vector<int> pos;  // original index (variables, then constraints) -> position in K
+  SpMat K;               // the pattern of K's upper triangle in elimination order, values zero
+  std::vector<int> h_slot, a_slot, d_slot;
+  // L (unit lower, diagonal not stored) by columns: l_start (N + 1) and l_row (one per entry). Row k
+  // of L in the order the elimination visits it: row_start (N + 1), row_col (the column i of each
+  // entry) and row_slot (its position among L's entries).
+  std::vector<int> l_start, l_row, row_start, row_col, row_slot;
+  bool complete = false;
+};
+
+namespace {
+
+// The analyses of the most recently built systems, most recent first. A handful: a stage's solve and
+// its verdict, and the repeated strands of a weave, are consecutive uses of one pattern.
+class AnalysisCache {
+ public:
+  using Ptr = std::shared_ptr<const KktSystem::Analysis>;
+  template <class Build>
+  Ptr get(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
+          int dense_row_entries, Build&& build) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      for (auto it = recent_.begin(); it != recent_.end(); ++it)
+        if ((*it)->matches(n, m, hs, js, dense_row_entries)) {
+          recent_.splice(recent_.begin(), recent_, it);
+          return recent_.front();
+        }
+    }
+    Ptr made = build();  // outside the lock: another thread may build the same one meanwhile, harmlessly
+    const std::lock_guard<std::mutex> lock(mutex_);
+    recent_.push_front(made);
+    if (recent_.size() > kCapacity) recent_.pop_back();
+    return made;
+  }
+
+ private:
+  static constexpr size_t kCapacity = 4;
+  std::mutex mutex_;
+  std::list<Ptr> recent_;
+};
+
+AnalysisCache& analysis_cache() {
+  static AnalysisCache cache;
+  return cache;
+}
+
 }  // namespace
 
 KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
                      int dense_row_entries)
-    : n_(n), m_(m), hs_(hs), js_(js), pos_(static_cast<size_t>(n + m)) {
+    : n_(n), m_(m), hs_(hs), js_(js) {
+  analysis_ = analysis_cache().get(n, m, hs, js, dense_row_entries,
+                                   [&] { return std::make_shared<const Analysis>(n, m, hs, js, dense_row_entries); });
+  K_ = analysis_->K;
+  l_val_.assign(analysis_->l_row.size(), 0.0);
+  d_.assign(static_cast<size_t>(n + m), 0.0);
+  work_.assign(static_cast<size_t>(n + m), 0.0);
+}
+
+bool KktSystem::analysed() const { return analysis_->complete; }
+int KktSystem::dense_rows() const { return analysis_->dense_rows; }
+
+KktSystem::Analysis::Analysis(int n, int m, const std::vector<SparsityEntry>& hs,
+                              const std::vector<SparsityEntry>& js, int dense_row_entries)
+    : n_(n), m_(m), dense_row_entries_(dense_row_entries), hs_(hs), js_(js), pos(static_cast<size_t>(n + m)) {
   std::vector<int> row_entries(static_cast<size_t>(m), 0);
   for (const auto& e : js) ++row_entries[e.row];
   std::vector<bool> dense(static_cast<size_t>(m), false);
-  for (int k = 0; k < m; ++k) dense[k] = row_entries[k] > dense_row_entries, dense_rows_ += dense[k] ? 1 : 0;
+  for (int k = 0; k < m; ++k) dense[k] = row_entries[k] > dense_row_entries, dense_rows += dense[k] ? 1 : 0;
   // AMD order of the variables on the pattern of H + A^T A over the sparse rows, built directly in
   // compressed form (both triangles, as the ordering wants them).
   {
@@ -112,9 +199,9 @@ KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const s
     Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
     // AMDOrdering would first symmetrise its input (a transpose and a sum); S is symmetric already.
     Eigen::internal::minimum_degree_ordering(S, order);  // order.indices()[k]: the variable eliminated k-th
-    const int sparse_rows = m - dense_rows_;
-    for (int k = 0, s = 0, d = 0; k < m; ++k) pos_[n + k] = dense[k] ? sparse_rows + n + d++ : s++;
-    for (int k = 0; k < n; ++k) pos_[order.indices()[k]] = sparse_rows + k;
+    const int sparse_rows = m - dense_rows;
+    for (int k = 0, s = 0, d = 0; k < m; ++k) pos[n + k] = dense[k] ? sparse_rows + n + d++ : s++;
+    for (int k = 0; k < n; ++k) pos[order.indices()[k]] = sparse_rows + k;
   }
   // The upper triangle of the permuted K: the Hessian's entries, the Jacobian's, then the diagonal;
   // each entry's slot in the value array comes out of the compression.
@@ -122,19 +209,19 @@ KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const s
   rc.reserve(hs.size() + js.size() + static_cast<size_t>(n + m));
   for (const auto& e : hs) rc.push_back(upper(e.row, e.col));
   for (const auto& e : js) rc.push_back(upper(n + e.row, e.col));
-  for (int i = 0; i < n + m; ++i) rc.emplace_back(pos_[i], pos_[i]);
+  for (int i = 0; i < n + m; ++i) rc.emplace_back(pos[i], pos[i]);
   std::vector<int> slot;
-  K_ = compress(n + m, rc, slot);
-  h_slot_.assign(slot.begin(), slot.begin() + static_cast<long>(hs.size()));
-  a_slot_.assign(slot.begin() + static_cast<long>(hs.size()), slot.begin() + static_cast<long>(hs.size() + js.size()));
-  d_slot_.assign(slot.begin() + static_cast<long>(hs.size() + js.size()), slot.end());
+  K = compress(n + m, rc, slot);
+  h_slot.assign(slot.begin(), slot.begin() + static_cast<long>(hs.size()));
+  a_slot.assign(slot.begin() + static_cast<long>(hs.size()), slot.begin() + static_cast<long>(hs.size() + js.size()));
+  d_slot.assign(slot.begin() + static_cast<long>(hs.size() + js.size()), slot.end());
   analyse();
 }
 
-void KktSystem::analyse() {
+void KktSystem::Analysis::analyse() {
   const int N = n_ + m_;
-  const int* outer = K_.outerIndexPtr();
-  const int* inner = K_.innerIndexPtr();
+  const int* outer = K.outerIndexPtr();
+  const int* inner = K.innerIndexPtr();
   // The elimination tree and the count of each column of L, as Eigen's analyzePattern computes them.
   std::vector<int> parent(static_cast<size_t>(N), -1), tags(static_cast<size_t>(N)), count(static_cast<size_t>(N), 0);
   for (int k = 0; k < N; ++k) {
@@ -146,14 +233,13 @@ void KktSystem::analyse() {
         tags[i] = k;
       }
   }
-  l_start_.assign(static_cast<size_t>(N) + 1, 0);
-  for (int k = 0; k < N; ++k) l_start_[k + 1] = l_start_[k] + count[k];
-  const size_t nnz = static_cast<size_t>(l_start_[N]);
-  l_row_.assign(nnz, 0);
-  l_val_.assign(nnz, 0.0);
-  row_col_.assign(nnz, 0);
-  row_slot_.assign(nnz, 0);
-  row_start_.assign(static_cast<size_t>(N) + 1, 0);
+  l_start.assign(static_cast<size_t>(N) + 1, 0);
+  for (int k = 0; k < N; ++k) l_start[k + 1] = l_start[k] + count[k];
+  const size_t nnz = static_cast<size_t>(l_start[N]);
+  l_row.assign(nnz, 0);
+  row_col.assign(nnz, 0);
+  row_slot.assign(nnz, 0);
+  row_start.assign(static_cast<size_t>(N) + 1, 0);
   // Each row's pattern in the topological order of the numeric factorisation (the reach of column k's
   // entries in the tree, each path pushed on a stack), and the slot each entry fills in its column.
   std::vector<int> pattern(static_cast<size_t>(N)), filled(static_cast<size_t>(N), 0);
@@ -171,32 +257,33 @@ void KktSystem::analyse() {
     }
     for (; top < N; ++top, ++t) {
       const int i = pattern[top];
-      const int slot = l_start_[i] + filled[i]++;
-      row_col_[t] = i;
-      row_slot_[t] = slot;
-      l_row_[slot] = k;
+      const int slot = l_start[i] + filled[i]++;
+      row_col[t] = i;
+      row_slot[t] = slot;
+      l_row[slot] = k;
     }
-    row_start_[k + 1] = static_cast<int>(t);
+    row_start[k + 1] = static_cast<int>(t);
   }
-  d_.assign(static_cast<size_t>(N), 0.0);
-  work_.assign(static_cast<size_t>(N), 0.0);
-  analysed_ = t == nnz;
+  complete = t == nnz;
 }
 
 void KktSystem::assemble(const double* h, const double* a, double dw, double dc) {
   h_ = h;
   a_ = a;
   dw_ = dw;
+  const std::vector<int>& h_slot = analysis_->h_slot;
+  const std::vector<int>& a_slot = analysis_->a_slot;
+  const std::vector<int>& d_slot = analysis_->d_slot;
   double* v = K_.valuePtr();
   std::fill(v, v + K_.nonZeros(), 0.0);
   if (h) {
-    for (size_t e = 0; e < h_slot_.size(); ++e) v[h_slot_[e]] += h[e];
+    for (size_t e = 0; e < h_slot.size(); ++e) v[h_slot[e]] += h[e];
   } else {
-    for (int i = 0; i < n_; ++i) v[d_slot_[i]] += 1.0;
+    for (int i = 0; i < n_; ++i) v[d_slot[i]] += 1.0;
   }
-  for (int i = 0; i < n_; ++i) v[d_slot_[i]] += dw;
-  for (size_t e = 0; e < a_slot_.size(); ++e) v[a_slot_[e]] += a[e];
-  for (int k = 0; k < m_; ++k) v[d_slot_[n_ + k]] -= dc;
+  for (int i = 0; i < n_; ++i) v[d_slot[i]] += dw;
+  for (size_t e = 0; e < a_slot.size(); ++e) v[a_slot[e]] += a[e];
+  for (int k = 0; k < m_; ++k) v[d_slot[n_ + k]] -= dc;
   norm_ = -1;  // computed by the first solve: most assemblies of an inertia search are never solved
 }
 
@@ -225,17 +312,20 @@ bool KktSystem::factorize(int& positive, int& negative, bool until_wrong_inertia
   const double* v = K_.valuePtr();
   double* y = work_.data();  // zero between rows
   double* lx = l_val_.data();
-  const int* li = l_row_.data();
+  const Analysis& an = *analysis_;
+  const int* li = an.l_row.data();
+  const int *row_start = an.row_start.data(), *row_col = an.row_col.data(), *row_slot = an.row_slot.data();
+  const int* l_start = an.l_start.data();
   for (int k = 0; k < N; ++k) {
     for (int q = outer[k]; q < outer[k + 1]; ++q) y[inner[q]] += v[q];  // column k of the upper triangle
     double d = y[k];
     y[k] = 0.0;
-    for (int t = row_start_[k]; t < row_start_[k + 1]; ++t) {
-      const int i = row_col_[t], slot = row_slot_[t];
+    for (int t = row_start[k]; t < row_start[k + 1]; ++t) {
+      const int i = row_col[t], slot = row_slot[t];
       const double yi = y[i];
       y[i] = 0.0;
       const double l_ki = yi / d_[i];
-      for (int p = l_start_[i]; p < slot; ++p) y[li[p]] -= lx[p] * yi;
+      for (int p = l_start[i]; p < slot; ++p) y[li[p]] -= lx[p] * yi;
       d -= l_ki * yi;
       lx[slot] = l_ki;
     }
@@ -306,32 +396,29 @@ Vec KktSystem::solve(const Vec& rhs, double eta, bool& exact) {
 
 Vec KktSystem::ldl_solve(const Vec& b) const {
   if (!factorised_) return Vec::Constant(n_ + m_, std::numeric_limits<double>::quiet_NaN());
+  const std::vector<int>& pos = analysis_->pos;
   Vec bp(n_ + m_);
-  for (int i = 0; i < n_ + m_; ++i) bp[pos_[i]] = b[i];
+  for (int i = 0; i < n_ + m_; ++i) bp[pos[i]] = b[i];
   // L z = b, z /= D, L^T x = z, in the order (and with the operations) of Eigen's triangular solves.
   const int N = n_ + m_;
   const double* lx = l_val_.data();
-  const int* li = l_row_.data();
+  const int* li = analysis_->l_row.data();
+  const int* l_start = analysis_->l_start.data();
   for (int i = 0; i < N; ++i) {
     const double t = bp[i];
     if (t != 0.0)
-      for (int p = l_start_[i]; p < l_start_[i + 1]; ++p) bp[li[p]] -= t * lx[p];
+      for (int p = l_start[i]; p < l_start[i + 1]; ++p) bp[li[p]] -= t * lx[p];
   }
   for (int i = 0; i < N; ++i) bp[i] = (1.0 / d_[i]) * bp[i];
   for (int i = N - 1; i >= 0; --i) {
     double t = bp[i];
-    for (int p = l_start_[i]; p < l_start_[i + 1]; ++p) t -= lx[p] * bp[li[p]];
+    for (int p = l_start[i]; p < l_start[i + 1]; ++p) t -= lx[p] * bp[li[p]];
     bp[i] = t;
   }
   const Vec& sp = bp;
   Vec out(n_ + m_);
-  for (int i = 0; i < n_ + m_; ++i) out[i] = sp[pos_[i]];
+  for (int i = 0; i < n_ + m_; ++i) out[i] = sp[pos[i]];
   return out;
-}
-
-std::pair<int, int> KktSystem::upper(int i, int j) const {
-  const int a = pos_[i], b = pos_[j];
-  return {std::min(a, b), std::max(a, b)};
 }
 
 }  // namespace iss

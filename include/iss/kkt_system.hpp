@@ -19,8 +19,15 @@
 // topological order and each entry's slot are computed when the pattern is analysed, where Eigen's
 // SimplicialLDLT walks the tree again in every numeric factorisation, and an inertia search factorises
 // the same pattern several times an iteration.
+//
+// That symbolic analysis depends on the two structures alone, and is shared: every KktSystem built on
+// the same (n, m, structures, dense_row_entries) uses one analysis, which a small process-wide cache
+// keeps for the next (newton and the verdict on a stage's problem, the same-sized strands of a weave).
+// The cache compares the structures entry by entry, so a shared analysis is the one the system would
+// have computed, and the results are the same bits either way.
 #include <Eigen/SparseCore>
 
+#include <memory>
 #include <vector>
 
 #include "iss/problem.hpp"
@@ -34,9 +41,12 @@ class KktSystem {
   KktSystem(int n, int m, const std::vector<SparsityEntry>& hessian_structure,
             const std::vector<SparsityEntry>& jacobian_structure, int dense_row_entries = kDenseRowEntries);
 
-  bool analysed() const { return analysed_; }
+  bool analysed() const;
   long nonzeros() const { return K_.nonZeros(); }
-  int dense_rows() const { return dense_rows_; }
+  int dense_rows() const;
+  // Whether the two systems use one symbolic analysis (the cache's, above).
+  bool shares_analysis_with(const KktSystem& other) const { return analysis_ == other.analysis_; }
+  struct Analysis;  // the symbolic part (kkt_system.cpp)
 
   // Fills K with H (values in the order of hessian_structure; the identity when h is null) + dw I in
   // the top block, A (values in the order of jacobian_structure) below it and -dc I in the bottom
@@ -66,23 +76,17 @@ class KktSystem {
 
  private:
   using SpMat = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-  void analyse();  // elimination tree, row patterns and slots of L from the pattern of K_
   double norm();  // infinity norm of the assembled K0
   Eigen::VectorXd ldl_solve(const Eigen::VectorXd& b) const;
-  std::pair<int, int> upper(int i, int j) const;
 
-  int n_, m_, dense_rows_ = 0;
+  int n_, m_;
   const std::vector<SparsityEntry>& hs_;
   const std::vector<SparsityEntry>& js_;
-  std::vector<int> pos_;  // original index (variables, then constraints) -> position in K_
-  SpMat K_;
-  std::vector<int> h_slot_, a_slot_, d_slot_;
-  // L (unit lower, diagonal not stored) by columns: l_start_ (N + 1), l_row_ and l_val_ (one per
-  // entry). Row k of L in the order the elimination visits it: row_start_ (N + 1), row_col_ (the
-  // column i of each entry) and row_slot_ (its position in l_val_). d_: the pivots.
-  std::vector<int> l_start_, l_row_, row_start_, row_col_, row_slot_;
+  std::shared_ptr<const Analysis> analysis_;
+  SpMat K_;  // the analysis's pattern of K, this system's values
+  // L's values (one per entry of the analysis's pattern of L), the pivots, a zeroed work row.
   std::vector<double> l_val_, d_, work_;
-  bool analysed_ = false, factorised_ = false;
+  bool factorised_ = false;
   const double* h_ = nullptr;
   const double* a_ = nullptr;
   double dw_ = 0, norm_ = 0;

@@ -1,0 +1,141 @@
+// KktSystem (kkt_system.hpp): its solves against a dense solve of the same matrix, and the sharing
+// of one symbolic analysis between systems on the same structures.
+#include <catch2/catch.hpp>
+
+#include <Eigen/Dense>
+#include <thread>
+#include <vector>
+
+#include "iss/kkt_system.hpp"
+
+using iss::KktSystem;
+using iss::SparsityEntry;
+
+namespace {
+
+// A chain of n variables: H tridiagonal (lower triangle, diagonal first in each column), and m rows
+// of A, row k touching variables k, k + 1 and k + 3 (k + 3 < n).
+struct ChainKkt {
+  int n, m;
+  std::vector<SparsityEntry> hs, js;
+  std::vector<double> h, a;
+};
+
+ChainKkt chain_kkt(int n, int m) {
+  ChainKkt c{n, m, {}, {}, {}, {}};
+  for (int j = 0; j < n; ++j) {
+    c.hs.push_back({j, j});
+    c.h.push_back(4.0 + 0.1 * j);
+    if (j + 1 < n) c.hs.push_back({j + 1, j}), c.h.push_back(-1.0);
+  }
+  for (int k = 0; k < m; ++k)
+    for (int j : {k, k + 1, k + 3}) c.js.push_back({k, j}), c.a.push_back(1.0 + 0.25 * j - 0.5 * k);
+  return c;
+}
+
+// The unregularised K = [H A^T; A 0] as a dense matrix.
+Eigen::MatrixXd dense_kkt(const ChainKkt& c) {
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(c.n + c.m, c.n + c.m);
+  for (size_t e = 0; e < c.hs.size(); ++e) {
+    K(c.hs[e].row, c.hs[e].col) += c.h[e];
+    if (c.hs[e].row != c.hs[e].col) K(c.hs[e].col, c.hs[e].row) += c.h[e];
+  }
+  for (size_t e = 0; e < c.js.size(); ++e) {
+    K(c.n + c.js[e].row, c.js[e].col) += c.a[e];
+    K(c.js[e].col, c.n + c.js[e].row) += c.a[e];
+  }
+  return K;
+}
+
+Eigen::VectorXd solve_with(KktSystem& kkt, const ChainKkt& c, const Eigen::VectorXd& rhs) {
+  kkt.assemble(c.h.data(), c.a.data(), 0.0, 1e-10);
+  int pos = 0, neg = 0;
+  REQUIRE(kkt.factorize(pos, neg));
+  CHECK(pos == c.n);  // H positive definite, A of full row rank: the inertia of a minimum
+  CHECK(neg == c.m);
+  bool exact = false;
+  const Eigen::VectorXd s = kkt.solve(rhs, 1e-14, exact);
+  CHECK(exact);
+  return s;
+}
+
+Eigen::VectorXd test_rhs(int size) {
+  Eigen::VectorXd r(size);
+  for (int i = 0; i < size; ++i) r[i] = std::sin(1.0 + i);
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("KktSystem solves the KKT matrix as a dense factorisation does", "[kkt]") {
+  const ChainKkt c = chain_kkt(12, 4);
+  KktSystem kkt(c.n, c.m, c.hs, c.js);
+  REQUIRE(kkt.analysed());
+  const Eigen::VectorXd rhs = test_rhs(c.n + c.m);
+  const Eigen::VectorXd s = solve_with(kkt, c, rhs);
+  const Eigen::VectorXd ref = dense_kkt(c).partialPivLu().solve(rhs);
+  CHECK((s - ref).lpNorm<Eigen::Infinity>() <= 1e-12 * ref.lpNorm<Eigen::Infinity>());
+}
+
+TEST_CASE("KktSystems on the same structures share one analysis, others do not", "[kkt]") {
+  const ChainKkt c = chain_kkt(10, 3);
+  const ChainKkt copy = chain_kkt(10, 3);  // equal structures in other vectors
+  KktSystem first(c.n, c.m, c.hs, c.js);
+  KktSystem same(copy.n, copy.m, copy.hs, copy.js);
+  CHECK(first.shares_analysis_with(same));
+
+  // Same sizes, one Jacobian entry moved: another pattern.
+  ChainKkt moved = chain_kkt(10, 3);
+  moved.js.back().col = 9;
+  KktSystem other(moved.n, moved.m, moved.hs, moved.js);
+  CHECK_FALSE(first.shares_analysis_with(other));
+  // The same structures with another dense-row threshold: another elimination order.
+  KktSystem dense_rows(c.n, c.m, c.hs, c.js, 2);
+  CHECK_FALSE(first.shares_analysis_with(dense_rows));
+  CHECK(dense_rows.dense_rows() == c.m);
+
+  // A shared analysis gives the same bits as the first system's.
+  const Eigen::VectorXd rhs = test_rhs(c.n + c.m);
+  const Eigen::VectorXd s1 = solve_with(first, c, rhs);
+  const Eigen::VectorXd s2 = solve_with(same, copy, rhs);
+  CHECK(s1 == s2);
+  CHECK(first.pivots() == same.pivots());
+}
+
+TEST_CASE("A KktSystem keeps its analysis after the cache has moved on, and threads may build at once", "[kkt]") {
+  const ChainKkt c = chain_kkt(9, 3);
+  KktSystem kept(c.n, c.m, c.hs, c.js);
+  // Many other patterns since: whatever the cache holds now, `kept` still owns its analysis.
+  std::vector<ChainKkt> others;
+  for (int n = 20; n < 40; ++n) others.push_back(chain_kkt(n, 2));
+  for (const ChainKkt& o : others) KktSystem(o.n, o.m, o.hs, o.js);
+  const Eigen::VectorXd rhs = test_rhs(c.n + c.m);
+  const Eigen::VectorXd s = solve_with(kept, c, rhs);
+  const Eigen::VectorXd ref = dense_kkt(c).partialPivLu().solve(rhs);
+  CHECK((s - ref).lpNorm<Eigen::Infinity>() <= 1e-12 * ref.lpNorm<Eigen::Infinity>());
+
+  // Two threads building systems on a few patterns at once (for the sanitizers' eyes too): every
+  // system is analysed and solves as the dense factorisation does.
+  std::vector<int> failures(2, 0);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 2; ++t)
+    threads.emplace_back([&, t] {
+      for (int round = 0; round < 50; ++round) {
+        const ChainKkt& o = others[(round + t) % 6];
+        KktSystem kkt(o.n, o.m, o.hs, o.js);
+        kkt.assemble(o.h.data(), o.a.data(), 0.0, 1e-10);
+        int pos = 0, neg = 0;
+        bool exact = false;
+        const Eigen::VectorXd r = test_rhs(o.n + o.m);
+        if (!kkt.analysed() || !kkt.factorize(pos, neg)) {
+          ++failures[t];
+          continue;
+        }
+        const Eigen::VectorXd x = kkt.solve(r, 1e-14, exact);
+        const Eigen::VectorXd y = dense_kkt(o).partialPivLu().solve(r);
+        if (!((x - y).lpNorm<Eigen::Infinity>() <= 1e-12 * y.lpNorm<Eigen::Infinity>())) ++failures[t];
+      }
+    });
+  for (auto& th : threads) th.join();
+  CHECK(failures == std::vector<int>{0, 0});
+}
