@@ -103,12 +103,16 @@ bool same_structure(const std::vector<SparsityEntry>& a, const std::vector<Spars
 
 // Everything of a KktSystem that depends on the structures alone; immutable once built.
 struct KktSystem::Analysis {
-  Analysis(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
-           int dense_row_entries);
+  // What the analysis is a function of.
+  struct Key {
+    int n, m, dense_row_entries;
+    std::vector<SparsityEntry> hessian_structure, jacobian_structure;
+  };
+  explicit Analysis(Key of);
   bool matches(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
                int dense_row_entries) const {
-    return n == n_ && m == m_ && dense_row_entries == dense_row_entries_ && same_structure(hs, hs_) &&
-           same_structure(js, js_);
+    return n == key.n && m == key.m && dense_row_entries == key.dense_row_entries &&
+           same_structure(hs, key.hessian_structure) && same_structure(js, key.jacobian_structure);
   }
   std::pair<int, int> upper(int i, int j) const {
     const int a = pos[i], b = pos[j];
@@ -116,8 +120,7 @@ struct KktSystem::Analysis {
   }
   void analyse();  // elimination tree, row patterns and slots of L from the pattern of K
 
-  int n_, m_, dense_row_entries_;
-  std::vector<SparsityEntry> hs_, js_;  // the key
+  const Key key;
   int dense_rows = 0;
   std::vector<int> pos;  // original index (variables, then constraints) -> position in K
   SpMat K;               // the pattern of K's upper triangle in elimination order, values zero
@@ -171,7 +174,7 @@ KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const s
                      int dense_row_entries)
     : n_(n), m_(m), hs_(hs), js_(js) {
   analysis_ = analysis_cache().get(n, m, hs, js, dense_row_entries,
-                                   [&] { return std::make_shared<const Analysis>(n, m, hs, js, dense_row_entries); });
+                                   [&] { return std::make_shared<const Analysis>(Analysis::Key{n, m, dense_row_entries, hs, js}); });
   K_ = analysis_->K;
   l_val_.assign(analysis_->l_row.size(), 0.0);
   d_.assign(static_cast<size_t>(n + m), 0.0);
@@ -181,13 +184,14 @@ KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const s
 bool KktSystem::analysed() const { return analysis_->complete; }
 int KktSystem::dense_rows() const { return analysis_->dense_rows; }
 
-KktSystem::Analysis::Analysis(int n, int m, const std::vector<SparsityEntry>& hs,
-                              const std::vector<SparsityEntry>& js, int dense_row_entries)
-    : n_(n), m_(m), dense_row_entries_(dense_row_entries), hs_(hs), js_(js), pos(static_cast<size_t>(n + m)) {
+KktSystem::Analysis::Analysis(Key of) : key(std::move(of)), pos(static_cast<size_t>(key.n + key.m)) {
+  const int n = key.n, m = key.m;
+  const std::vector<SparsityEntry>& hs = key.hessian_structure;
+  const std::vector<SparsityEntry>& js = key.jacobian_structure;
   std::vector<int> row_entries(static_cast<size_t>(m), 0);
   for (const auto& e : js) ++row_entries[e.row];
   std::vector<bool> dense(static_cast<size_t>(m), false);
-  for (int k = 0; k < m; ++k) dense[k] = row_entries[k] > dense_row_entries, dense_rows += dense[k] ? 1 : 0;
+  for (int k = 0; k < m; ++k) dense[k] = row_entries[k] > key.dense_row_entries, dense_rows += dense[k] ? 1 : 0;
   // AMD order of the variables on the pattern of H + A^T A over the sparse rows, built directly in
   // compressed form (both triangles, as the ordering wants them).
   {
@@ -219,7 +223,7 @@ KktSystem::Analysis::Analysis(int n, int m, const std::vector<SparsityEntry>& hs
 }
 
 void KktSystem::Analysis::analyse() {
-  const int N = n_ + m_;
+  const int N = key.n + key.m;
   const int* outer = K.outerIndexPtr();
   const int* inner = K.innerIndexPtr();
   // The elimination tree and the count of each column of L, as Eigen's analyzePattern computes them.
