@@ -22,7 +22,8 @@
 //
 // That symbolic analysis depends on the two structures alone, and is shared: every KktSystem built on
 // the same (n, m, structures, dense_row_entries) uses one analysis, which a small process-wide cache
-// keeps for the next (newton and the verdict on a stage's problem, the same-sized strands of a weave).
+// (the four most recent) keeps for the next: newton and the verdict on a stage's problem, the
+// same-sized strands of a weave. A system holds its own analysis for as long as it lives.
 // The cache compares the structures entry by entry, so a shared analysis is the one the system would
 // have computed, and the results are the same bits either way.
 #include <Eigen/SparseCore>
