@@ -47,6 +47,12 @@ Eigen::MatrixXd dense_kkt(const ChainKkt& c) {
   return K;
 }
 
+// Whether s solves K s = rhs as a dense LU of K does, to rounding.
+bool agrees_with_dense(const ChainKkt& c, const Eigen::VectorXd& rhs, const Eigen::VectorXd& s) {
+  const Eigen::VectorXd ref = dense_kkt(c).partialPivLu().solve(rhs);
+  return (s - ref).lpNorm<Eigen::Infinity>() <= 1e-12 * ref.lpNorm<Eigen::Infinity>();
+}
+
 Eigen::VectorXd solve_with(KktSystem& kkt, const ChainKkt& c, const Eigen::VectorXd& rhs) {
   kkt.assemble(c.h.data(), c.a.data(), 0.0, 1e-10);
   int pos = 0, neg = 0;
@@ -72,9 +78,7 @@ TEST_CASE("KktSystem solves the KKT matrix as a dense factorisation does", "[kkt
   KktSystem kkt(c.n, c.m, c.hs, c.js);
   REQUIRE(kkt.analysed());
   const Eigen::VectorXd rhs = test_rhs(c.n + c.m);
-  const Eigen::VectorXd s = solve_with(kkt, c, rhs);
-  const Eigen::VectorXd ref = dense_kkt(c).partialPivLu().solve(rhs);
-  CHECK((s - ref).lpNorm<Eigen::Infinity>() <= 1e-12 * ref.lpNorm<Eigen::Infinity>());
+  CHECK(agrees_with_dense(c, rhs, solve_with(kkt, c, rhs)));
 }
 
 TEST_CASE("KktSystems on the same structures share one analysis, others do not", "[kkt]") {
@@ -110,9 +114,7 @@ TEST_CASE("A KktSystem keeps its analysis after the cache has moved on, and thre
   for (int n = 20; n < 40; ++n) others.push_back(chain_kkt(n, 2));
   for (const ChainKkt& o : others) KktSystem(o.n, o.m, o.hs, o.js);
   const Eigen::VectorXd rhs = test_rhs(c.n + c.m);
-  const Eigen::VectorXd s = solve_with(kept, c, rhs);
-  const Eigen::VectorXd ref = dense_kkt(c).partialPivLu().solve(rhs);
-  CHECK((s - ref).lpNorm<Eigen::Infinity>() <= 1e-12 * ref.lpNorm<Eigen::Infinity>());
+  CHECK(agrees_with_dense(c, rhs, solve_with(kept, c, rhs)));
 
   // Two threads building systems on a few patterns at once (for the sanitizers' eyes too): every
   // system is analysed and solves as the dense factorisation does.
@@ -131,9 +133,7 @@ TEST_CASE("A KktSystem keeps its analysis after the cache has moved on, and thre
           ++failures[t];
           continue;
         }
-        const Eigen::VectorXd x = kkt.solve(r, 1e-14, exact);
-        const Eigen::VectorXd y = dense_kkt(o).partialPivLu().solve(r);
-        if (!((x - y).lpNorm<Eigen::Infinity>() <= 1e-12 * y.lpNorm<Eigen::Infinity>())) ++failures[t];
+        if (!agrees_with_dense(o, r, kkt.solve(r, 1e-14, exact))) ++failures[t];
       }
     });
   for (auto& th : threads) th.join();

@@ -15,6 +15,7 @@
 #include "iss/scene.hpp"
 #include "source_tree.hpp"
 
+using iss::test::scene_path;
 using iss::test::source_path;
 
 namespace {
@@ -93,7 +94,7 @@ TEST_CASE("the seven case-study scenes carry the case study's values", "[scene]"
   std::set<std::vector<std::string>> orders_at_h1;
   for (const Expect& x : expected) {
     DYNAMIC_SECTION(x.stem) {
-      const std::string path = source_path("studies/scenes/" + x.stem + ".json");
+      const std::string path = scene_path(x.stem);
       const Scene s = iss::read_scene_file(path);
       CHECK(s.name == x.stem);
       CHECK(s.source == path);
@@ -747,8 +748,8 @@ TEST_CASE("clamp: defaults and per strand, the strand's wins, unknown words name
 TEST_CASE("variants 1 and 2 have consistent twins: their interpolated twins with the support clamp", "[scene][clamp]") {
   for (const char* name : {"case-study-v1", "case-study-v2"}) {
     INFO(name);
-    const Scene a = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + "-interpolated.json"));
-    const Scene b = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + "-consistent.json"));
+    const Scene a = iss::read_scene_file(scene_path(std::string(name) + "-interpolated"));
+    const Scene b = iss::read_scene_file(scene_path(std::string(name) + "-consistent"));
     CHECK(b.name == std::string(name) + "-consistent");
     REQUIRE(a.strands.size() == b.strands.size());
     for (size_t k = 0; k < a.strands.size(); ++k) {
@@ -772,8 +773,8 @@ TEST_CASE("every case-study scene has an interpolated twin that differs only in 
   for (const char* name : {"case-study-v1", "case-study-v2", "case-study-order-1-3-2", "case-study-order-2-1-3",
                            "case-study-order-2-3-1", "case-study-order-3-1-2", "case-study-order-3-2-1"}) {
     INFO(name);
-    const Scene a = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + ".json"));
-    const Scene b = iss::read_scene_file(source_path(std::string("studies/scenes/") + name + "-interpolated.json"));
+    const Scene a = iss::read_scene_file(scene_path(name));
+    const Scene b = iss::read_scene_file(scene_path(std::string(name) + "-interpolated"));
     CHECK(b.name == a.name + "-interpolated");
     REQUIRE(a.crossings.size() == b.crossings.size());
     for (size_t k = 0; k < a.crossings.size(); ++k) {

@@ -23,7 +23,9 @@
 
 using namespace iss;
 using iss::test::iss_binary, iss::test::quoted, iss::test::slurp;
+using iss::test::scene_path;
 using iss::test::source_path;
+using iss::test::stress_scene_path;
 namespace fs = std::filesystem;
 
 namespace {
@@ -145,7 +147,7 @@ TEST_CASE("an absurd but valid scene (E = 1e308) ends within its budgets, honest
   // the energies ~1e299. Five iterations and 2 s per stage must end the run in a few seconds with
   // exit code 0 or 1; `timeout` turns a hang into 124.
   const fs::path dir = scratch_dir();
-  std::string text = slurp(source_path("studies/stress/scenes/units-m.json"));
+  std::string text = slurp(stress_scene_path("units-m"));
   const std::string e = "\"E\": 8000000000.0";
   REQUIRE(text.find(e) != std::string::npos);
   text.replace(text.find(e), e.size(), "\"E\": 1e308");
@@ -182,7 +184,7 @@ TEST_CASE("every hostile result file is refused with an error naming file and pa
           "[stress]") {
   const auto files = files_in("tests/data/hostile/results");
   REQUIRE(files.size() >= 20);  // scripts/stress/make-hostile.py, and what the fuzzer found (results/fuzz/)
-  const std::string scene = source_path("studies/scenes/case-study-v1.json");
+  const std::string scene = scene_path("case-study-v1");
   for (const auto& f : files)
     DYNAMIC_SECTION(fs::path(f).filename().string()) {
       bool refused = false;
