@@ -300,19 +300,24 @@ Jet1<2 * M> split_dot(const V3<Jet1<M>>& u, const V3<Jet1<M>>& w) {
 template <int M>
 Jet2<2 * M> split_dot(const V3<Jet2<M>>& u, const V3<Jet2<M>>& w) {
   using R = Jet2<2 * M>;
-  R r(0.0);
-  for (int k = 0; k < 3; ++k) {
-    r.v += u[k].v * w[k].v;
-    r.g.template head<M>() += w[k].v * u[k].g;
-    r.g.template tail<M>() += u[k].v * w[k].g;
-    for (int j = 0, l = 0; j < M; ++j)
-      for (int i = j; i < M; ++i, ++l) {
-        r.h[R::index(i, j)] += w[k].v * u[k].h[l];
-        r.h[R::index(M + i, M + j)] += u[k].v * w[k].h[l];
-      }
-    for (int j = 0; j < M; ++j)
-      for (int i = 0; i < M; ++i) r.h[R::index(M + i, j)] += w[k].g[i] * u[k].g[j];
+  // Every entry is written once, as its sum over the three components taken from 0.0 in component
+  // order: the bits of accumulating into a zeroed jet, without the zeroing and without a store and
+  // a reload of every entry per component. The three blocks cover all of the packed Hessian.
+  const auto sum3 = [](double a, double b, double c) { return ((0.0 + a) + b) + c; };
+  R r{NoInit{}};
+  r.v = sum3(u[0].v * w[0].v, u[1].v * w[1].v, u[2].v * w[2].v);
+  for (int i = 0; i < M; ++i) {
+    r.g[i] = sum3(w[0].v * u[0].g[i], w[1].v * u[1].g[i], w[2].v * u[2].g[i]);
+    r.g[M + i] = sum3(u[0].v * w[0].g[i], u[1].v * w[1].g[i], u[2].v * w[2].g[i]);
   }
+  for (int j = 0, l = 0; j < M; ++j)
+    for (int i = j; i < M; ++i, ++l) {
+      r.h[R::index(i, j)] = sum3(w[0].v * u[0].h[l], w[1].v * u[1].h[l], w[2].v * u[2].h[l]);
+      r.h[R::index(M + i, M + j)] = sum3(u[0].v * w[0].h[l], u[1].v * w[1].h[l], u[2].v * w[2].h[l]);
+    }
+  for (int j = 0; j < M; ++j)
+    for (int i = 0; i < M; ++i)
+      r.h[R::index(M + i, j)] = sum3(w[0].g[i] * u[0].g[j], w[1].g[i] * u[1].g[j], w[2].g[i] * u[2].g[j]);
   return r;
 }
 
