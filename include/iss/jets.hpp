@@ -301,8 +301,9 @@ template <int M>
 Jet2<2 * M> split_dot(const V3<Jet2<M>>& u, const V3<Jet2<M>>& w) {
   using R = Jet2<2 * M>;
   // Every entry is written once, as its sum over the three components taken from 0.0 in component
-  // order: the bits of accumulating into a zeroed jet, without the zeroing and without a store and
-  // a reload of every entry per component. The three blocks cover all of the packed Hessian.
+  // order: the bits of accumulating into a zeroed jet (no fused multiply-adds, as this project
+  // compiles), without the zeroing and without a store and a reload of every entry per component.
+  // The three blocks cover all of the packed Hessian.
   const auto sum3 = [](double a, double b, double c) { return ((0.0 + a) + b) + c; };
   R r{NoInit{}};
   r.v = sum3(u[0].v * w[0].v, u[1].v * w[1].v, u[2].v * w[2].v);
