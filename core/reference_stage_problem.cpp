@@ -87,14 +87,13 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) {
   if (!std::is_sorted(hess_structure_.begin(), hess_structure_.end(), before))
     std::sort(energy_order.begin(), energy_order.end(),
               [&](int u, int v) { return before(hess_structure_[u], hess_structure_[v]); });
-  // The sorted energy entries row by row (their columns and slots), so that a lookup searches one
-  // row's few entries instead of the whole structure.
+  // The columns of the sorted energy entries and where each row's begin, so that a lookup searches
+  // one row's few entries instead of the whole structure; entry k's slot is energy_order[k].
   const size_t free_count = free_.size();
-  std::vector<int> row_begin(free_count + 1, 0), row_cols(energy_order.size()), row_slots(energy_order.size());
+  std::vector<int> row_begin(free_count + 1, 0), row_cols(energy_order.size());
   for (const int u : energy_order) ++row_begin[static_cast<size_t>(hess_structure_[u].row) + 1];
   for (size_t r = 0; r < free_count; ++r) row_begin[r + 1] += row_begin[r];
-  for (size_t k = 0; k < energy_order.size(); ++k)
-    row_cols[k] = hess_structure_[energy_order[k]].col, row_slots[k] = energy_order[k];
+  for (size_t k = 0; k < energy_order.size(); ++k) row_cols[k] = hess_structure_[energy_order[k]].col;
   std::unordered_map<long long, int> extra;
   auto hslot = [&](int gi, int gj) {
     const int a = reduced_[gi], b = reduced_[gj];
@@ -102,7 +101,7 @@ ReferenceStageProblem::ReferenceStageProblem(const StageProblem& bishop) {
     const SparsityEntry want{std::max(a, b), std::min(a, b)};
     const auto first = row_cols.begin() + row_begin[want.row], last = row_cols.begin() + row_begin[want.row + 1];
     const auto it = std::lower_bound(first, last, want.col);
-    if (it != last && *it == want.col) return row_slots[static_cast<size_t>(it - row_cols.begin())];
+    if (it != last && *it == want.col) return energy_order[static_cast<size_t>(it - row_cols.begin())];
     auto [pos, fresh] = extra.try_emplace(key(want.row, want.col), static_cast<int>(hess_structure_.size()));
     if (fresh) hess_structure_.push_back(want);
     return pos->second;
