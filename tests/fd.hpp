@@ -18,6 +18,15 @@
 
 namespace iss::test {
 
+// The largest strand whose derivatives the heaviest finite-difference checks take in full. The
+// sanitizer suite stops at 21 edges: a 200-edge strand runs the same kernels, and differencing its
+// whole vector (hundreds of evaluations per row) took most of those tests' time under the sanitizers.
+#ifdef ISS_UNDER_SANITIZERS
+inline constexpr int kLargestFdStrand = 21;
+#else
+inline constexpr int kLargestFdStrand = 200;
+#endif
+
 // Relative error of an analytic Jacobian (rows x n, dense row-major) against central differences of
 // f: R^n -> R^rows, measured norm-wise: max |J - J_fd| / max(max |J_fd|, floor).
 inline double fd_relative_error(const std::function<void(std::span<const double>, std::span<double>)>& f,

@@ -134,6 +134,7 @@ TEST_CASE("reference-frame gradient matches finite differences", "[reference-rod
 
 TEST_CASE("reference-frame Hessian matches finite differences of the gradient", "[reference-rod]") {
   for (int n : {4, 5, 21, 200}) {
+    if (n > kLargestFdStrand) continue;
     for (unsigned seed : {1u, 2u}) {
       INFO("edges " << n << " seed " << seed);
       const Case c = make_case(n, seed);
@@ -372,6 +373,7 @@ TEST_CASE("reference-frame constraints of lower order are the same numbers bit f
 
 TEST_CASE("reference-frame constraints: derivatives and values", "[reference-rod]") {
   for (int n : {4, 5, 21, 200}) {
+    if (n > kLargestFdStrand) continue;
     INFO("edges " << n);
     const Case top = make_case(n, 21), bottom = make_case(n, 22);
     std::vector<double> q = top.q;

@@ -69,6 +69,7 @@ TEST_CASE("energy gradient matches finite differences for each energy term alone
 
 TEST_CASE("every constraint Jacobian matches finite differences", "[derivatives]") {
   for (int n : {4, 5, 21, 200}) {
+    if (n > kLargestFdStrand) continue;
     auto a = random_rod(n, 21), c = random_rod(n, 22);
     RodSystem sys;
     sys.add(a.rod);
