@@ -153,7 +153,8 @@ void BM_FactorisationEigen(benchmark::State& state, const std::string& name) {
   state.counters["same_pivots"] = same;
 }
 
-// The three stages of a scene, verdicts included (the pipeline as `iss solve` runs it, one thread).
+// The three stages of a scene, verdicts included (the pipeline as `iss solve` runs it), on the
+// benchmark argument's threads.
 void BM_ThreeStages(benchmark::State& state, const std::string& name) {
   const iss::Scene scene = scene_named(name);
   const auto* newton = iss::find_solver("newton");
@@ -175,7 +176,7 @@ BENCHMARK_CAPTURE(BM_Factorisation, case_study_v1, "case-study-v1")->Unit(benchm
 BENCHMARK_CAPTURE(BM_FactorisationEigen, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, case_study_v2, "case-study-v2")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, case_study_v2, "case-study-v2")->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_ThreeStages, case_study_v1, "case-study-v1")->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ThreeStages, case_study_v1, "case-study-v1")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationEigen, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <exception>
 #include <functional>
+#include <future>
 #include <mutex>
 #include <thread>
 #include <limits>
@@ -369,6 +370,19 @@ StageDigest stage_digest(StageKind kind, const Scene& scene, const std::vector<G
   return h.digest();
 }
 
+// A solved stage waiting for its verdict, and what it is recorded with once the verdict is in.
+struct PendingStage {
+  StageResult stage;
+  std::vector<StrandGeometry> geometry;
+  std::vector<SceneOverlap> overlaps;
+  SolverExit worst = SolverExit::Success;
+  bool carried_only = false;  // no group solved: every strand carried from the previous stage
+  bool store = false;         // into the stage cache under key
+  StageDigest key;
+  std::future<StageAssessment> assessment;
+  bool active = false;
+};
+
 }  // namespace
 
 PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, const SolveFunction& solve,
@@ -408,6 +422,43 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       return bishop_dofs_from_geometry(models.rods[s], r.vertices, r.directors);
     }
     return {};
+  };
+
+  // A stage's verdict needs only its geometry, and the next stage only that geometry too: with more
+  // than one thread the verdict runs beside the next stage's solve. It is a function of its inputs
+  // alone, so the result is the same bit for bit; the stages are recorded in order either way.
+  const bool overlap_verdicts = opt.threads != 1;
+  PendingStage pending;  // after everything its verdict reads, so that an exception waits for it first
+  const auto complete = [&](PendingStage& p) {
+    if (!p.active) return;
+    p.active = false;
+    const StageAssessment a = p.assessment.get();
+    StageResult& stage = p.stage;
+    stage.status = stage_status(p.worst, a.verdict);
+    if (p.carried_only && a.verdict.converged()) stage.status = StageStatus::Converged;
+    stage.energy = a.total;
+    stage.max_violation = a.max_violation;
+    stage.kkt_residual = a.verdict.kkt_residual;
+    stage.stationarity = a.verdict.stationarity.measure;
+    stage.stationarity_floor = a.verdict.stationarity.floor;
+    stage.stable = a.verdict.second_order == Verdict::SecondOrder::Minimum;
+    for (size_t s = 0; s < ns; ++s) {
+      const auto& spec = scene.strands[s];
+      const StrandGeometry& g = p.geometry[s];
+      stage.strands.push_back({spec.id, g.rest_edge_length, g.stiffness, g.vertices, g.directors, a.energies[s]});
+    }
+    for (const auto& o : p.overlaps) {
+      OverlapResult r{scene.strands[o.top].id, scene.strands[o.bottom].id, o.top_vertex, o.bottom_vertex, o.offset};
+      r.point = o.point;
+      if (o.point == CrossingPoint::Interpolated) {
+        r.top_arc_length = o.top_sigma * scene.strands[o.top].length / scene.strands[o.top].edges;
+        r.bottom_arc_length = o.bottom_sigma * scene.strands[o.bottom].length / scene.strands[o.bottom].edges;
+      }
+      stage.overlaps.push_back(r);
+    }
+    // Only a stage this run solved whole from its usual start stands for the stage's inputs.
+    if (p.store) opt.cache->store_stage(p.key, stage, opt.run_label);
+    result.stages.push_back(std::move(stage));
   };
 
   for (StageKind kind : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
@@ -467,6 +518,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
         if (opt.log) opt.log(std::string(to_string(kind)) + ": reused from " + e->origin);
         std::vector<StrandGeometry> geometry;
         for (const auto& st : reused.strands) geometry.push_back({st.vertices, st.directors, st.rest_edge_length, st.stiffness});
+        complete(pending);
         result.stages.push_back(std::move(reused));
         q_prev = dofs_from_geometry(models, geometry);
         if (kind == StageKind::Elastica) q_fixed = q_prev;
@@ -580,36 +632,26 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       evaluate_state(rod, q_next[s], st);
       geometry.push_back(strand_geometry(rod, st));
     }
-    const auto a = assess_stage(kind, scene, models, fixed_src, geometry, overlaps, opt.overlap, opt.verdict);
-    stage.status = stage_status(worst, a.verdict);
-    if (groups.empty() && a.verdict.converged()) stage.status = StageStatus::Converged;
-    stage.energy = a.total;
-    stage.max_violation = a.max_violation;
-    stage.kkt_residual = a.verdict.kkt_residual;
-    stage.stationarity = a.verdict.stationarity.measure;
-    stage.stationarity_floor = a.verdict.stationarity.floor;
-    stage.stable = a.verdict.second_order == Verdict::SecondOrder::Minimum;
-    for (size_t s = 0; s < ns; ++s) {
-      const auto& spec = scene.strands[s];
-      stage.strands.push_back({spec.id, geometry[s].rest_edge_length, geometry[s].stiffness, geometry[s].vertices,
-                               geometry[s].directors, a.energies[s]});
-    }
-    for (const auto& o : overlaps) {
-      OverlapResult r{scene.strands[o.top].id, scene.strands[o.bottom].id, o.top_vertex, o.bottom_vertex, o.offset};
-      r.point = o.point;
-      if (o.point == CrossingPoint::Interpolated) {
-        r.top_arc_length = o.top_sigma * scene.strands[o.top].length / scene.strands[o.top].edges;
-        r.bottom_arc_length = o.bottom_sigma * scene.strands[o.bottom].length / scene.strands[o.bottom].edges;
-      }
-      stage.overlaps.push_back(r);
-    }
-    // Only a stage this run solved whole from its usual start stands for the stage's inputs.
-    if (opt.cache && solved_all_from_usual_start) opt.cache->store_stage(stage_key, stage, opt.run_label);
-    result.stages.push_back(std::move(stage));
+    complete(pending);
+    pending.stage = std::move(stage);
+    pending.worst = worst;
+    pending.carried_only = groups.empty();
+    pending.store = opt.cache && solved_all_from_usual_start;
+    pending.key = stage_key;
+    pending.geometry = geometry;
+    pending.overlaps = overlaps;
+    pending.assessment = std::async(overlap_verdicts ? std::launch::async : std::launch::deferred,
+                                    [&scene, &models, kind, fixed = fixed_src, geometry = std::move(geometry), overlaps,
+                                     form = opt.overlap, tol = opt.verdict] {
+                                      return assess_stage(kind, scene, models, fixed, geometry, overlaps, form, tol);
+                                    });
+    pending.active = true;
+    if (!overlap_verdicts) complete(pending);
     // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
-    q_prev = dofs_from_geometry(models, geometry);
+    q_prev = dofs_from_geometry(models, pending.geometry);
     if (kind == StageKind::Elastica) q_fixed = q_prev;
   }
+  complete(pending);
   return result;
 }
 

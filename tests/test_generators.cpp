@@ -1,6 +1,7 @@
 // The weave generators (docs/weaves.md): valid scenes, orders that alternate along every strand,
 // refused parameters, and small weaves that newton solves in all three stages.
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -181,7 +182,13 @@ TEST_CASE("a stage solved on several threads is the same bit for bit as on one",
     CHECK(a.iterations == b.iterations);
     CHECK(a.evaluations.total() == b.evaluations.total());
     CHECK(a.energy.total() == b.energy.total());
+    // The verdict ran beside the next stage's solve on several threads, after it on one.
     CHECK(a.stationarity == b.stationarity);
+    CHECK((a.stationarity_floor == b.stationarity_floor ||
+           (std::isnan(a.stationarity_floor) && std::isnan(b.stationarity_floor))));
+    CHECK(a.kkt_residual == b.kkt_residual);
+    CHECK(a.max_violation == b.max_violation);
+    CHECK(a.stable == b.stable);
     CHECK(a.solver_message.size() > 0);
     REQUIRE(a.history.size() == b.history.size());
     for (size_t h = 0; h < a.history.size(); ++h) {
@@ -190,7 +197,10 @@ TEST_CASE("a stage solved on several threads is the same bit for bit as on one",
       CHECK(a.history[h].max_violation == b.history[h].max_violation);
       CHECK(a.history[h].evaluations == b.history[h].evaluations);
     }
+    REQUIRE(a.strands.size() == b.strands.size());
+    CHECK(a.overlaps.size() == b.overlaps.size());
     for (size_t s = 0; s < a.strands.size(); ++s) {
+      CHECK(a.strands[s].energy.total() == b.strands[s].energy.total());
       CHECK(a.strands[s].vertices == b.strands[s].vertices);
       CHECK(a.strands[s].directors == b.strands[s].directors);
     }
