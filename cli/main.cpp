@@ -191,10 +191,10 @@ struct SolveCommand {
                                         "edges a strand, each level warm-started from the coarser one (0: off)")
         ->check(CLI::Range(0, 1 << 30))
         ->capture_default_str();
-    cmd->add_option("--threads", threads, "threads for a stage's independent strands and connected groups, and for "
-                                          "a stage's verdict beside the next stage's solve (0: every core); the result "
-                                          "is the same whatever the count. newton only: the library back-ends are not "
-                                          "promised to be reentrant")
+    cmd->add_option("--threads", threads, "threads for a stage's independent strands and connected groups (0: every "
+                                          "core); with more than one, each stage's verdict also runs on a thread of its "
+                                          "own beside the later stages' solves. The result is the same whatever the "
+                                          "count. newton only: the library back-ends are not promised to be reentrant")
         ->check(CLI::Range(0, 1024))
         ->capture_default_str();
     cmd->add_option("--accuracy", accuracy, "solve at the scene's edges, twice, four times ... as many (each level "

@@ -11,6 +11,7 @@
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <system_error>
 
 #include "iss/edge_stage_problem.hpp"
 #include "iss/refinement.hpp"
@@ -234,8 +235,13 @@ void add_subsolve(StageResult& stage, const SubSolve& sub, double energy_others,
 
 // Runs job(0 .. count-1) on up to `threads` threads (0: the machine's), each job once; jobs write
 // only their own results. The first exception a job throws is rethrown here, after all have ended.
+// The threads a count asks for: itself, or the machine's cores for 0.
+size_t thread_count(int threads) {
+  return threads > 0 ? static_cast<size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
+}
+
 void run_jobs(size_t count, int threads, const std::function<void(size_t)>& job) {
-  size_t workers = threads > 0 ? static_cast<size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
+  size_t workers = thread_count(threads);
   workers = std::min(workers, count);
   if (workers <= 1) {
     for (size_t k = 0; k < count; ++k) job(k);
@@ -380,7 +386,6 @@ struct PendingStage {
   bool store = false;         // into the stage cache under key
   StageDigest key;
   std::future<StageAssessment> assessment;
-  bool active = false;
 };
 
 }  // namespace
@@ -424,14 +429,17 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     return {};
   };
 
-  // A stage's verdict needs only its geometry, and the next stage only that geometry too: with more
-  // than one thread the verdict runs beside the next stage's solve. It is a function of its inputs
-  // alone, so the result is the same bit for bit; the stages are recorded in order either way.
-  const bool overlap_verdicts = opt.threads != 1;
-  PendingStage pending;  // after everything its verdict reads, so that an exception waits for it first
-  const auto complete = [&](PendingStage& p) {
-    if (!p.active) return;
-    p.active = false;
+  // A stage's verdict reads the stage's geometry, clamps and overlaps, and the next stage needs only
+  // that geometry: with more than one thread each verdict runs on a thread of its own (beyond those
+  // of the solves) beside the later stages' solves. It is a function of its inputs alone, so the
+  // result is the same bit for bit; the stages are recorded in order either way, once their verdicts
+  // are in. Not with a stage cache: what it keeps, and so what a later run reuses, depends on the
+  // order of its stores and lookups, which must stay that of one thread.
+  const bool overlap_verdicts = thread_count(opt.threads) > 1 && !opt.cache;
+  // The stages waiting for their verdicts, in order; after everything the verdicts read, so that an
+  // exception waits for them first.
+  std::vector<PendingStage> pending;
+  const auto record = [&](PendingStage& p) {
     const StageAssessment a = p.assessment.get();
     StageResult& stage = p.stage;
     stage.status = stage_status(p.worst, a.verdict);
@@ -459,6 +467,10 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
     // Only a stage this run solved whole from its usual start stands for the stage's inputs.
     if (p.store) opt.cache->store_stage(p.key, stage, opt.run_label);
     result.stages.push_back(std::move(stage));
+  };
+  const auto record_pending = [&] {
+    for (PendingStage& p : pending) record(p);
+    pending.clear();
   };
 
   for (StageKind kind : {StageKind::Elastica, StageKind::Twisted, StageKind::Interlaced}) {
@@ -518,7 +530,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
         if (opt.log) opt.log(std::string(to_string(kind)) + ": reused from " + e->origin);
         std::vector<StrandGeometry> geometry;
         for (const auto& st : reused.strands) geometry.push_back({st.vertices, st.directors, st.rest_edge_length, st.stiffness});
-        complete(pending);
+        record_pending();
         result.stages.push_back(std::move(reused));
         q_prev = dofs_from_geometry(models, geometry);
         if (kind == StageKind::Elastica) q_fixed = q_prev;
@@ -632,26 +644,35 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       evaluate_state(rod, q_next[s], st);
       geometry.push_back(strand_geometry(rod, st));
     }
-    complete(pending);
-    pending.stage = std::move(stage);
-    pending.worst = worst;
-    pending.carried_only = groups.empty();
-    pending.store = opt.cache && solved_all_from_usual_start;
-    pending.key = stage_key;
-    pending.geometry = geometry;
-    pending.overlaps = overlaps;
-    pending.assessment = std::async(overlap_verdicts ? std::launch::async : std::launch::deferred,
-                                    [&scene, &models, kind, fixed = fixed_src, geometry = std::move(geometry), overlaps,
-                                     form = opt.overlap, tol = opt.verdict] {
-                                      return assess_stage(kind, scene, models, fixed, geometry, overlaps, form, tol);
-                                    });
-    pending.active = true;
-    if (!overlap_verdicts) complete(pending);
+    PendingStage& p = pending.emplace_back();
+    p.stage = std::move(stage);
+    p.worst = worst;
+    p.carried_only = groups.empty();
+    p.store = opt.cache && solved_all_from_usual_start;
+    p.key = stage_key;
+    p.geometry = geometry;
+    p.overlaps = overlaps;
+    // Everything by value but the scene and its models, which outlive `pending`: q_fixed (fixed_src)
+    // is reassigned below, while stage I's verdict may still be running.
+    auto verdict = [&scene, &models, kind, fixed = fixed_src, geometry, overlaps, form = opt.overlap,
+                    tol = opt.verdict] { return assess_stage(kind, scene, models, fixed, geometry, overlaps, form, tol); };
+    bool deferred = !overlap_verdicts;
+    if (!deferred) {
+      try {
+        p.assessment = std::async(std::launch::async, verdict);
+      } catch (const std::system_error&) {  // no thread to be had: the verdict runs here instead
+        deferred = true;
+      }
+    }
+    if (deferred) {
+      p.assessment = std::async(std::launch::deferred, std::move(verdict));
+      record_pending();
+    }
     // The next stage starts from the geometry-recovered point: the same numbers `iss check` sees.
-    q_prev = dofs_from_geometry(models, pending.geometry);
+    q_prev = dofs_from_geometry(models, geometry);
     if (kind == StageKind::Elastica) q_fixed = q_prev;
   }
-  complete(pending);
+  record_pending();
   return result;
 }
 

@@ -6,10 +6,12 @@
 #include <filesystem>
 #include <map>
 
+#include "case_study.hpp"
 #include "cli.hpp"
 #include "iss/generators.hpp"
 #include "iss/pipeline.hpp"
 #include "iss/solvers/registry.hpp"
+#include "iss/stage_cache.hpp"
 
 using namespace iss;
 
@@ -177,11 +179,13 @@ TEST_CASE("a stage solved on several threads is the same bit for bit as on one",
   for (size_t k = 0; k < 3; ++k) {
     const auto &a = serial.stages[k], &b = parallel.stages[k];
     INFO(to_string(a.kind));
+    CHECK(a.kind == b.kind);
     CHECK(a.status == StageStatus::Converged);
     CHECK(a.status == b.status);
     CHECK(a.iterations == b.iterations);
     CHECK(a.evaluations.total() == b.evaluations.total());
-    CHECK(a.energy.total() == b.energy.total());
+    CHECK(a.energy.bending == b.energy.bending);
+    CHECK(a.energy.twisting == b.energy.twisting);
     // The verdict ran beside the next stage's solve on several threads, after it on one.
     CHECK(a.stationarity == b.stationarity);
     CHECK((a.stationarity_floor == b.stationarity_floor ||
@@ -200,9 +204,52 @@ TEST_CASE("a stage solved on several threads is the same bit for bit as on one",
     REQUIRE(a.strands.size() == b.strands.size());
     CHECK(a.overlaps.size() == b.overlaps.size());
     for (size_t s = 0; s < a.strands.size(); ++s) {
-      CHECK(a.strands[s].energy.total() == b.strands[s].energy.total());
+      CHECK(a.strands[s].energy.bending == b.strands[s].energy.bending);
+      CHECK(a.strands[s].energy.twisting == b.strands[s].energy.twisting);
       CHECK(a.strands[s].vertices == b.strands[s].vertices);
       CHECK(a.strands[s].directors == b.strands[s].directors);
     }
+  }
+}
+
+TEST_CASE("on several threads, a pipeline stopped early, one that throws and one with a stage cache "
+          "behave as on one", "[generators][threads]") {
+  const auto* newton = find_solver("newton");
+  PipelineOptions po;
+  po.frame = auto_frame(true, iss::test::case_study_scene());
+  po.threads = 3;
+  SECTION("stopped after stage II: both stages recorded, in order, with their verdicts") {
+    po.last_stage = StageKind::Twisted;
+    const auto parallel = run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po);
+    po.threads = 1;
+    const auto serial = run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po);
+    REQUIRE(parallel.stages.size() == 2);
+    REQUIRE(serial.stages.size() == 2);
+    for (size_t k = 0; k < 2; ++k) {
+      CHECK(parallel.stages[k].kind == serial.stages[k].kind);
+      CHECK(parallel.stages[k].status == StageStatus::Converged);
+      CHECK(parallel.stages[k].stationarity == serial.stages[k].stationarity);
+      CHECK(parallel.stages[k].energy.total() == serial.stages[k].energy.total());
+    }
+  }
+  SECTION("a handle on a clamped vertex throws at stage III while stage II's verdict may still run") {
+    // Strand 1 starts at (-1.95, 0, 0): its vertex nearest to this handle is its clamped vertex 0.
+    const Scene sc = iss::test::case_study_scene("1>2>3", Vec3(-1.95, 0.0, 0.05));
+    CHECK_THROWS_AS(run_pipeline(sc, "newton", newton->solve, po), SceneError);
+  }
+  SECTION("with a stage cache, the same stages are reused as on one thread") {
+    std::vector<std::string> reused[2];
+    for (int threads : {1, 3}) {
+      StageCache cache;
+      po.threads = threads;
+      po.cache = &cache;
+      po.run_label = "first";
+      REQUIRE(run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po).all_converged());
+      po.run_label = "again";
+      const auto again = run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po);
+      for (const auto& st : again.stages) reused[threads == 1 ? 0 : 1].push_back(st.reused_from);
+    }
+    CHECK(reused[0] == std::vector<std::string>{"first", "first", "first"});
+    CHECK(reused[1] == reused[0]);
   }
 }

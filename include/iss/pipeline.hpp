@@ -69,10 +69,11 @@ struct PipelineOptions {
   // more peers converge.
   bool planar_elastica = true;
   // Threads for the independent subproblems of a stage (stage I and II strands, stage III's connected
-  // groups); 0: the machine's cores. With more than one, a stage's verdict also runs beside the next
-  // stage's solve (it needs only the stage's geometry, and so does the next stage). The result is
-  // the same bit for bit whatever the count (times aside: a stage's wall time then shares the cores
-  // with the previous stage's verdict; histories record the subproblems as if run one after another). Only for a reentrant
+  // groups); 0: the machine's cores. With more than one and no stage cache, each stage's verdict also
+  // runs on a thread of its own, beyond this count, beside the later stages' solves (the next stage
+  // needs only the stage's geometry). The result is the same bit for bit whatever the count (times
+  // aside: a stage's wall time then shares the cores with earlier stages' verdicts; histories record
+  // the subproblems as if run one after another). Only for a reentrant
   // back-end: newton is; the library back-ends are not promised to be (MUMPS, for one), so studies
   // and comparisons run with 1.
   int threads = 1;
