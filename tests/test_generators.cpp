@@ -186,7 +186,7 @@ TEST_CASE("a stage solved on several threads is the same bit for bit as on one",
     CHECK(a.evaluations.total() == b.evaluations.total());
     CHECK(a.energy.bending == b.energy.bending);
     CHECK(a.energy.twisting == b.energy.twisting);
-    // The verdict ran beside the next stage's solve on several threads, after it on one.
+    // On several threads the verdicts ran beside the later stages' solves, on one after each.
     CHECK(a.stationarity == b.stationarity);
     CHECK((a.stationarity_floor == b.stationarity_floor ||
            (std::isnan(a.stationarity_floor) && std::isnan(b.stationarity_floor))));
@@ -237,19 +237,30 @@ TEST_CASE("on several threads, a pipeline stopped early, one that throws and one
     const Scene sc = iss::test::case_study_scene("1>2>3", Vec3(-1.95, 0.0, 0.05));
     CHECK_THROWS_AS(run_pipeline(sc, "newton", newton->solve, po), SceneError);
   }
-  SECTION("with a stage cache, the same stages are reused as on one thread") {
+  SECTION("with a stage cache too small for the run, the same stages are reused as on one thread") {
+    // Two entries a level: which stages the second run finds depends on the order of the first
+    // run's stores and the second's lookups, the order one thread gives.
     std::vector<std::string> reused[2];
-    for (int threads : {1, 3}) {
-      StageCache cache;
-      po.threads = threads;
+    std::vector<int> reused_subproblems[2];
+    for (int k : {0, 1}) {
+      StageCacheOptions small;
+      small.max_entries = 2;
+      StageCache cache(small);
+      po.threads = k == 0 ? 1 : 3;
       po.cache = &cache;
       po.run_label = "first";
       REQUIRE(run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po).all_converged());
       po.run_label = "again";
       const auto again = run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po);
-      for (const auto& st : again.stages) reused[threads == 1 ? 0 : 1].push_back(st.reused_from);
+      REQUIRE(again.stages.size() == 3);
+      for (const auto& st : again.stages) {
+        reused[k].push_back(st.reused_from);
+        reused_subproblems[k].push_back(st.reused_subproblems);
+      }
     }
-    CHECK(reused[0] == std::vector<std::string>{"first", "first", "first"});
+    // The cache is too small for every stage of the first run to be found whole again.
+    CHECK(reused[0] != std::vector<std::string>{"first", "first", "first"});
     CHECK(reused[1] == reused[0]);
+    CHECK(reused_subproblems[1] == reused_subproblems[0]);
   }
 }
