@@ -233,13 +233,13 @@ void add_subsolve(StageResult& stage, const SubSolve& sub, double energy_others,
   stage.largest_subproblem_iterations = std::max(stage.largest_subproblem_iterations, sub.report.iterations);
 }
 
-// Runs job(0 .. count-1) on up to `threads` threads (0: the machine's), each job once; jobs write
-// only their own results. The first exception a job throws is rethrown here, after all have ended.
 // The threads a count asks for: itself, or the machine's cores for 0.
 size_t thread_count(int threads) {
   return threads > 0 ? static_cast<size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
 }
 
+// Runs job(0 .. count-1) on up to `threads` threads (0: the machine's), each job once; jobs write
+// only their own results. The first exception a job throws is rethrown here, after all have ended.
 void run_jobs(size_t count, int threads, const std::function<void(size_t)>& job) {
   size_t workers = thread_count(threads);
   workers = std::min(workers, count);
