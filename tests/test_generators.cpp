@@ -215,14 +215,15 @@ TEST_CASE("a stage solved on several threads is the same bit for bit as on one",
 TEST_CASE("on several threads, a pipeline stopped early, one that throws and one with a stage cache "
           "behave as on one", "[generators][threads]") {
   const auto* newton = find_solver("newton");
+  const Scene case_study = iss::test::case_study_scene();
   PipelineOptions po;
-  po.frame = auto_frame(true, iss::test::case_study_scene());
+  po.frame = auto_frame(true, case_study);
   po.threads = 3;
   SECTION("stopped after stage II: both stages recorded, in order, with their verdicts") {
     po.last_stage = StageKind::Twisted;
-    const auto parallel = run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po);
+    const auto parallel = run_pipeline(case_study, "newton", newton->solve, po);
     po.threads = 1;
-    const auto serial = run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po);
+    const auto serial = run_pipeline(case_study, "newton", newton->solve, po);
     REQUIRE(parallel.stages.size() == 2);
     REQUIRE(serial.stages.size() == 2);
     for (size_t k = 0; k < 2; ++k) {
@@ -249,9 +250,9 @@ TEST_CASE("on several threads, a pipeline stopped early, one that throws and one
       po.threads = k == 0 ? 1 : 3;
       po.cache = &cache;
       po.run_label = "first";
-      REQUIRE(run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po).all_converged());
+      REQUIRE(run_pipeline(case_study, "newton", newton->solve, po).all_converged());
       po.run_label = "again";
-      const auto again = run_pipeline(iss::test::case_study_scene(), "newton", newton->solve, po);
+      const auto again = run_pipeline(case_study, "newton", newton->solve, po);
       REQUIRE(again.stages.size() == 3);
       for (const auto& st : again.stages) {
         reused[k].push_back(st.reused_from);
