@@ -103,7 +103,8 @@ struct StartKkt {
   std::unique_ptr<iss::KktSystem> kkt;
 };
 
-std::unique_ptr<StartKkt> kkt_at_start(iss::Problem& p) {
+std::unique_ptr<StartKkt> kkt_at_start(iss::Problem& p,
+                                       iss::KktFactorisation factorisation = iss::KktFactorisation::Automatic) {
   const int n = p.num_variables(), m = p.num_constraints();
   auto out = std::make_unique<StartKkt>();
   std::vector<double> x(n), lambda(m, 0.0);
@@ -112,7 +113,8 @@ std::unique_ptr<StartKkt> kkt_at_start(iss::Problem& p) {
   p.start_point(x);
   p.hessian_values(x, 1.0, lambda, out->hessian);
   p.jacobian_values(x, out->jacobian);
-  out->kkt = std::make_unique<iss::KktSystem>(n, m, p.hessian_structure(), p.jacobian_structure());
+  out->kkt = std::make_unique<iss::KktSystem>(n, m, p.hessian_structure(), p.jacobian_structure(),
+                                              iss::KktSystem::kDenseRowEntries, factorisation);
   double h_max = 0;
   for (double v : out->hessian) h_max = std::max(h_max, std::abs(v));
   out->kkt->assemble(out->hessian.data(), out->jacobian.data(), 1e-8 * h_max, 1e-4 / std::max(h_max, 1e-300));
@@ -120,15 +122,27 @@ std::unique_ptr<StartKkt> kkt_at_start(iss::Problem& p) {
 }
 
 // One numeric LDL^T factorisation of the KKT matrix of stage III at its start point (kkt_at_start:
-// the ordering and analysis outside the timing).
-void BM_Factorisation(benchmark::State& state, const std::string& name) {
+// the ordering and analysis outside the timing), as KktSystem chooses it (BM_Factorisation) and in
+// each of its two forms; `supernodal` says which form ran, `nested_dissection` which order.
+void factorisation(benchmark::State& state, const std::string& name, iss::KktFactorisation form) {
   const auto s3 = stage_three(name);
-  const auto start = kkt_at_start(*s3->problem);
+  const auto start = kkt_at_start(*s3->problem, form);
   iss::KktSystem& kkt = *start->kkt;
   int pos = 0, neg = 0;
   for (auto _ : state) benchmark::DoNotOptimize(kkt.factorize(pos, neg));
   state.counters["kkt_rows"] = s3->problem->num_variables() + s3->problem->num_constraints();
   state.counters["kkt_nonzeros"] = static_cast<double>(kkt.nonzeros());
+  state.counters["supernodal"] = kkt.supernodal();
+  state.counters["nested_dissection"] = kkt.nested_dissection();
+}
+void BM_Factorisation(benchmark::State& state, const std::string& name) {
+  factorisation(state, name, iss::KktFactorisation::Automatic);
+}
+void BM_FactorisationSimplicial(benchmark::State& state, const std::string& name) {
+  factorisation(state, name, iss::KktFactorisation::Simplicial);
+}
+void BM_FactorisationSupernodal(benchmark::State& state, const std::string& name) {
+  factorisation(state, name, iss::KktFactorisation::Supernodal);
 }
 
 // Eigen's SimplicialLDLT (what KktSystem used before it kept its symbolic analysis) on the same
@@ -136,7 +150,7 @@ void BM_Factorisation(benchmark::State& state, const std::string& name) {
 // with Eigen's bit for bit (KktSystem performs the same operations in the same order).
 void BM_FactorisationEigen(benchmark::State& state, const std::string& name) {
   const auto s3 = stage_three(name);
-  const auto start = kkt_at_start(*s3->problem);
+  const auto start = kkt_at_start(*s3->problem, iss::KktFactorisation::Simplicial);
   iss::KktSystem& kkt = *start->kkt;
   int pos = 0, neg = 0;
   kkt.factorize(pos, neg);
@@ -173,18 +187,34 @@ void BM_ThreeStages(benchmark::State& state, const std::string& name) {
 
 BENCHMARK_CAPTURE(BM_NewtonStageThree, case_study_v1, "case-study-v1")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationEigen, case_study_v1, "case-study-v1")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, case_study_v2, "case-study-v2")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, case_study_v2, "case-study-v2")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ThreeStages, case_study_v1, "case-study-v1")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationEigen, plain_4x4, "plain-4x4-25")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, plain_6x6, "plain-6x6-35")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, plain_6x6, "plain-6x6-35")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, plain_8x8, "plain-8x8-45")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, plain_8x8, "plain-8x8-45")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, triaxial_4, "weaves/triaxial-4")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, triaxial_4, "weaves/triaxial-4")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, triaxial_8, "weaves/triaxial-8")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, triaxial_8, "weaves/triaxial-8")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationEigen, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSimplicial, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationSupernodal, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ThreeStages, plain_20x20, "plain-20x20-100")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 BENCHMARK_MAIN();

@@ -24,6 +24,7 @@ add_library(iss_core STATIC
   stability.cpp
   reference_stage_problem.cpp
   kkt_system.cpp
+  supernodal_ldlt.cpp
   edge_stage_problem.cpp
   sparsity_slots.cpp
   refinement.cpp

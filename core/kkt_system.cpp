@@ -6,7 +6,12 @@
 #include <list>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <utility>
+
+#include <cholmod.h>
+
+#include "supernodal_ldlt.hpp"
 
 namespace iss {
 namespace {
@@ -94,6 +99,40 @@ SpMat symmetric_pattern(int n, int m, const std::vector<SparsityEntry>& hs, cons
   return pattern_matrix(n, outer, inner, 1.0);
 }
 
+// Whether the supernodal factorisation is the faster for a matrix whose L has these columns: where
+// they are long enough for the dense panels to pay for their bookkeeping. The measured crossover
+// (docs/newton-profile.md, "A supernodal factorisation") lies between a mean of 7.6 entries a column
+// (the case study's stage III, where the simplicial one is faster) and 10.4 (a 4 x 4 weave's).
+bool prefer_supernodal(const std::vector<int>& l_start) {
+  constexpr long kMeanColumnEntries = 10;
+  const long columns = static_cast<long>(l_start.size()) - 1;
+  return columns > 0 && l_start.back() > kMeanColumnEntries * columns;
+}
+
+// A nested-dissection order of the symmetric pattern S (both triangles): CHOLMOD's METIS node
+// separators with CAMD on the parts. Empty if CHOLMOD fails.
+std::vector<int> nested_dissection_of(const SpMat& S) {
+  const int n = static_cast<int>(S.rows());
+  cholmod_common c;
+  cholmod_start(&c);
+  c.print = 0;
+  std::vector<int> perm(static_cast<size_t>(n)), cparent(static_cast<size_t>(n)), cmember(static_cast<size_t>(n));
+  cholmod_sparse* A = cholmod_allocate_sparse(n, n, S.nonZeros(), 1, 1, 1, CHOLMOD_PATTERN, &c);
+  if (A) {
+    std::copy(S.outerIndexPtr(), S.outerIndexPtr() + n + 1, static_cast<int*>(A->p));
+    std::copy(S.innerIndexPtr(), S.innerIndexPtr() + S.nonZeros(), static_cast<int*>(A->i));
+    // Its defaults: METIS node separators applied recursively, the parts in a constrained minimum
+    // degree order; METIS's seed is fixed, so the order is the same in every run.
+    const auto parts = cholmod_nested_dissection(A, nullptr, 0, perm.data(), cparent.data(), cmember.data(), &c);
+    if (parts < 0) perm.clear();
+    cholmod_free_sparse(&A, &c);
+  } else {
+    perm.clear();
+  }
+  cholmod_finish(&c);
+  return perm;
+}
+
 bool same_structure(const std::vector<SparsityEntry>& a, const std::vector<SparsityEntry>& b) {
   return std::equal(a.begin(), a.end(), b.begin(), b.end(),
                     [](const SparsityEntry& x, const SparsityEntry& y) { return x.row == y.row && x.col == y.col; });
@@ -106,18 +145,21 @@ struct KktSystem::Analysis {
   // What the analysis is a function of.
   struct Key {
     int n, m, dense_row_entries;
+    KktFactorisation factorisation;
     std::vector<SparsityEntry> hessian_structure, jacobian_structure;
   };
   explicit Analysis(Key of);
   bool matches(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
-               int dense_row_entries) const {
+               int dense_row_entries, KktFactorisation factorisation) const {
     return n == key.n && m == key.m && dense_row_entries == key.dense_row_entries &&
-           same_structure(hs, key.hessian_structure) && same_structure(js, key.jacobian_structure);
+           factorisation == key.factorisation && same_structure(hs, key.hessian_structure) &&
+           same_structure(js, key.jacobian_structure);
   }
   std::pair<int, int> upper(int i, int j) const {
     const int a = pos[i], b = pos[j];
     return {std::min(a, b), std::max(a, b)};
   }
+  void build();    // K's pattern and slots from pos, then analyse()
   void analyse();  // elimination tree, row patterns and slots of L from the pattern of K
 
   const Key key;
@@ -130,6 +172,10 @@ struct KktSystem::Analysis {
   // entry) and row_slot (its position among L's entries).
   std::vector<int> l_start, l_row, row_start, row_col, row_slot;
   bool complete = false;
+  // The supernodes of L, when the numeric factorisation is the supernodal one, and whether the
+  // variables are then in a nested-dissection order instead of AMD's.
+  std::optional<supernodal::Structure> supernodes;
+  bool nested_dissection_order = false;
 };
 
 namespace {
@@ -141,11 +187,11 @@ class AnalysisCache {
   using Ptr = std::shared_ptr<const KktSystem::Analysis>;
   template <class Build>
   Ptr get(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
-          int dense_row_entries, Build&& build) {
+          int dense_row_entries, KktFactorisation factorisation, Build&& build) {
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       for (auto it = recent_.begin(); it != recent_.end(); ++it)
-        if ((*it)->matches(n, m, hs, js, dense_row_entries)) {
+        if ((*it)->matches(n, m, hs, js, dense_row_entries, factorisation)) {
           recent_.splice(recent_.begin(), recent_, it);
           return recent_.front();
         }
@@ -171,18 +217,21 @@ AnalysisCache& analysis_cache() {
 }  // namespace
 
 KktSystem::KktSystem(int n, int m, const std::vector<SparsityEntry>& hs, const std::vector<SparsityEntry>& js,
-                     int dense_row_entries)
+                     int dense_row_entries, KktFactorisation factorisation)
     : n_(n), m_(m), hs_(hs), js_(js) {
-  analysis_ = analysis_cache().get(n, m, hs, js, dense_row_entries,
-                                   [&] { return std::make_shared<const Analysis>(Analysis::Key{n, m, dense_row_entries, hs, js}); });
+  analysis_ = analysis_cache().get(n, m, hs, js, dense_row_entries, factorisation, [&] {
+    return std::make_shared<const Analysis>(Analysis::Key{n, m, dense_row_entries, factorisation, hs, js});
+  });
   K_ = analysis_->K;
-  l_val_.assign(analysis_->l_row.size(), 0.0);
+  l_val_.assign(analysis_->supernodes ? static_cast<size_t>(analysis_->supernodes->values()) : analysis_->l_row.size(), 0.0);
   d_.assign(static_cast<size_t>(n + m), 0.0);
   work_.assign(static_cast<size_t>(n + m), 0.0);
 }
 
 bool KktSystem::analysed() const { return analysis_->complete; }
 int KktSystem::dense_rows() const { return analysis_->dense_rows; }
+bool KktSystem::supernodal() const { return analysis_->supernodes.has_value(); }
+bool KktSystem::nested_dissection() const { return analysis_->nested_dissection_order; }
 
 KktSystem::Analysis::Analysis(Key of) : key(std::move(of)), pos(static_cast<size_t>(key.n + key.m)) {
   const int n = key.n, m = key.m;
@@ -194,19 +243,45 @@ KktSystem::Analysis::Analysis(Key of) : key(std::move(of)), pos(static_cast<size
   for (int k = 0; k < m; ++k) dense[k] = row_entries[k] > key.dense_row_entries, dense_rows += dense[k] ? 1 : 0;
   // AMD order of the variables on the pattern of H + A^T A over the sparse rows, built directly in
   // compressed form (both triangles, as the ordering wants them).
+  std::vector<SparsityEntry> sparse_js;
+  sparse_js.reserve(js.size());
+  for (const auto& e : js)
+    if (!dense[e.row]) sparse_js.push_back(e);
+  const SpMat S = symmetric_pattern(n, m, hs, sparse_js);
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> amd;
+  // AMDOrdering would first symmetrise its input (a transpose and a sum); S is symmetric already.
   {
-    std::vector<SparsityEntry> sparse_js;
-    sparse_js.reserve(js.size());
-    for (const auto& e : js)
-      if (!dense[e.row]) sparse_js.push_back(e);
-    SpMat S = symmetric_pattern(n, m, hs, sparse_js);
-    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
-    // AMDOrdering would first symmetrise its input (a transpose and a sum); S is symmetric already.
-    Eigen::internal::minimum_degree_ordering(S, order);  // order.indices()[k]: the variable eliminated k-th
-    const int sparse_rows = m - dense_rows;
-    for (int k = 0, s = 0, d = 0; k < m; ++k) pos[n + k] = dense[k] ? sparse_rows + n + d++ : s++;
-    for (int k = 0; k < n; ++k) pos[order.indices()[k]] = sparse_rows + k;
+    SpMat work = S;  // the ordering uses its argument as workspace
+    Eigen::internal::minimum_degree_ordering(work, amd);  // amd.indices()[k]: the variable eliminated k-th
   }
+  const int sparse_rows = m - dense_rows;
+  for (int k = 0, s = 0, d = 0; k < m; ++k) pos[n + k] = dense[k] ? sparse_rows + n + d++ : s++;
+  const auto place = [&](const int* order) {
+    for (int k = 0; k < n; ++k) pos[order[k]] = sparse_rows + k;
+    build();
+  };
+  place(amd.indices().data());
+  // The supernodal factorisation does a weave's separators as dense blocks, where nested dissection
+  // saves work that minimum degree does not (docs/newton-profile.md); it is taken when it saves at
+  // least a tenth of the multiply-adds, a margin for its longer panels' other costs.
+  if (supernodes) {
+    const double amd_work = supernodes->multiply_adds;
+    const std::vector<int> nd = nested_dissection_of(S);
+    if (!nd.empty()) {
+      place(nd.data());
+      if (supernodes && supernodes->multiply_adds <= 0.9 * amd_work) {
+        nested_dissection_order = true;
+      } else {
+        place(amd.indices().data());
+      }
+    }
+  }
+}
+
+void KktSystem::Analysis::build() {
+  const int n = key.n, m = key.m;
+  const std::vector<SparsityEntry>& hs = key.hessian_structure;
+  const std::vector<SparsityEntry>& js = key.jacobian_structure;
   // The upper triangle of the permuted K: the Hessian's entries, the Jacobian's, then the diagonal;
   // each entry's slot in the value array comes out of the compression.
   std::vector<std::pair<int, int>> rc;
@@ -269,6 +344,10 @@ void KktSystem::Analysis::analyse() {
     row_start[k + 1] = static_cast<int>(t);
   }
   complete = t == nnz;
+  if (!complete) return;
+  const bool use_supernodes = key.factorisation == KktFactorisation::Supernodal ||
+                              (key.factorisation == KktFactorisation::Automatic && prefer_supernodal(l_start));
+  if (use_supernodes) supernodes = supernodal::analyse(N, outer, inner, parent, l_start, l_row);
 }
 
 void KktSystem::assemble(const double* h, const double* a, double dw, double dc) {
@@ -310,6 +389,13 @@ bool KktSystem::factorize(int& positive, int& negative, bool until_wrong_inertia
   ++factorizations;
   positive = negative = 0;
   factorised_ = false;
+  if (analysis_->supernodes) {
+    bool complete = false;
+    const bool ok = supernodal::factorize(*analysis_->supernodes, K_.valuePtr(), l_val_, d_, n_, m_,
+                                          until_wrong_inertia, positive, negative, complete);
+    factorised_ = ok && complete;
+    return ok;
+  }
   const int N = n_ + m_;
   const int* outer = K_.outerIndexPtr();
   const int* inner = K_.innerIndexPtr();
@@ -403,6 +489,12 @@ Vec KktSystem::ldl_solve(const Vec& b) const {
   const std::vector<int>& pos = analysis_->pos;
   Vec bp(n_ + m_);
   for (int i = 0; i < n_ + m_; ++i) bp[pos[i]] = b[i];
+  if (analysis_->supernodes) {
+    supernodal::solve(*analysis_->supernodes, l_val_, d_, bp.data());
+    Vec out(n_ + m_);
+    for (int i = 0; i < n_ + m_; ++i) out[i] = bp[pos[i]];
+    return out;
+  }
   // L z = b, z /= D, L^T x = z, in the order (and with the operations) of Eigen's triangular solves.
   const int N = n_ + m_;
   const double* lx = l_val_.data();

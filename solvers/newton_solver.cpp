@@ -44,7 +44,8 @@ class NewtonRun {
   NewtonRun(Problem& p, const SolverOptions& o, const NewtonOptions& no, const IterationObserver& obs,
             const Stopwatch& clock, SolverReport& rep, Vec cl)
       : p_(p), o_(o), no_(no), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
-        hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)), kkt_(n_, m_, hs_, js_),
+        hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)),
+        kkt_(n_, m_, hs_, js_, KktSystem::kDenseRowEntries, no.factorisation),
         setup_s_(clock.seconds()) {}
 
   void run();
@@ -346,7 +347,7 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
                     std::to_string(n_soc_) + " second-order corrections, " + std::to_string(n_backtracks_) +
                     " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
                     "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
-                    " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
+                    (kkt_.supernodal() ? " supernodal" : "") + " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
                     sci(kkt_.solve_s) + " s; evaluations: f and c " + sci(fc_s_) + " s, g and J " + sci(gj_s_) +
                     " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all" + start_note_ + ")";
   const auto tail = [&](const char* what, const std::vector<double>& v) {
@@ -492,6 +493,15 @@ bool NewtonOptions::is_valid(std::string& error) const {
 bool NewtonOptions::parse(const SolverOptions& options, NewtonOptions& out, std::string& error) {
   out = NewtonOptions{};
   for (const auto& [key, text] : options.extra) {
+    if (key == "newton_factorisation") {
+      const auto f = from_string<KktFactorisation>(text);
+      if (!f) {
+        error = "option newton_factorisation: '" + text + "' is not " + expected_words<KktFactorisation>();
+        return false;
+      }
+      out.factorisation = *f;
+      continue;
+    }
     double v = 0;
     std::size_t used = 0;
     try {
@@ -512,7 +522,7 @@ bool NewtonOptions::parse(const SolverOptions& options, NewtonOptions& out, std:
       return false;
     } else {
       error = "unknown option '" + key +
-              "' (newton reads newton_delta_c, newton_max_delta_w, newton_max_initial_multiplier, newton_scaling)";
+              "' (newton reads newton_delta_c, newton_max_delta_w, newton_max_initial_multiplier, newton_scaling, newton_factorisation)";
       return false;
     }
   }

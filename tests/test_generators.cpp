@@ -149,6 +149,30 @@ TEST_CASE("small generated weaves converge in all three stages with newton", "[g
   }
 }
 
+TEST_CASE("a weave's stage III reaches the same equilibrium with either KKT factorisation", "[generators][solve][kkt]") {
+  // The two factorisations differ in rounding only (tests/test_kkt_system.cpp), so newton's iterates
+  // drift apart by rounding and both must end converged at one energy, to the verdict's accuracy.
+  const auto* newton = find_solver("newton");
+  WeaveOptions o;
+  o.rows = 4, o.cols = 4;
+  const Scene sc = generate_weave(WeaveKind::Plain, o);
+  std::vector<double> energy;
+  for (const char* form : {"simplicial", "supernodal"}) {
+    PipelineOptions po;
+    po.frame = auto_frame(true, sc);
+    po.solver.max_iterations = 500;
+    po.solver.extra["newton_factorisation"] = form;
+    const auto r = run_pipeline(sc, "newton", newton->solve, po);
+    REQUIRE(r.stages.size() == 3);
+    const auto& st = r.stages[2];
+    INFO(form << ": " << to_string(st.status) << ", " << st.solver_message.substr(0, 300));
+    REQUIRE(st.status == StageStatus::Converged);
+    CHECK((st.solver_message.find("supernodal factorisations") != std::string::npos) == (std::string(form) == "supernodal"));
+    energy.push_back(st.energy.total());
+  }
+  CHECK(std::abs(energy[1] - energy[0]) <= 1e-8 * std::abs(energy[0]));
+}
+
 TEST_CASE("a stage solved on several threads is the same bit for bit as on one", "[generators][threads]") {
   // Two weaves side by side: stage III has two connected groups, stages I and II eight strands.
   WeaveOptions o;

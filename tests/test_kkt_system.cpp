@@ -3,6 +3,8 @@
 #include <catch2/catch.hpp>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
 #include <thread>
 #include <vector>
 
@@ -138,4 +140,103 @@ TEST_CASE("A KktSystem keeps its analysis after the cache has moved on, and thre
     });
   for (auto& th : threads) th.join();
   CHECK(failures == std::vector<int>{0, 0});
+}
+
+namespace {
+
+// A g x g grid of variables: H the 5-point stencil (diagonal 4 + shift, neighbours -1), and m sparse
+// rows of A of three variables each, plus one row over every other variable, more than
+// KktSystem::kDenseRowEntries, which the elimination order puts last. Its L has wide supernodes.
+ChainKkt grid_kkt(int g, int m, double shift) {
+  const int n = g * g;
+  ChainKkt c{n, m + 1, {}, {}, {}, {}};
+  for (int j = 0; j < n; ++j) {
+    c.hs.push_back({j, j});
+    c.h.push_back(4.0 + shift + 0.01 * j);
+    if (j % g + 1 < g) c.hs.push_back({j + 1, j}), c.h.push_back(-1.0);
+    if (j + g < n) c.hs.push_back({j + g, j}), c.h.push_back(-1.0);
+  }
+  for (int k = 0; k < m; ++k)
+    for (int j : {(7 * k) % n, (7 * k + 1) % n, (13 * k + 5) % n})
+      if (c.js.empty() || c.js.back().row != k || c.js.back().col != j) c.js.push_back({k, j}), c.a.push_back(1.0 + 0.1 * k);
+  for (int j = 0; j < n; j += 2) c.js.push_back({m, j}), c.a.push_back(0.5 + 0.001 * j);
+  return c;
+}
+
+using iss::KktFactorisation;
+
+double largest_relative_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  REQUIRE(a.size() == b.size());
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]) / std::max(std::abs(a[i]), 1e-300));
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("The supernodal factorisation has the simplicial one's pivots, inertia and solves", "[kkt]") {
+  SECTION("a minimum: solves as the dense factorisation does") {
+    const ChainKkt c = grid_kkt(14, 20, 0.0);
+    KktSystem simplicial(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Simplicial);
+    KktSystem supernodal(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Supernodal);
+    REQUIRE(supernodal.supernodal());
+    REQUIRE_FALSE(simplicial.supernodal());
+    CHECK(supernodal.dense_rows() == 1);
+    const Eigen::VectorXd rhs = test_rhs(c.n + c.m);
+    const Eigen::VectorXd s1 = solve_with(simplicial, c, rhs), s2 = solve_with(supernodal, c, rhs);
+    CHECK(agrees_with_dense(c, rhs, s2));
+    // The same elimination order, other summation orders: the pivots agree to rounding. (With the
+    // solves' dc = 1e-10 the variables' pivots come out of A^T A / dc, whose cancellation amplifies
+    // rounding by ~1e10; compared here at a dc that does not.)
+    int p = 0, n = 0;
+    simplicial.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
+    supernodal.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
+    REQUIRE(simplicial.factorize(p, n));
+    REQUIRE(supernodal.factorize(p, n));
+    CHECK(largest_relative_difference(simplicial.pivots(), supernodal.pivots()) < 1e-13);
+  }
+  SECTION("a saddle: the same inertia, and the inertia search stops at the same pivot") {
+    const ChainKkt c = grid_kkt(14, 20, -6.0);  // H's eigenvalues in (-2, 6)
+    for (bool until_wrong_inertia : {false, true}) {
+      KktSystem simplicial(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Simplicial);
+      KktSystem supernodal(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Supernodal);
+      int p1 = 0, n1 = 0, p2 = 0, n2 = 0;
+      simplicial.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
+      supernodal.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
+      REQUIRE(simplicial.factorize(p1, n1, until_wrong_inertia));
+      REQUIRE(supernodal.factorize(p2, n2, until_wrong_inertia));
+      CHECK(p1 + n1 == (until_wrong_inertia ? p1 + n1 : c.n + c.m));
+      CHECK(n1 > c.m);  // wrong inertia
+      CHECK(p2 == p1);
+      CHECK(n2 == n1);
+      // Rounding grows in an indefinite elimination without pivoting: a looser bound than for the
+      // minimum's, still far below any difference of substance.
+      if (!until_wrong_inertia) CHECK(largest_relative_difference(simplicial.pivots(), supernodal.pivots()) < 1e-10);
+      // A failed inertia search is never solved with: solves give NaN.
+      bool exact = true;
+      if (until_wrong_inertia) CHECK(supernodal.solve(test_rhs(c.n + c.m), 1e-14, exact).hasNaN());
+    }
+  }
+  SECTION("a zero pivot is refused") {
+    const ChainKkt c = grid_kkt(10, 5, 0.0);
+    KktSystem supernodal(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Supernodal);
+    supernodal.assemble(c.h.data(), c.a.data(), 0.0, 0.0);  // the constraint rows' pivots are -dc = 0
+    int p = 0, n = 0;
+    CHECK_FALSE(supernodal.factorize(p, n));
+  }
+}
+
+TEST_CASE("KktFactorisation::Automatic keeps short columns simplicial and takes long ones supernodal", "[kkt]") {
+  // The rule (kkt_system.cpp, prefer_supernodal) is on the mean length of L's columns: a chain's
+  // are a few entries, a 30 x 30 grid's (two-dimensional, like a weave) tens.
+  const ChainKkt chain = chain_kkt(200, 50);
+  CHECK_FALSE(KktSystem(chain.n, chain.m, chain.hs, chain.js).supernodal());
+  const ChainKkt grid = grid_kkt(30, 40, 0.0);
+  KktSystem automatic(grid.n, grid.m, grid.hs, grid.js);
+  CHECK(automatic.supernodal());
+  // On a grid nested dissection saves far more than the tenth of the work it must (kkt_system.cpp),
+  // so the solve below checks the factorisation in that order too.
+  CHECK(automatic.nested_dissection());
+  const Eigen::VectorXd rhs = test_rhs(grid.n + grid.m);
+  CHECK(agrees_with_dense(grid, rhs, solve_with(automatic, grid, rhs)));
 }

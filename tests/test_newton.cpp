@@ -735,7 +735,7 @@ TEST_CASE("newton reports divergence on a non-finite start", "[newton]") {
   CHECK(r.message.find("start point") != std::string::npos);
 }
 
-TEST_CASE("newton refuses problems it cannot handle", "[newton]") {
+TEST_CASE("newton refuses problems and options it cannot handle", "[newton]") {
   SECTION("no Hessian") {
     auto p = hs6();
     p.with_hessian = false;
@@ -756,6 +756,29 @@ TEST_CASE("newton refuses problems it cannot handle", "[newton]") {
     const auto r = solve_with_newton(p, SolverOptions{}, {});
     CHECK(r.exit == SolverExit::Refused);
     CHECK(r.message.find("bound") != std::string::npos);
+  }
+  SECTION("an unknown or malformed option, named") {
+    for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+             {"no_such_option", "1"}, {"newton_factorisation", "cholesky"}, {"newton_delta_c", "0"}, {"newton_scaling", "x"}}) {
+      auto p = hs6();
+      SolverOptions o;
+      o.extra[key] = value;
+      const auto r = solve_with_newton(p, o, {});
+      INFO(key << " = " << value << ": " << r.message);
+      CHECK(r.exit == SolverExit::Refused);
+      CHECK(r.message.find(key) != std::string::npos);
+      CHECK(r.iterations == 0);
+    }
+  }
+  SECTION("either factorisation, by name") {
+    for (const char* form : {"automatic", "simplicial", "supernodal"}) {
+      auto p = hs6();
+      SolverOptions o;
+      o.extra["newton_factorisation"] = form;
+      const auto r = solve_with_newton(p, o, {});
+      INFO(form << ": " << r.message);
+      CHECK(r.exit == SolverExit::Success);
+    }
   }
 }
 

@@ -26,25 +26,50 @@
 // same-sized strands of a weave. A system holds its own analysis for as long as it lives.
 // The cache compares the structures entry by entry, so a shared analysis is the one the system would
 // have computed, and the results are the same bits either way.
+//
+// Two numeric factorisations: the simplicial one above, and a supernodal one
+// (core/supernodal_ldlt.hpp) that stores runs of columns with one structure as dense panels and
+// updates by dense blocks, which pays where L has long columns (the large weaves) and costs
+// overhead where it has short ones. `KktFactorisation::Automatic` chooses by the symbolic analysis
+// alone (kkt_system.cpp, prefer_supernodal), so the choice, and the bits, do not depend on the
+// machine or its load. For the supernodal one the variables are put in a nested-dissection order
+// (CHOLMOD's) instead of AMD's where that saves a tenth of its multiply-adds; the constraint and
+// dense rows keep their places.
 #include <Eigen/SparseCore>
 
 #include <memory>
 #include <vector>
 
+#include "iss/enum_words.hpp"
 #include "iss/problem.hpp"
 
 namespace iss {
+
+enum class KktFactorisation { Automatic, Simplicial, Supernodal };
+template <>
+struct EnumWords<KktFactorisation> {
+  static constexpr const char* what = "factorisation";
+  static constexpr std::array<std::pair<KktFactorisation, const char*>, 3> words{
+      {{KktFactorisation::Automatic, "automatic"},
+       {KktFactorisation::Simplicial, "simplicial"},
+       {KktFactorisation::Supernodal, "supernodal"}}};
+};
 
 class KktSystem {
  public:
   static constexpr int kDenseRowEntries = 64;
 
   KktSystem(int n, int m, const std::vector<SparsityEntry>& hessian_structure,
-            const std::vector<SparsityEntry>& jacobian_structure, int dense_row_entries = kDenseRowEntries);
+            const std::vector<SparsityEntry>& jacobian_structure, int dense_row_entries = kDenseRowEntries,
+            KktFactorisation factorisation = KktFactorisation::Automatic);
 
   bool analysed() const;
   long nonzeros() const { return K_.nonZeros(); }
   int dense_rows() const;
+  // Whether this system's numeric factorisation is the supernodal one, and whether its variables
+  // are then in a nested-dissection order (taken when it saves work over AMD's, kkt_system.cpp).
+  bool supernodal() const;
+  bool nested_dissection() const;
   // Whether the two systems use one symbolic analysis (the cache's, above).
   bool shares_analysis_with(const KktSystem& other) const { return analysis_ == other.analysis_; }
   struct Analysis;  // the symbolic part (kkt_system.cpp)

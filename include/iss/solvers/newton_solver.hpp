@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "iss/kkt_system.hpp"
 #include "iss/problem.hpp"
 
 namespace iss {
@@ -47,6 +48,9 @@ struct NewtonOptions {
   double max_initial_multiplier = std::numeric_limits<double>::quiet_NaN();
   // newton_scaling: solve in the problem's suggested unit-free scales (1) or its own numbers (0).
   bool scaling = true;
+  // newton_factorisation: the KKT matrix's numeric factorisation (kkt_system.hpp): "automatic" (by
+  // the symbolic analysis), "simplicial" or "supernodal"; the same elimination order either way.
+  KktFactorisation factorisation = KktFactorisation::Automatic;
 
   // From SolverOptions::extra; false with a message naming the key for an unknown key or a value that
   // is not a number in its range.

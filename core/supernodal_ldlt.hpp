@@ -1,0 +1,56 @@
+#pragma once
+// A supernodal LDL^T without pivoting, for KktSystem's larger systems (docs/newton-profile.md,
+// "A supernodal factorisation"). Columns of L with the same structure below them (a chain in the
+// elimination tree whose counts fall by one) form a supernode, stored as one dense column-major
+// panel: its rows (its own columns first, then the rows below) by its columns. Each supernode is
+// factorised as a dense block, then subtracts its update from the panels of the supernodes its rows
+// below belong to (right-looking), with the rows' positions in those panels found once, in the
+// analysis. The elimination order is the caller's; the operations, and so the bits, are the same in
+// every run and on every machine.
+#include <vector>
+
+namespace iss::supernodal {
+
+// The symbolic part: a function of the pattern of the matrix and of its simplicial analysis.
+struct Structure {
+  int columns = 0;
+  std::vector<int> first;        // supernodes + 1: the first column of each supernode
+  std::vector<int> row_start;    // supernodes + 1: where each supernode's rows begin in `rows`
+  std::vector<int> rows;         // each supernode's rows, sorted: its own columns, then those below
+  std::vector<long> panel_start; // supernodes + 1: where each panel begins among the values
+  std::vector<long> entry_slot;  // for each stored entry of the upper triangle, its slot in a panel
+  // The update of supernode J to supernode T: J's rows [begin, end) (positions among J's rows) are
+  // columns of T; rows from `begin` on go to T's rows at positions target_row[offset + 0, 1, ...].
+  struct Update {
+    int target, begin, end;
+    long offset;
+  };
+  std::vector<int> update_start;  // supernodes + 1
+  std::vector<Update> updates;
+  std::vector<int> target_row;
+
+  int supernodes() const { return static_cast<int>(first.size()) - 1; }
+  long values() const { return panel_start.back(); }
+  // Multiply-adds of one factorisation (the dense updates and the panels' own elimination).
+  double multiply_adds = 0;
+};
+
+// The supernodes of the N x N matrix whose upper triangle's pattern is (outer, inner) in compressed
+// columns, from its elimination tree (parent) and L's pattern by columns (l_start, l_row: the rows
+// of each column below the diagonal, sorted).
+Structure analyse(int N, const int* outer, const int* inner, const std::vector<int>& parent,
+                  const std::vector<int>& l_start, const std::vector<int>& l_row);
+
+// The numeric factorisation of the matrix with the given values (those of the upper triangle, in
+// the pattern's order) into `panels` (structure.values() of them) and the pivots d (N). Returns
+// false on a zero or non-finite pivot; counts the pivots' signs, and with until_wrong_inertia stops
+// (returning true, with partial counts) once more than max_positive positive or max_negative
+// negative pivots are counted. `complete` says whether every pivot was computed.
+bool factorize(const Structure& s, const double* values, std::vector<double>& panels, std::vector<double>& d,
+               int max_positive, int max_negative, bool until_wrong_inertia, int& positive, int& negative,
+               bool& complete);
+
+// x <- (L D L^T)^{-1} x, in the elimination order's numbering.
+void solve(const Structure& s, const std::vector<double>& panels, const std::vector<double>& d, double* x);
+
+}  // namespace iss::supernodal
