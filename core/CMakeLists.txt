@@ -39,7 +39,8 @@ target_compile_features(iss_core PUBLIC cxx_std_20)
 target_include_directories(iss_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                            $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-# Eigen and nlohmann::json appear in the public headers; SuiteSparse only in verdict.cpp.
+# Eigen and nlohmann::json appear in the public headers; SuiteSparse only in verdict.cpp (SPQR) and
+# kkt_system.cpp (CHOLMOD's nested dissection).
 target_link_libraries(iss_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PRIVATE iss::suitesparse)
 if(ISS_PRECOMPILE_HEADERS)
   target_precompile_headers(iss_core PRIVATE <Eigen/Dense> <Eigen/Sparse> <nlohmann/json.hpp> <vector> <string>)

@@ -100,9 +100,9 @@ SpMat symmetric_pattern(int n, int m, const std::vector<SparsityEntry>& hs, cons
 }
 
 // Whether the supernodal factorisation is the faster for a matrix whose L has these columns: where
-// they are long enough for the dense panels to pay for their bookkeeping. The measured crossover
-// (docs/newton-profile.md, "A supernodal factorisation") lies between a mean of 7.6 entries a column
-// (the case study's stage III, where the simplicial one is faster) and 10.4 (a 4 x 4 weave's).
+// they are long enough for the dense panels to pay for their bookkeeping. A strand's L is banded,
+// with short columns; a weave's is two-dimensional. The threshold sits at the measured crossover
+// (docs/newton-profile.md, "A supernodal factorisation").
 bool prefer_supernodal(const std::vector<int>& l_start) {
   constexpr long kMeanColumnEntries = 10;
   const long columns = static_cast<long>(l_start.size()) - 1;
@@ -112,6 +112,10 @@ bool prefer_supernodal(const std::vector<int>& l_start) {
 // A nested-dissection order of the symmetric pattern S (both triangles): CHOLMOD's METIS node
 // separators with CAMD on the parts. Empty if CHOLMOD fails.
 std::vector<int> nested_dissection_of(const SpMat& S) {
+  // METIS reseeds and draws from libc's one generator (srand, rand) in every call: two calls at once
+  // would interleave their draws and give orders that depend on the timing.
+  static std::mutex metis;
+  const std::lock_guard<std::mutex> lock(metis);
   const int n = static_cast<int>(S.rows());
   cholmod_common c;
   cholmod_start(&c);
@@ -122,7 +126,7 @@ std::vector<int> nested_dissection_of(const SpMat& S) {
     std::copy(S.outerIndexPtr(), S.outerIndexPtr() + n + 1, static_cast<int*>(A->p));
     std::copy(S.innerIndexPtr(), S.innerIndexPtr() + S.nonZeros(), static_cast<int*>(A->i));
     // Its defaults: METIS node separators applied recursively, the parts in a constrained minimum
-    // degree order; METIS's seed is fixed, so the order is the same in every run.
+    // degree order.
     const auto parts = cholmod_nested_dissection(A, nullptr, 0, perm.data(), cparent.data(), cmember.data(), &c);
     if (parts < 0) perm.clear();
     cholmod_free_sparse(&A, &c);
@@ -299,6 +303,7 @@ void KktSystem::Analysis::build() {
 
 void KktSystem::Analysis::analyse() {
   const int N = key.n + key.m;
+  supernodes.reset();  // analyse() may run again on another order
   const int* outer = K.outerIndexPtr();
   const int* inner = K.innerIndexPtr();
   // The elimination tree and the count of each column of L, as Eigen's analyzePattern computes them.

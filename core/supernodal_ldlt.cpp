@@ -122,17 +122,16 @@ Structure analyse(int N, const int* outer, const int* inner, const std::vector<i
   Structure s;
   s.columns = N;
   const auto count = [&](int j) { return l_start[j + 1] - l_start[j]; };
-  // Fundamental supernodes: column j continues j - 1's when its structure is that of j - 1 without
-  // j itself.
+  // Supernodes: column j continues j - 1's when its structure is that of j - 1 without j itself.
   std::vector<int> fundamental;
   for (int j = 0; j < N; ++j)
     if (j == 0 || parent[j - 1] != j || count(j - 1) != count(j) + 1) fundamental.push_back(j);
   fundamental.push_back(N);
-  // Relaxed: a run of them along a chain of the tree (each one's last column the parent of the
+  // Relaxed: a run of those along a chain of the tree (each one's last column the parent of the
   // next's first) stored as one panel, with explicit zeros where a column's structure is smaller
-  // than the run's, when the zeros are few (under 5 %, or under 30 % in a run of at most 8 columns:
-  // CHOLMOD's more generous defaults made the small weaves' factorisations slower here,
-  // docs/newton-profile.md). A run's rows are its columns and the structure of its last column,
+  // than the run's, when the zeros are few (under 5 %, or under 30 % in a run of at most 8 columns;
+  // CHOLMOD's more generous defaults were slower on the small weaves, docs/newton-profile.md). A
+  // run's rows are its columns and the structure of its last column,
   // which contains every earlier column's (the tree's nesting); the zeros stay exact zeros.
   const auto merge = [&](int f, int l) {
     const long r = (l - f) + count(l - 1);

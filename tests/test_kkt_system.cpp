@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -205,7 +206,8 @@ TEST_CASE("The supernodal factorisation has the simplicial one's pivots, inertia
       supernodal.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
       REQUIRE(simplicial.factorize(p1, n1, until_wrong_inertia));
       REQUIRE(supernodal.factorize(p2, n2, until_wrong_inertia));
-      CHECK(p1 + n1 == (until_wrong_inertia ? p1 + n1 : c.n + c.m));
+      if (until_wrong_inertia) CHECK(p1 + n1 < c.n + c.m);  // stopped before the last pivot
+      else CHECK(p1 + n1 == c.n + c.m);
       CHECK(n1 > c.m);  // wrong inertia
       CHECK(p2 == p1);
       CHECK(n2 == n1);
@@ -217,12 +219,30 @@ TEST_CASE("The supernodal factorisation has the simplicial one's pivots, inertia
       if (until_wrong_inertia) CHECK(supernodal.solve(test_rhs(c.n + c.m), 1e-14, exact).hasNaN());
     }
   }
-  SECTION("a zero pivot is refused") {
-    const ChainKkt c = grid_kkt(10, 5, 0.0);
+  SECTION("a zero pivot is refused, first or after updates") {
+    ChainKkt c = grid_kkt(10, 5, 0.0);
+    {
+      KktSystem supernodal(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Supernodal);
+      supernodal.assemble(c.h.data(), c.a.data(), 0.0, 0.0);  // the constraint rows' pivots are -dc = 0
+      int p = 0, n = 0;
+      CHECK_FALSE(supernodal.factorize(p, n));
+    }
+    // Two more variables coupled only to each other by [1 1; 1 1]: whichever is eliminated second
+    // has the pivot 1 - 1 * 1 = 0 exactly, after the first's update.
+    const int a = c.n, b = c.n + 1;
+    c.n += 2;
+    c.hs.push_back({a, a}), c.h.push_back(1.0);
+    c.hs.push_back({b, a}), c.h.push_back(1.0);
+    c.hs.push_back({b, b}), c.h.push_back(1.0);
     KktSystem supernodal(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Supernodal);
-    supernodal.assemble(c.h.data(), c.a.data(), 0.0, 0.0);  // the constraint rows' pivots are -dc = 0
+    KktSystem simplicial(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Simplicial);
+    supernodal.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
+    simplicial.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
     int p = 0, n = 0;
+    CHECK_FALSE(simplicial.factorize(p, n));
     CHECK_FALSE(supernodal.factorize(p, n));
+    bool exact = true;
+    CHECK(supernodal.solve(test_rhs(c.n + c.m), 1e-14, exact).hasNaN());
   }
 }
 
@@ -239,4 +259,93 @@ TEST_CASE("KktFactorisation::Automatic keeps short columns simplicial and takes 
   CHECK(automatic.nested_dissection());
   const Eigen::VectorXd rhs = test_rhs(grid.n + grid.m);
   CHECK(agrees_with_dense(grid, rhs, solve_with(automatic, grid, rhs)));
+}
+
+namespace {
+
+// The LDL^T pivots, without pivoting, of the symmetric matrix whose upper triangle is U.
+std::vector<double> dense_pivots(const Eigen::SparseMatrix<double, Eigen::ColMajor, int>& U) {
+  const Eigen::MatrixXd upper = Eigen::MatrixXd(U);
+  Eigen::MatrixXd A = upper + upper.transpose();
+  A.diagonal() = upper.diagonal();
+  const int N = static_cast<int>(A.rows());
+  std::vector<double> d(static_cast<size_t>(N));
+  for (int k = 0; k < N; ++k) {
+    d[k] = A(k, k);
+    for (int i = k + 1; i < N; ++i)
+      for (int j = k + 1; j <= i; ++j) A(i, j) -= A(i, k) * A(j, k) / d[k];
+    for (int i = k + 1; i < N; ++i) A(i, k) /= d[k], A(k, i) = A(i, k);
+    for (int i = k + 1; i < N; ++i)
+      for (int j = k + 1; j < i; ++j) A(j, i) = A(i, j);
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("The supernodal factorisation on random structures: pivots of a dense LDL^T in its order", "[kkt]") {
+  // Random patterns of H and A (rows of 1 to 12 entries, those above 8 eliminated last as dense
+  // rows), diagonally dominant values of either sign: the pivots in KktSystem's elimination order
+  // against a dense elimination of the same permuted matrix, the solves against a dense LU, and
+  // the inertia search's early stop against the dense pivots' running counts.
+  std::mt19937 rng(20261225);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int n = 1 + static_cast<int>(rng() % 60), m = static_cast<int>(rng() % (n / 2 + 1));
+    const double density = trial % 3 == 0 ? 0.05 : trial % 3 == 1 ? 0.2 : 0.5;
+    ChainKkt c{n, m, {}, {}, {}, {}};
+    for (int j = 0; j < n; ++j) {
+      c.hs.push_back({j, j});
+      c.h.push_back((u(rng) < 0.2 ? -1.0 : 1.0) * (n + 13.0));
+      for (int i = j + 1; i < n; ++i)
+        if (u(rng) < density) c.hs.push_back({i, j}), c.h.push_back(u(rng) - 0.5);
+    }
+    for (int k = 0; k < m; ++k) {
+      const int entries = 1 + static_cast<int>(rng() % 12);
+      std::vector<int> cols;
+      for (int e = 0; e < entries; ++e) cols.push_back(static_cast<int>(rng() % n));
+      std::sort(cols.begin(), cols.end());
+      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+      for (int j : cols) c.js.push_back({k, j}), c.a.push_back(0.5 + u(rng));
+    }
+    INFO("trial " << trial << ": n " << n << ", m " << m);
+    KktSystem kkt(c.n, c.m, c.hs, c.js, 8, KktFactorisation::Supernodal);
+    REQUIRE(kkt.supernodal());
+    kkt.assemble(c.h.data(), c.a.data(), 0.0, 1.0);
+    int pos = 0, neg = 0;
+    REQUIRE(kkt.factorize(pos, neg));
+    const std::vector<double> d = dense_pivots(kkt.permuted_matrix());
+    CHECK(largest_relative_difference(d, kkt.pivots()) < 1e-12);
+    int dense_pos = 0, dense_neg = 0;
+    for (double v : d) (v > 0 ? dense_pos : dense_neg)++;
+    CHECK(pos == dense_pos);
+    CHECK(neg == dense_neg);
+    if (pos == n && neg == m) {
+      // The right inertia with dc = 1 and A of full row rank make K0 (dc = 0) regular: its solve,
+      // refined against K0, must leave a residual at rounding level.
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, n);
+      for (size_t e = 0; e < c.js.size(); ++e) A(c.js[e].row, c.js[e].col) += c.a[e];
+      if (m == 0 || Eigen::FullPivLU<Eigen::MatrixXd>(A).rank() == m) {
+        // The refinement removes dc's effect at a rate ~ dc / (dc + sigma_min(A H^-1 A^T)): a small dc.
+        kkt.assemble(c.h.data(), c.a.data(), 0.0, 1e-8);
+        REQUIRE(kkt.factorize(pos, neg));
+        const Eigen::VectorXd rhs = test_rhs(n + m);
+        bool exact = false;
+        const Eigen::VectorXd sol = kkt.solve(rhs, 1e-14, exact);
+        CHECK(exact);
+        CHECK((dense_kkt(c) * sol - rhs).lpNorm<Eigen::Infinity>() <= 1e-10 * rhs.lpNorm<Eigen::Infinity>());
+      }
+    } else {
+      // The early stop: the running counts of the dense pivots, up to the first surplus.
+      int p = 0, q = 0;
+      for (double v : d) {
+        (v > 0 ? p : q)++;
+        if (p > n || q > m) break;
+      }
+      int p2 = 0, q2 = 0;
+      REQUIRE(kkt.factorize(p2, q2, true));
+      CHECK(p2 == p);
+      CHECK(q2 == q);
+    }
+  }
 }

@@ -21,7 +21,7 @@
 // the same pattern several times an iteration.
 //
 // That symbolic analysis depends on the two structures alone, and is shared: every KktSystem built on
-// the same (n, m, structures, dense_row_entries) uses one analysis, which a small process-wide cache
+// the same (n, m, structures, dense_row_entries, factorisation) uses one analysis, which a small process-wide cache
 // (the four most recent) keeps for the next: newton and the verdict on a stage's problem, the
 // same-sized strands of a weave. A system holds its own analysis for as long as it lives.
 // The cache compares the structures entry by entry, so a shared analysis is the one the system would
@@ -33,8 +33,10 @@
 // overhead where it has short ones. `KktFactorisation::Automatic` chooses by the symbolic analysis
 // alone (kkt_system.cpp, prefer_supernodal), so the choice, and the bits, do not depend on the
 // machine or its load. For the supernodal one the variables are put in a nested-dissection order
-// (CHOLMOD's) instead of AMD's where that saves a tenth of its multiply-adds; the constraint and
-// dense rows keep their places.
+// (CHOLMOD's, with METIS) instead of AMD's where that saves a tenth of its multiply-adds; the
+// constraint and dense rows keep their places. That order is the same in every run (METIS reseeds
+// libc's generator each call, and the calls are serialised), and on another machine with the same
+// METIS and libc.
 #include <Eigen/SparseCore>
 
 #include <memory>
@@ -110,7 +112,8 @@ class KktSystem {
   const std::vector<SparsityEntry>& js_;
   std::shared_ptr<const Analysis> analysis_;
   SpMat K_;  // the analysis's pattern of K, this system's values
-  // L's values (one per entry of the analysis's pattern of L), the pivots, a zeroed work row.
+  // L's values (one per entry of the analysis's pattern of L, or the supernodal panels), the pivots,
+  // a zeroed work row.
   std::vector<double> l_val_, d_, work_;
   bool factorised_ = false;
   const double* h_ = nullptr;

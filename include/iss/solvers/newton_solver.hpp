@@ -49,7 +49,8 @@ struct NewtonOptions {
   // newton_scaling: solve in the problem's suggested unit-free scales (1) or its own numbers (0).
   bool scaling = true;
   // newton_factorisation: the KKT matrix's numeric factorisation (kkt_system.hpp): "automatic" (by
-  // the symbolic analysis), "simplicial" or "supernodal"; the same elimination order either way.
+  // the symbolic analysis), "simplicial" or "supernodal" (whose variables may be in a nested-dissection
+  // order instead of AMD's).
   KktFactorisation factorisation = KktFactorisation::Automatic;
 
   // From SolverOptions::extra; false with a message naming the key for an unknown key or a value that
