@@ -144,6 +144,16 @@ void BM_FactorisationSimplicial(benchmark::State& state, const std::string& name
 void BM_FactorisationSupernodal(benchmark::State& state, const std::string& name) {
   factorisation(state, name, iss::KktFactorisation::Supernodal);
 }
+// The automatic choice on the benchmark argument's threads (KktSystem::set_threads).
+void BM_FactorisationThreads(benchmark::State& state, const std::string& name) {
+  const auto s3 = stage_three(name);
+  const auto start = kkt_at_start(*s3->problem);
+  iss::KktSystem& kkt = *start->kkt;
+  kkt.set_threads(static_cast<int>(state.range(0)));
+  int pos = 0, neg = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(kkt.factorize(pos, neg));
+  state.counters["threads_used"] = kkt.factorisation_threads();
+}
 
 // Eigen's SimplicialLDLT (what KktSystem used before it kept its symbolic analysis) on the same
 // permuted matrix as BM_Factorisation, in the same run; it also checks that KktSystem's pivots agree
@@ -206,15 +216,18 @@ BENCHMARK_CAPTURE(BM_FactorisationSimplicial, triaxial_4, "weaves/triaxial-4")->
 BENCHMARK_CAPTURE(BM_FactorisationSupernodal, triaxial_4, "weaves/triaxial-4")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationSimplicial, triaxial_8, "weaves/triaxial-8")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationSupernodal, triaxial_8, "weaves/triaxial-8")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationThreads, triaxial_8, "weaves/triaxial-8")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationSimplicial, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationSupernodal, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationThreads, plain_10x10, "plain-10x10-55")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_FactorisationEigen, plain_10x10, "plain-10x10-55")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewtonStageThree, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Factorisation, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationSimplicial, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FactorisationSupernodal, plain_20x20, "plain-20x20-100")->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FactorisationThreads, plain_20x20, "plain-20x20-100")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_ThreeStages, plain_20x20, "plain-20x20-100")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 BENCHMARK_MAIN();

@@ -7,6 +7,7 @@
 #include <limits>
 #include <mutex>
 #include <optional>
+#include <thread>
 #include <utility>
 
 #include <cholmod.h>
@@ -237,6 +238,18 @@ int KktSystem::dense_rows() const { return analysis_->dense_rows; }
 bool KktSystem::supernodal() const { return analysis_->supernodes.has_value(); }
 bool KktSystem::nested_dissection() const { return analysis_->nested_dissection_order; }
 
+int KktSystem::factorisation_threads() const { return schedule_ ? static_cast<int>(schedule_->tasks.size()) : 1; }
+
+void KktSystem::set_threads(int threads) {
+  const int count = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  schedule_.reset();
+  if (!analysis_->supernodes || count < 2) return;
+  // The sparse constraint rows come first (Analysis: pos), their pivots exactly -dc.
+  const int sparse_rows = m_ - analysis_->dense_rows;
+  auto s = std::make_shared<supernodal::Schedule>(supernodal::schedule(*analysis_->supernodes, count, sparse_rows));
+  if (s->tasks.size() > 1) schedule_ = std::move(s);
+}
+
 KktSystem::Analysis::Analysis(Key of) : key(std::move(of)), pos(static_cast<size_t>(key.n + key.m)) {
   const int n = key.n, m = key.m;
   const std::vector<SparsityEntry>& hs = key.hessian_structure;
@@ -396,7 +409,7 @@ bool KktSystem::factorize(int& positive, int& negative, bool until_wrong_inertia
   factorised_ = false;
   if (analysis_->supernodes) {
     bool complete = false;
-    const bool ok = supernodal::factorize(*analysis_->supernodes, K_.valuePtr(), l_val_, d_, n_, m_,
+    const bool ok = supernodal::factorize(*analysis_->supernodes, schedule_.get(), K_.valuePtr(), l_val_, d_, n_, m_,
                                           until_wrong_inertia, positive, negative, complete);
     factorised_ = ok && complete;
     return ok;

@@ -581,6 +581,7 @@ PipelineResult run_pipeline(const Scene& scene, const std::string& solver_name, 
       if (cached[g]) return;  // taken from the stage cache
       SolverOptions so = opt.solver;
       so.time_limit_s = std::max(0.0, opt.solver.time_limit_s - clock.seconds());
+      so.threads = groups.size() == 1 ? static_cast<int>(thread_count(opt.threads)) : 1;
       subs[g] = solve_subproblem(problems[g], opt.frame, planar[g].get(), solve, so);
     });
     std::vector<std::vector<double>> q_next = q_prev;

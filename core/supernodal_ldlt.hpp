@@ -29,6 +29,9 @@ struct Structure {
   std::vector<Update> updates;
   std::vector<int> target_row;
 
+  std::vector<int> parent;   // each supernode's parent in the elimination tree, -1 for a root
+  std::vector<double> work;  // each supernode's multiply-adds: its panel's and its updates'
+
   int supernodes() const { return static_cast<int>(first.size()) - 1; }
   long values() const { return panel_start.back(); }
   // Multiply-adds of one factorisation (the dense updates and the panels' own elimination).
@@ -41,14 +44,31 @@ struct Structure {
 Structure analyse(int N, const int* outer, const int* inner, const std::vector<int>& parent,
                   const std::vector<int>& l_start, const std::vector<int>& l_row);
 
+// How several threads share one factorisation: the supernodes before tasks_from run first on the
+// calling thread; those from tasks_from to serial_from fall into tasks, each a set of whole subtrees
+// of the elimination tree whose ancestors outside it all come from serial_from on, one thread to a
+// task; the calling thread does the rest after them. Chosen by the supernodes' work alone (longest
+// subtree first, to the least loaded thread), so a schedule is the same on every machine; the
+// factorisation's result does not depend on it at all. first_task_column keeps the columns before it
+// out of the tasks: KktSystem's constraint rows, whose pivots come first and are known negative, so
+// that a task can tell on its own when the inertia search would stop.
+struct Schedule {
+  int tasks_from = 0, serial_from = 0;
+  std::vector<std::vector<int>> tasks;  // the supernodes of each task, ascending; empty: one thread
+};
+Schedule schedule(const Structure& s, int threads, int first_task_column);
+
 // The numeric factorisation of the matrix with the given values (those of the upper triangle, in
 // the pattern's order) into `panels` (structure.values() of them) and the pivots d (N). Returns
 // false on a zero or non-finite pivot; counts the pivots' signs, and with until_wrong_inertia stops
 // (returning true, with partial counts) once more than max_positive positive or max_negative
 // negative pivots are counted. `complete` says whether every pivot was computed.
-bool factorize(const Structure& s, const double* values, std::vector<double>& panels, std::vector<double>& d,
-               int max_positive, int max_negative, bool until_wrong_inertia, int& positive, int& negative,
-               bool& complete);
+// With a schedule of several tasks it runs them on threads of their own; every panel still receives
+// the same updates in the same order, so the pivots, L and what the function returns are the same
+// bits as without.
+bool factorize(const Structure& s, const Schedule* schedule, const double* values, std::vector<double>& panels,
+               std::vector<double>& d, int max_positive, int max_negative, bool until_wrong_inertia, int& positive,
+               int& negative, bool& complete);
 
 // x <- (L D L^T)^{-1} x, in the elimination order's numbering.
 void solve(const Structure& s, const std::vector<double>& panels, const std::vector<double>& d, double* x);

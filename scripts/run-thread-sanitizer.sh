@@ -3,8 +3,9 @@
 # build-tsan/ and runs what runs on several threads: the test cases tagged [threads] and [kkt] (a
 # stage's strands and groups on three threads against one; a pipeline stopped early, one that
 # throws with a verdict still running, one with a stage cache; the shared KKT analyses built by two
-# threads at once), then `iss solve` with --threads of a requested accuracy (each stage's verdict
-# beside the later stages' solves, every level) and of a 4 x 4 weave. A report fails the run; a
+# threads at once; the supernodal factorisation's tasks on 2 and 3 threads against one), then
+# `iss solve` with --threads of a requested accuracy (each stage's verdict beside the later stages'
+# solves, every level) and of a 4 x 4 weave (its stage III's factorisations on the threads). A report fails the run; a
 # solve that ends unconverged (exit code 1) does not, since what is checked here is the threads.
 # What TSan sees is this project's code: the system's SuiteSparse (the verdict's large
 # least-squares blocks go through SPQR) and BLAS are not instrumented. Not part of CI (a third

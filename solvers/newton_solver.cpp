@@ -45,8 +45,10 @@ class NewtonRun {
             const Stopwatch& clock, SolverReport& rep, Vec cl)
       : p_(p), o_(o), no_(no), obs_(obs), clock_(clock), rep_(rep), n_(p.num_variables()), m_(p.num_constraints()),
         hs_(p.hessian_structure()), js_(p.jacobian_structure()), cl_(std::move(cl)),
-        kkt_(n_, m_, hs_, js_, KktSystem::kDenseRowEntries, no.factorisation),
-        setup_s_(clock.seconds()) {}
+        kkt_(n_, m_, hs_, js_, KktSystem::kDenseRowEntries, no.factorisation), setup_s_(0) {
+    kkt_.set_threads(o.threads);
+    setup_s_ = clock.seconds();
+  }
 
   void run();
   // The problem is a ScaledProblem: histories report energy / objective_scale and the violation of
@@ -347,7 +349,9 @@ void NewtonRun::finish(SolverExit exit, const std::string& head) {
                     std::to_string(n_soc_) + " second-order corrections, " + std::to_string(n_backtracks_) +
                     " backtracks, " + std::to_string(n_inexact_) + " regularised steps, delta_c " + sci(dc_) +
                     "; " + sci(setup_s_) + " s to order and analyse the KKT pattern, " + std::to_string(kkt_.factorizations) +
-                    (kkt_.supernodal() ? " supernodal" : "") + " factorisations in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
+                    (kkt_.supernodal() ? " supernodal" : "") + " factorisations" +
+                    (kkt_.factorisation_threads() > 1 ? " (on " + std::to_string(kkt_.factorisation_threads()) + " threads)" : "") +
+                    " in " + sci(kkt_.factor_s) + " s, " + std::to_string(kkt_.solves) + " solves in " +
                     sci(kkt_.solve_s) + " s; evaluations: f and c " + sci(fc_s_) + " s, g and J " + sci(gj_s_) +
                     " s, Hessian " + sci(h_s_) + " s; " + sci(clock_.seconds()) + " s in all" + start_note_ + ")";
   const auto tail = [&](const char* what, const std::vector<double>& v) {

@@ -173,34 +173,13 @@ TEST_CASE("a weave's stage III reaches the same equilibrium with either KKT fact
   CHECK(std::abs(energy[1] - energy[0]) <= 1e-8 * std::abs(energy[0]));
 }
 
-TEST_CASE("a stage solved on several threads is the same bit for bit as on one", "[generators][threads]") {
-  // Two weaves side by side: stage III has two connected groups, stages I and II eight strands.
-  WeaveOptions o;
-  o.rows = 2, o.cols = 2;
-  Scene sc = generate_weave(WeaveKind::Plain, o);
-  o.rows = 1;
-  Scene other = generate_weave(WeaveKind::Triaxial, o);
-  const Vec3 shift(5.0, 0.0, 0.0);
-  for (auto s : other.strands) {
-    s.id = "t" + s.id, s.start += shift, s.end += shift;
-    sc.strands.push_back(s);
-  }
-  for (auto c : other.crossings) {
-    c.handle += shift;
-    for (auto& id : c.order) id = "t" + id;
-    sc.crossings.push_back(c);
-  }
-  const auto* newton = find_solver("newton");
-  REQUIRE(newton->reentrant);
-  PipelineOptions po;
-  po.frame = auto_frame(true, sc);
-  const auto serial = run_pipeline(sc, "newton", newton->solve, po);
-  po.threads = 3;
-  const auto parallel = run_pipeline(sc, "newton", newton->solve, po);
-  REQUIRE(serial.stages.size() == 3);
-  REQUIRE(parallel.stages.size() == 3);
-  CHECK(serial.stages[2].subproblems == 2);
-  for (size_t k = 0; k < 3; ++k) {
+namespace {
+
+// The stages of two runs are the same bit for bit: what the verdict recorded, the histories and the
+// strands' shapes and energies.
+void check_same_stages(const PipelineResult& serial, const PipelineResult& parallel) {
+  REQUIRE(serial.stages.size() == parallel.stages.size());
+  for (size_t k = 0; k < serial.stages.size(); ++k) {
     const auto &a = serial.stages[k], &b = parallel.stages[k];
     INFO(to_string(a.kind));
     CHECK(a.kind == b.kind);
@@ -234,6 +213,57 @@ TEST_CASE("a stage solved on several threads is the same bit for bit as on one",
       CHECK(a.strands[s].directors == b.strands[s].directors);
     }
   }
+}
+
+}  // namespace
+
+TEST_CASE("a stage solved on several threads is the same bit for bit as on one", "[generators][threads]") {
+  // Two weaves side by side: stage III has two connected groups, stages I and II eight strands.
+  WeaveOptions o;
+  o.rows = 2, o.cols = 2;
+  Scene sc = generate_weave(WeaveKind::Plain, o);
+  o.rows = 1;
+  Scene other = generate_weave(WeaveKind::Triaxial, o);
+  const Vec3 shift(5.0, 0.0, 0.0);
+  for (auto s : other.strands) {
+    s.id = "t" + s.id, s.start += shift, s.end += shift;
+    sc.strands.push_back(s);
+  }
+  for (auto c : other.crossings) {
+    c.handle += shift;
+    for (auto& id : c.order) id = "t" + id;
+    sc.crossings.push_back(c);
+  }
+  const auto* newton = find_solver("newton");
+  REQUIRE(newton->reentrant);
+  PipelineOptions po;
+  po.frame = auto_frame(true, sc);
+  const auto serial = run_pipeline(sc, "newton", newton->solve, po);
+  po.threads = 3;
+  const auto parallel = run_pipeline(sc, "newton", newton->solve, po);
+  REQUIRE(serial.stages.size() == 3);
+  REQUIRE(parallel.stages.size() == 3);
+  CHECK(serial.stages[2].subproblems == 2);
+  check_same_stages(serial, parallel);
+}
+
+TEST_CASE("a weave solved as one problem on several threads is the same bit for bit as on one", "[generators][threads]") {
+  // One connected 4 x 4 weave: stage III is one problem, whose supernodal KKT factorisation newton
+  // shares between the threads (KktSystem::set_threads).
+  WeaveOptions o;
+  o.rows = 4, o.cols = 4;
+  const Scene sc = generate_weave(WeaveKind::Plain, o);
+  const auto* newton = find_solver("newton");
+  PipelineOptions po;
+  po.frame = auto_frame(true, sc);
+  const auto serial = run_pipeline(sc, "newton", newton->solve, po);
+  po.threads = 2;
+  const auto parallel = run_pipeline(sc, "newton", newton->solve, po);
+  REQUIRE(serial.stages.size() == 3);
+  CHECK(serial.stages[2].subproblems == 1);
+  INFO(parallel.stages[2].solver_message.substr(0, 300));
+  CHECK(parallel.stages[2].solver_message.find("supernodal factorisations (on 2 threads)") != std::string::npos);
+  check_same_stages(serial, parallel);
 }
 
 TEST_CASE("on several threads, a pipeline stopped early, one that throws and one with a stage cache "

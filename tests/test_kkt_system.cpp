@@ -349,3 +349,61 @@ TEST_CASE("The supernodal factorisation on random structures: pivots of a dense 
     }
   }
 }
+
+TEST_CASE("The supernodal factorisation on several threads is the same bits as on one", "[kkt][threads]") {
+  // A 40 x 40 grid (nested dissection, independent halves) and 40 random structures: pivots, solves,
+  // the inertia search's early stop and a zero pivot, on 1, 2 and 3 threads.
+  std::vector<ChainKkt> cases{grid_kkt(40, 60, 0.0), grid_kkt(40, 60, -6.0)};
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int n = 20 + static_cast<int>(rng() % 200), m = static_cast<int>(rng() % (n / 3 + 1));
+    ChainKkt c{n, m, {}, {}, {}, {}};
+    for (int j = 0; j < n; ++j) {
+      c.hs.push_back({j, j});
+      c.h.push_back((u(rng) < 0.1 ? -1.0 : 1.0) * 40.0);
+      for (int i = j + 1; i < n; ++i)
+        if (u(rng) < 4.0 / n) c.hs.push_back({i, j}), c.h.push_back(u(rng) - 0.5);
+    }
+    for (int k = 0; k < m; ++k) {
+      std::vector<int> cols{static_cast<int>(rng() % n), static_cast<int>(rng() % n)};
+      std::sort(cols.begin(), cols.end());
+      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+      for (int j : cols) c.js.push_back({k, j}), c.a.push_back(0.5 + u(rng));
+    }
+    cases.push_back(c);
+  }
+  int scheduled = 0;  // the cases whose factorisation the threads did share
+  for (size_t k = 0; k < cases.size(); ++k) {
+    const ChainKkt& c = cases[k];
+    INFO("case " << k << ": n " << c.n << ", m " << c.m);
+    KktSystem one(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Supernodal);
+    int p1 = 0, n1 = 0;
+    one.assemble(c.h.data(), c.a.data(), 0.0, 1e-8);
+    const bool ok1 = one.factorize(p1, n1);
+    bool exact = false;
+    const Eigen::VectorXd s1 = ok1 ? one.solve(test_rhs(c.n + c.m), 1e-14, exact) : Eigen::VectorXd();
+    int q1 = 0, r1 = 0;
+    const bool stop1 = one.factorize(q1, r1, true);
+    for (int threads : {2, 3}) {
+      KktSystem many(c.n, c.m, c.hs, c.js, KktSystem::kDenseRowEntries, KktFactorisation::Supernodal);
+      many.set_threads(threads);
+      if (k < 2) CHECK(many.factorisation_threads() == threads);  // a grid's subtrees split evenly
+      scheduled += many.factorisation_threads() > 1 ? 1 : 0;
+      many.assemble(c.h.data(), c.a.data(), 0.0, 1e-8);
+      int p2 = 0, n2 = 0;
+      REQUIRE(many.factorize(p2, n2) == ok1);
+      CHECK(p2 == p1);
+      CHECK(n2 == n1);
+      CHECK(many.pivots() == one.pivots());
+      if (ok1) CHECK(many.solve(test_rhs(c.n + c.m), 1e-14, exact) == s1);
+      int q2 = 0, r2 = 0;
+      CHECK(many.factorize(q2, r2, true) == stop1);
+      CHECK(q2 == q1);
+      CHECK(r2 == r1);
+    }
+  }
+  // Most random structures have subtrees worth splitting too, so the comparisons above are mostly of
+  // factorisations the threads shared.
+  CHECK(scheduled >= static_cast<int>(cases.size()));
+}

@@ -47,6 +47,10 @@
 
 namespace iss {
 
+namespace supernodal {
+struct Schedule;
+}
+
 enum class KktFactorisation { Automatic, Simplicial, Supernodal };
 template <>
 struct EnumWords<KktFactorisation> {
@@ -72,6 +76,12 @@ class KktSystem {
   // are then in a nested-dissection order (taken when it saves work over AMD's, kkt_system.cpp).
   bool supernodal() const;
   bool nested_dissection() const;
+  // The threads the supernodal factorisation may use (1 by default; 0: the machine's cores). Its
+  // independent subtrees then run on threads of their own, with the same bits as on one
+  // (core/supernodal_ldlt.hpp, Schedule); the simplicial factorisation always runs on one.
+  void set_threads(int threads);
+  // How many threads set_threads's schedule uses: 1 unless the subtrees are worth splitting.
+  int factorisation_threads() const;
   // Whether the two systems use one symbolic analysis (the cache's, above).
   bool shares_analysis_with(const KktSystem& other) const { return analysis_ == other.analysis_; }
   struct Analysis;  // the symbolic part (kkt_system.cpp)
@@ -111,6 +121,7 @@ class KktSystem {
   const std::vector<SparsityEntry>& hs_;
   const std::vector<SparsityEntry>& js_;
   std::shared_ptr<const Analysis> analysis_;
+  std::shared_ptr<const supernodal::Schedule> schedule_;  // set_threads's, when it has several tasks
   SpMat K_;  // the analysis's pattern of K, this system's values
   // L's values (one per entry of the analysis's pattern of L, or the supernodal panels), the pivots,
   // a zeroed work row.

@@ -195,6 +195,10 @@ struct SolverOptions {
   double time_limit_s = 120.0;
   int lbfgs_history = 0;  // limited-memory history; 0: the back-end's own (tuned) default
   bool verbose = false;
+  // Threads a back-end may use inside one solve (newton: its supernodal KKT factorisation); its
+  // result must not depend on them. The pipeline hands its own threads to a stage solved as one
+  // problem, and 1 to each of several solved side by side.
+  int threads = 1;
   std::map<std::string, std::string> extra;  // back-end specific, by name
 };
 
