@@ -192,7 +192,8 @@ struct SolveCommand {
         ->check(CLI::Range(0, 1 << 30))
         ->capture_default_str();
     cmd->add_option("--threads", threads, "threads for a stage's independent strands and connected groups (0: every "
-                                          "core); with more than one, each stage's verdict also runs on a thread of its "
+                                          "core), or for newton's KKT factorisations when a stage is one connected "
+                                          "weave; with more than one, each stage's verdict also runs on a thread of its "
                                           "own beside the later stages' solves. The result is the same whatever the "
                                           "count. newton only: the library back-ends are not promised to be reentrant")
         ->check(CLI::Range(0, 1024))
