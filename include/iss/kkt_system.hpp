@@ -8,11 +8,11 @@
 //
 // Elimination order: the constraint rows first (their block is -dc I, so those pivots are exactly
 // -dc and what remains is H + dw I + A^T A / dc, positive definite exactly when K has the right
-// inertia), then the variables in an AMD order of the pattern of H + A^T A. Rows with more than
-// `dense_row_entries` entries (a closure or overlap row in edge-vector unknowns sums a whole strand)
-// would make A^T A dense: they are left out of that pattern and eliminated last, after every
-// variable, so they only fill the last rows of L. Their pivots and the variables' may then take
-// either sign; the inertia is still the count of the signs.
+// inertia), then the variables in an AMD order of the pattern of H + A^T A (or a nested-dissection
+// one, below). Rows with more than `dense_row_entries` entries (a closure or overlap row in
+// edge-vector unknowns sums a whole strand) would make A^T A dense: they are left out of that
+// pattern and eliminated last, after every variable, so they only fill the last rows of L. Their
+// pivots and the variables' may then take either sign; the inertia is still the count of the signs.
 //
 // The factorisation is Eigen's up-looking simplicial LDL^T (the same operations in the same order, so
 // the same bits), with the symbolic part done once: the elimination tree, each row's pattern of L in
