@@ -110,8 +110,8 @@ bool prefer_supernodal(const std::vector<int>& l_start) {
   return columns > 0 && l_start.back() > kMeanColumnEntries * columns;
 }
 
-// A nested-dissection order of the symmetric pattern S (both triangles): CHOLMOD's METIS node
-// separators with CAMD on the parts. Empty if CHOLMOD fails.
+// A nested-dissection order of the symmetric pattern S (both triangles), CHOLMOD's. Empty if CHOLMOD
+// fails.
 std::vector<int> nested_dissection_of(const SpMat& S) {
   // METIS reseeds and draws from libc's one generator (srand, rand) in every call: two calls at once
   // would interleave their draws and give orders that depend on the timing.

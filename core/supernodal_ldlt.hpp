@@ -1,8 +1,8 @@
 #pragma once
 // A supernodal LDL^T without pivoting, for KktSystem's larger systems (docs/newton-profile.md,
 // "A supernodal factorisation"). Columns of L with the same structure below them (a chain in the
-// elimination tree whose counts fall by one) form a supernode, stored as one dense column-major
-// panel: its rows (its own columns first, then the rows below) by its columns. Each supernode is
+// elimination tree whose counts fall by one), and runs of those that leave few explicit zeros, form
+// a supernode, stored as one dense column-major panel: its rows (its own columns first, then the rows below) by its columns. Each supernode is
 // factorised as a dense block, then subtracts its update from the panels of the supernodes its rows
 // below belong to (right-looking), with the rows' positions in those panels found once, in the
 // analysis. The elimination order is the caller's; the operations, and so the bits, are the same in
@@ -51,7 +51,8 @@ Structure analyse(int N, const int* outer, const int* inner, const std::vector<i
 // subtree first, to the least loaded thread), so a schedule is the same on every machine; the
 // factorisation's result does not depend on it at all. first_task_column keeps the columns before it
 // out of the tasks: KktSystem's constraint rows, whose pivots come first and are known negative, so
-// that a task can tell on its own when the inertia search would stop.
+// that the counts each task starts from include them and a task can often tell on its own where an
+// inertia search stops.
 struct Schedule {
   int tasks_from = 0, serial_from = 0;
   std::vector<std::vector<int>> tasks;  // the supernodes of each task, ascending; empty: one thread
