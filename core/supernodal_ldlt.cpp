@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <stdexcept>
 #include <system_error>
@@ -333,17 +334,29 @@ bool factorize(const Structure& s, const Schedule* schedule, const double* value
     std::atomic<int> stop_bound{std::numeric_limits<int>::max()};
     const TaskLimits lim{positive, negative, max_positive, max_negative, until_wrong_inertia, &stop_bound};
     const int serial_from = schedule->serial_from;
+    // A task that throws (out of memory) must not end the process from its thread, nor leave the
+    // others running on this frame's data: every thread is joined, then the first error rethrown.
+    std::vector<std::exception_ptr> errors(T);
+    const auto run = [&](size_t t) {
+      try {
+        run_task(s, schedule->tasks[t], serial_from, lim, panels, d, outputs[t]);
+      } catch (...) {
+        errors[t] = std::current_exception();
+      }
+    };
     std::vector<std::thread> threads;
     for (size_t t = 1; t < T; ++t) {
       try {
-        threads.emplace_back([&, t] { run_task(s, schedule->tasks[t], serial_from, lim, panels, d, outputs[t]); });
+        threads.emplace_back(run, t);
       } catch (const std::system_error&) {  // no thread to be had: the task runs here, after the others
         break;
       }
     }
-    run_task(s, schedule->tasks[0], serial_from, lim, panels, d, outputs[0]);
-    for (size_t t = threads.size() + 1; t < T; ++t) run_task(s, schedule->tasks[t], serial_from, lim, panels, d, outputs[t]);
+    run(0);
+    for (size_t t = threads.size() + 1; t < T; ++t) run(t);
     for (auto& th : threads) th.join();
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);
     // The pivots' signs in column order, stopping where one thread would have: at the first failed
     // pivot, or where the counts first exceed the limits. Every column before that was computed (a
     // task only skips columns past one where one thread would have stopped).
